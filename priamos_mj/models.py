@@ -1,0 +1,30 @@
+"""Where the MJCF files live and how to load them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+ROBOT_XML = MODELS_DIR / "priamos.xml"
+SCENES = {
+    "t_corner": MODELS_DIR / "scene_t_corner.xml",
+    "l_corner": MODELS_DIR / "scene_l_corner.xml",
+    "docking": MODELS_DIR / "scene_docking.xml",
+}
+
+
+def scene_path(name: str) -> Path:
+    """The MJCF file of a named scene (t_corner, l_corner, docking) or of a path to one."""
+    if name in SCENES:
+        return SCENES[name]
+    path = Path(name)
+    if path.suffix == ".xml" and path.is_file():
+        return path
+    raise ValueError(f"unknown scene {name!r}: expected one of {sorted(SCENES)} or an MJCF file")
+
+
+def load_model(name: str) -> mujoco.MjModel:
+    """Compile a scene by name (or path) into an MjModel."""
+    return mujoco.MjModel.from_xml_path(str(scene_path(name)))

@@ -1,0 +1,184 @@
+"""The ultrasonic sensor ring: a beam model of Polaroid-type sonar on top of MuJoCo ray casts.
+
+Each of the 24 sensors (sites `sonar_00` .. `sonar_23` of `models/priamos.xml`, their +z axis
+the beam axis) is modelled as:
+
+* a cone: `rays_per_sensor` rays fanned horizontally over +-`beam_half_angle_deg`;
+* specular reflection: a ray whose incidence angle on the surface it hits exceeds
+  `critical_angle_deg` returns no echo, except through a concave corner, where two
+  reflections send the pulse back towards the sensor (a corner reflector), and it echoes with
+  half the path length;
+* first echo wins: the reading is the shortest valid echo over the cone;
+* Gaussian noise of `noise_std` metres drawn from the episode's random state;
+* a blind zone: an echo nearer than `blind_zone` is reported as measured, which `valid`
+  rejects, as the paper's validity bounds do;
+* a lost echo (nothing in range, or every ray reflected away) reads exactly MAX_RANGE.
+
+The robot's own body is excluded from the ray casts, so the robot never sees itself. The sonar
+is meant to be read once per control step; it is not a MuJoCo sensor and costs nothing inside
+the physics sub-steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from priamos_mj._physics import ROBOT_BODY, name_id, raw
+
+NUM_SENSORS = 24
+MAX_RANGE = 5.0
+MIN_VALID = 0.15
+SENSOR_SITES = tuple(f"sonar_{i:02d}" for i in range(NUM_SENSORS))
+
+_NO_GEOM = -1
+
+
+@dataclasses.dataclass(frozen=True)
+class SonarConfig:
+    """Settings of the beam model; the defaults describe a Polaroid 6500-type ranging module."""
+
+    beam_half_angle_deg: float = 12.5
+    rays_per_sensor: int = 7
+    critical_angle_deg: float = 20.0
+    noise_std: float = 0.02
+    blind_zone: float = MIN_VALID
+    max_range: float = MAX_RANGE
+    corner_echoes: bool = True
+    # How far (m) a twice-reflected pulse may pass beside the transducer and still be heard.
+    corner_tolerance: float = 0.25
+
+    def __post_init__(self) -> None:
+        checks = {
+            "beam_half_angle_deg": 0.0 <= self.beam_half_angle_deg < 90.0,
+            "rays_per_sensor": isinstance(self.rays_per_sensor, int) and self.rays_per_sensor >= 1,
+            "critical_angle_deg": 0.0 < self.critical_angle_deg <= 90.0,
+            "noise_std": self.noise_std >= 0.0,
+            "blind_zone": 0.0 <= self.blind_zone < self.max_range,
+            "max_range": self.max_range > 0.0,
+            "corner_tolerance": self.corner_tolerance >= 0.0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"SonarConfig.{name} is out of range: {getattr(self, name)!r}")
+
+
+DEFAULT_CONFIG = SonarConfig()
+
+
+@dataclasses.dataclass(frozen=True)
+class Scan:
+    """One reading of the ring with, per sensor, the geom whose echo won (-1: no echo)."""
+
+    readings: np.ndarray
+    echo_geoms: np.ndarray
+
+
+def valid(readings: Any, lo: float = MIN_VALID, hi: float = MAX_RANGE) -> np.ndarray:
+    """The paper's valid(): `lo <= y < hi`, elementwise (NaN is never valid)."""
+    y = np.asarray(readings, dtype=np.float64)
+    return (y >= lo) & (y < hi)
+
+
+def sensor_layout(physics: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (24, 3) and beam directions (24, 3) of the sensors in the robot's frame."""
+    model, _ = raw(physics)
+    ids = [name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES]
+    positions = model.site_pos[ids].copy()
+    directions = np.empty((NUM_SENSORS, 3))
+    for k, i in enumerate(ids):
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, model.site_quat[i])
+        directions[k] = mat.reshape(3, 3)[:, 2]
+    return positions, directions
+
+
+def read(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> np.ndarray:
+    """The 24 post-processed readings (metres, float64, shape (24,)) for the current state.
+
+    `random` is the episode's random state (np.random.RandomState or Generator); None gives
+    noiseless readings. Works for any model that includes models/priamos.xml.
+    """
+    return scan(physics, random, config).readings
+
+
+def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> Scan:
+    """Like `read`, and also says which geom each sensor's echo came from."""
+    model, data = raw(physics)
+    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+    site_ids = [name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES]
+    n = config.rays_per_sensor
+    fan = np.deg2rad(np.linspace(-config.beam_half_angle_deg, config.beam_half_angle_deg, n))
+    cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
+
+    readings = np.full(NUM_SENSORS, config.max_range)
+    echo_geoms = np.full(NUM_SENSORS, _NO_GEOM, dtype=np.int64)
+    geom_id = np.empty(n, dtype=np.int32)
+    dist = np.empty(n)
+    normal = np.empty(3 * n)
+    up = np.array([0.0, 0.0, 1.0])
+    for k, sid in enumerate(site_ids):
+        origin = data.site_xpos[sid].copy()
+        axis = data.site_xmat[sid].reshape(3, 3)[:, 2]
+        side = np.cross(up, axis)
+        side /= max(np.linalg.norm(side), 1e-12)
+        rays = np.cos(fan)[:, None] * axis + np.sin(fan)[:, None] * side
+        mujoco.mj_multiRay(
+            model, data, origin, rays.reshape(-1), None, 1, body,
+            geom_id, dist, normal, n, config.max_range,
+        )  # fmt: skip
+        normals = normal.reshape(n, 3)
+        best, best_geom = np.inf, _NO_GEOM
+        for r in np.flatnonzero(dist >= 0):
+            cos_inc = abs(float(rays[r] @ normals[r]))
+            if cos_inc >= cos_crit:
+                echo = float(dist[r])
+            elif config.corner_echoes:
+                echo = _corner_echo(model, data, body, origin, rays[r], dist[r], normals[r], config)
+            else:
+                continue
+            if echo < best:
+                best, best_geom = echo, int(geom_id[r])
+        if best < config.max_range:
+            readings[k], echo_geoms[k] = best, best_geom
+
+    if random is not None and config.noise_std > 0:
+        # Draw for every sensor, echo or not, so the random stream does not depend on the scene.
+        noise = random.normal(0.0, config.noise_std, NUM_SENSORS)
+        echoed = echo_geoms != _NO_GEOM
+        readings[echoed] = np.clip(readings[echoed] + noise[echoed], 0.0, config.max_range)
+        echo_geoms[readings >= config.max_range] = _NO_GEOM
+    return Scan(readings=readings, echo_geoms=echo_geoms)
+
+
+def _corner_echo(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    body: int,
+    origin: np.ndarray,
+    ray: np.ndarray,
+    dist: float,
+    normal: np.ndarray,
+    config: SonarConfig,
+) -> float:
+    """Range of the echo that returns after two specular reflections, or inf if none does."""
+    hit1 = origin + dist * ray
+    out1 = ray - 2.0 * (ray @ normal) * normal
+    normal2 = np.empty(3)
+    geom = np.empty(1, dtype=np.int32)
+    dist2 = mujoco.mj_ray(model, data, hit1 + 1e-6 * out1, out1, None, 1, body, geom, normal2)
+    if dist2 < 0 or dist + dist2 >= 2.0 * config.max_range:
+        return np.inf
+    hit2 = hit1 + dist2 * out1
+    out2 = out1 - 2.0 * (out1 @ normal2) * normal2
+    back = origin - hit2
+    along = float(back @ out2)
+    if along <= 0:
+        return np.inf
+    miss = np.linalg.norm(back - along * out2)
+    if miss > config.corner_tolerance:
+        return np.inf
+    return 0.5 * (dist + dist2 + float(np.linalg.norm(back)))

@@ -1,0 +1,314 @@
+"""PRIAMOS domain: go around a corner (T, L) and dock, as dm-control tasks."""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+from typing import Any
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers, rewards
+from dm_env import specs
+
+from priamos_mj import base as omnibase
+from priamos_mj import sonar as sonar_model
+from priamos_mj._physics import ROBOT_BODY, name_id, require_finite
+from priamos_mj.models import MODELS_DIR, SCENES
+from priamos_mj.operator import OperatorConfig, follow, operator_geoms
+from priamos_mj.pose import get_pose, set_pose, wrap_angle
+
+_DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
+_CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
+_DOCKING_TIME_LIMIT = 200.0
+_INCLUDED = ("priamos.xml", "operator.xml")
+
+SUITE = containers.TaggedTasks()
+
+
+def get_model_and_assets(scene: str) -> tuple[str, dict[str, bytes]]:
+    """The MJCF string of a scene and the files it includes."""
+    xml = SCENES[scene].read_text()
+    assets = {name: (MODELS_DIR / name).read_bytes() for name in _INCLUDED}
+    return xml, assets
+
+
+def _make(scene: str, task_cls: type, task_kwargs: dict | None, environment_kwargs: dict | None,
+          time_limit: float) -> control.Environment:  # fmt: skip
+    physics = Physics.from_xml_string(*get_model_and_assets(scene))
+    task = task_cls(**(task_kwargs or {}))
+    environment_kwargs = dict(environment_kwargs or {})
+    environment_kwargs.setdefault("time_limit", time_limit)
+    return control.Environment(
+        physics, task, control_timestep=task.sample_period, **environment_kwargs
+    )
+
+
+@SUITE.add("benchmarking", "training")
+def corner_t(time_limit=_CORNER_TIME_LIMIT, random=None, environment_kwargs=None, **kwargs):
+    """Drive up the corridor of the T-junction and around the corner into its east branch."""
+    return _make("t_corner", Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit)
+
+
+@SUITE.add("benchmarking", "test")
+def corner_l(time_limit=_CORNER_TIME_LIMIT, random=None, environment_kwargs=None, **kwargs):
+    """Drive up the corridor and around the unknown L-shaped bend."""
+    return _make("l_corner", Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit)
+
+
+@SUITE.add("benchmarking", "training")
+def docking(time_limit=_DOCKING_TIME_LIMIT, random=None, environment_kwargs=None, **kwargs):
+    """Enter the docking bay and stop, aligned, in front of the charging plate."""
+    kwargs = {"yaw_tolerance_deg": 5.0, "start_yaw_spread_deg": 30.0, **kwargs}
+    return _make("docking", Navigate, {"random": random, **kwargs}, environment_kwargs,
+                 time_limit)  # fmt: skip
+
+
+ALL_TASKS = tuple(name for name, _ in SUITE.items())
+TASKS_BY_SCENE = {"corner_t": "t_corner", "corner_l": "l_corner", "docking": "docking"}
+
+
+def load(task_name: str, task_kwargs: dict | None = None,
+         environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
+    """Load a PRIAMOS task by name, e.g. `load("corner_t", task_kwargs={"random": 0})`."""
+    if task_name not in SUITE:
+        raise ValueError(f"unknown task {task_name!r}: expected one of {list(ALL_TASKS)}")
+    return SUITE[task_name](environment_kwargs=environment_kwargs, **(task_kwargs or {}))
+
+
+class Physics(mujoco.Physics):
+    """Physics with accessors for the PRIAMOS base, its regions and its contacts."""
+
+    _command: omnibase.OffsetCommand | None = None
+    diverged: bool = False
+
+    def pose(self) -> np.ndarray:
+        """The robot's (x, y, yaw)."""
+        return np.array(get_pose(self))
+
+    def command_offset(self, offset: np.ndarray, duration: float) -> None:
+        """Start executing a body-frame offset over the next `duration` seconds."""
+        self._command = omnibase.plan_offset(self, offset, duration)
+
+    def clear_command(self) -> None:
+        """Forget any offset in progress (the servos hold the current set-point)."""
+        self._command = None
+        self.diverged = False
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance `nstep` sub-steps, moving the servo set-point along the current command.
+
+        A diverging simulation does not raise: it is rolled back to the last good state and
+        `diverged` is set, so that the task can end the episode cleanly.
+        """
+        if self.diverged:
+            return
+        ids = self._actuator_ids()
+        dt = self.model.opt.timestep
+        saved = self.get_state()
+        for _ in range(nstep):
+            if self._command is not None:
+                self.data.ctrl[ids] = self._command.setpoint(self.data.time + dt)
+            try:
+                super().step(1)
+            except control.PhysicsError:
+                self.set_state(saved)
+                self.forward()
+                self.diverged = True
+                return
+
+    def _actuator_ids(self) -> np.ndarray:
+        ids = getattr(self, "_ids_cache", None)
+        if ids is None:
+            ids = np.array(
+                [self.model.name2id(a, "actuator") for a in ("act_x", "act_y", "act_th")]
+            )
+            self._ids_cache = ids
+        return ids
+
+    def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
+        """Whether the robot's centre lies in the box site `site` (and its heading within
+        `yaw_tolerance` rad of the site's x axis, if given)."""
+        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
+        x, y, yaw = get_pose(self)
+        centre = self.data.site_xpos[sid]
+        frame = self.data.site_xmat[sid].reshape(3, 3)
+        local = frame.T @ (np.array([x, y, centre[2]]) - centre)
+        half = self.model.site_size[sid]
+        if np.any(np.abs(local[:2]) > half[:2]):
+            return False
+        return yaw_tolerance is None or abs(self.yaw_error(site)) <= yaw_tolerance
+
+    def yaw_error(self, site: str) -> float:
+        """The robot's heading minus the site's x-axis heading, wrapped (rad)."""
+        return float(wrap_angle(get_pose(self)[2] - self.site_yaw(site)))
+
+    def site_yaw(self, site: str) -> float:
+        """Heading (rad) of the x axis of a site."""
+        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
+        frame = self.data.site_xmat[sid].reshape(3, 3)
+        return float(np.arctan2(frame[1, 0], frame[0, 0]))
+
+    def site_pose(self, site: str) -> np.ndarray:
+        """(x, y, yaw) of a site."""
+        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
+        return np.array([*self.data.site_xpos[sid][:2], self.site_yaw(site)])
+
+    def distance_to(self, site: str) -> float:
+        """Planar distance (m) from the robot's centre to a site's centre."""
+        return float(np.linalg.norm(self.pose()[:2] - self.site_pose(site)[:2]))
+
+    def collided(self) -> bool:
+        """Whether any geom of the robot is in contact with anything."""
+        body = self.model.name2id(ROBOT_BODY, "body")
+        ncon = self.data.ncon
+        if ncon == 0:
+            return False
+        geoms = self.data.contact.geom[:ncon]
+        bodies = self.model.geom_bodyid[geoms]
+        return bool(np.any(bodies == body))
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSettings:
+    """What distinguishes one navigation task from another (besides its scene)."""
+
+    sample_period: float = _DEFAULT_SAMPLE_PERIOD
+    yaw_tolerance_deg: float = 35.0
+    start_yaw_spread_deg: float = 10.0
+    operator: OperatorConfig = OperatorConfig(enabled=False)
+    sonar: sonar_model.SonarConfig = sonar_model.DEFAULT_CONFIG
+
+
+class Navigate(base.Task):
+    """Reach the scene's `goal_region` site from a random pose in its `start_region` site.
+
+    Action: the body-frame offset (Dx [m], Dy [m], Dalpha [rad]) for one sample period,
+    bounded by the base's speed limits; executed smoothly within the period.
+    Observation: `sonar` (24 readings, m) and `odometry` (the body-frame offset actually
+    executed during the last period). The true pose is not observed; `privileged(physics)`
+    gives it to teachers and evaluators.
+    Reward: in [0, 1], 1 inside the goal region (with heading), decaying with distance.
+    Termination: reaching the goal (discount 0), a collision (discount 0), a diverging
+    simulation (discount 0); the time limit ends with discount 1.
+    """
+
+    def __init__(self, random: Any = None, sample_period: float = _DEFAULT_SAMPLE_PERIOD,
+                 yaw_tolerance_deg: float = 35.0, start_yaw_spread_deg: float = 10.0,
+                 operator: OperatorConfig | None = None,
+                 sonar_config: sonar_model.SonarConfig | None = None) -> None:  # fmt: skip
+        if not (np.isfinite(sample_period) and sample_period > 0):
+            raise ValueError(f"sample_period must be a positive number of s, got {sample_period}")
+        self.sample_period = float(sample_period)
+        self.yaw_tolerance = np.deg2rad(yaw_tolerance_deg)
+        self.start_yaw_spread = np.deg2rad(start_yaw_spread_deg)
+        self.operator = operator or OperatorConfig(enabled=False)
+        self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
+        self._bounds = omnibase.offset_bounds(self.sample_period)
+        self._scan: sonar_model.Scan | None = None
+        self._odometry = np.zeros(3)
+        self._pose_before = np.zeros(3)
+        self._action = np.zeros(3)
+        super().__init__(random=random)
+
+    # -- episode ------------------------------------------------------------------------
+    def initialize_episode(self, physics: Physics) -> None:
+        """Place the robot at a random pose in the start region; read the sonar once."""
+        physics.clear_command()
+        sid = physics.model.name2id("start_region", "site")
+        centre = physics.data.site_xpos[sid]
+        frame = physics.data.site_xmat[sid].reshape(3, 3)
+        half = physics.model.site_size[sid][:2]
+        local = self.random.uniform(-half, half)
+        x, y = centre[:2] + frame[:2, :2] @ local
+        yaw = physics.site_yaw("start_region") + self.random.uniform(
+            -self.start_yaw_spread, self.start_yaw_spread
+        )
+        set_pose(physics, x, y, yaw)
+        self._after_motion(physics, first=True)
+        super().initialize_episode(physics)
+
+    def before_step(self, action: np.ndarray, physics: Physics) -> None:
+        """Start executing the offset; NaN or infinite actions are refused."""
+        action = require_finite("action (Dx, Dy, Dalpha)", action, 3)
+        self._action = np.clip(action, -self._bounds, self._bounds)
+        self._pose_before = physics.data.qpos[:3].copy()
+        physics.command_offset(self._action, self.sample_period)
+
+    def after_step(self, physics: Physics) -> None:
+        """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
+        self._after_motion(physics, first=False)
+
+    def _after_motion(self, physics: Physics, first: bool) -> None:
+        follow(physics, self.operator)
+        if first:
+            self._odometry = np.zeros(3)
+        else:
+            delta = physics.data.qpos[:3] - self._pose_before
+            c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
+            self._odometry = np.array(
+                [c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1], delta[2]]
+            )
+        self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
+
+    # -- specs ----------------------------------------------------------------------------
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        """Body-frame offset per sample period: Dx [m], Dy [m], Dalpha [rad]."""
+        return specs.BoundedArray(
+            shape=(3,), dtype=np.float64, minimum=-self._bounds, maximum=self._bounds,
+            name="offset_dx_m_dy_m_dalpha_rad",
+        )  # fmt: skip
+
+    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
+        """`sonar` (24,) float64 in [0, MAX_RANGE]; `odometry` (3,) float64."""
+        return collections.OrderedDict(
+            sonar=specs.BoundedArray((sonar_model.NUM_SENSORS,), np.float64, 0.0,
+                                     sonar_model.MAX_RANGE, name="sonar"),
+            odometry=specs.Array((3,), np.float64, name="odometry"),
+        )  # fmt: skip
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        """The sonar scan of this step and the odometry of the last period (fresh copies)."""
+        return collections.OrderedDict(
+            sonar=self._scan.readings.copy(), odometry=self._odometry.copy()
+        )
+
+    # -- outcome --------------------------------------------------------------------------
+    def success(self, physics: Physics) -> bool:
+        """Whether the robot is in the goal region with the goal's heading."""
+        return physics.in_region("goal_region", self.yaw_tolerance)
+
+    def get_reward(self, physics: Physics) -> float:
+        """1 in the goal region with the right heading, decaying smoothly with distance."""
+        near = rewards.tolerance(physics.distance_to("goal_region"), bounds=(0.0, 0.1),
+                                 margin=5.0, sigmoid="gaussian", value_at_margin=0.1)  # fmt: skip
+        aligned = rewards.tolerance(abs(physics.yaw_error("goal_region")),
+                                    bounds=(0.0, self.yaw_tolerance), margin=np.pi,
+                                    sigmoid="gaussian", value_at_margin=0.1)  # fmt: skip
+        return 1.0 if self.success(physics) else float(near * (0.5 + 0.5 * aligned)) * 0.99
+
+    def get_termination(self, physics: Physics) -> float | None:
+        """0 on success, collision or divergence; None otherwise (time limit: dm_control's 1)."""
+        if physics.diverged or physics.collided() or self.success(physics):
+            return 0.0
+        return None
+
+    def privileged(self, physics: Physics) -> dict[str, Any]:
+        """What a teacher or an evaluator may know and a learner may not."""
+        return {
+            "pose": physics.pose(),
+            "goal": physics.site_pose("goal_region"),
+            "success": self.success(physics),
+            "collision": physics.collided(),
+            "diverged": physics.diverged,
+            "echo_geoms": self._scan.echo_geoms.copy(),
+            "operator_sensors": np.isin(self._scan.echo_geoms, operator_geoms(physics)),
+        }
+
+
+def privileged(env: control.Environment) -> dict[str, Any]:
+    """The privileged state of a suite environment (true pose, goal, echo sources)."""
+    return env.task.privileged(env.physics)
