@@ -79,7 +79,7 @@ def execute_offset(physics: Any, offset: Any, duration: float) -> OffsetCommand:
     command = plan_offset(physics, offset, duration)
     model, data = raw(physics)
     ids = actuator_ids(model)
-    for _ in range(int(round(duration / model.opt.timestep))):
+    for _ in range(round(duration / model.opt.timestep)):
         data.ctrl[ids] = command.setpoint(data.time + model.opt.timestep)
         mujoco.mj_step(model, data)
     return command

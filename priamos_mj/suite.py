@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import collections
-import dataclasses
 from typing import Any
 
 import mujoco as mj
@@ -16,7 +15,7 @@ from dm_env import specs
 
 from priamos_mj import base as omnibase
 from priamos_mj import sonar as sonar_model
-from priamos_mj._physics import ROBOT_BODY, name_id, require_finite
+from priamos_mj._physics import ROBOT_BODY, actuator_ids, name_id, require_finite
 from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, operator_geoms
 from priamos_mj.pose import get_pose, set_pose, wrap_angle
@@ -123,17 +122,14 @@ class Physics(mujoco.Physics):
     def _actuator_ids(self) -> np.ndarray:
         ids = getattr(self, "_ids_cache", None)
         if ids is None:
-            ids = np.array(
-                [self.model.name2id(a, "actuator") for a in ("act_x", "act_y", "act_th")]
-            )
-            self._ids_cache = ids
+            ids = self._ids_cache = actuator_ids(self.model.ptr)
         return ids
 
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
         """Whether the robot's centre lies in the box site `site` (and its heading within
         `yaw_tolerance` rad of the site's x axis, if given)."""
         sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        x, y, yaw = get_pose(self)
+        x, y, _ = get_pose(self)
         centre = self.data.site_xpos[sid]
         frame = self.data.site_xmat[sid].reshape(3, 3)
         local = frame.T @ (np.array([x, y, centre[2]]) - centre)
@@ -170,17 +166,6 @@ class Physics(mujoco.Physics):
         geoms = self.data.contact.geom[:ncon]
         bodies = self.model.geom_bodyid[geoms]
         return bool(np.any(bodies == body))
-
-
-@dataclasses.dataclass(frozen=True)
-class TaskSettings:
-    """What distinguishes one navigation task from another (besides its scene)."""
-
-    sample_period: float = _DEFAULT_SAMPLE_PERIOD
-    yaw_tolerance_deg: float = 35.0
-    start_yaw_spread_deg: float = 10.0
-    operator: OperatorConfig = OperatorConfig(enabled=False)
-    sonar: sonar_model.SonarConfig = sonar_model.DEFAULT_CONFIG
 
 
 class Navigate(base.Task):
