@@ -45,7 +45,8 @@
     </body>
     <camera name="top" pos="0.00 0.00 9.00" xyaxes="1 0 0 0 1 0"/>
     <camera name="overview" pos="2.50 -3.50 6.30" mode="targetbody" target="priamos"/>
-    <site name="start_region" class="region" pos="0 -1.6 0.01" size="1.2 0.6 0.01" euler="0 0 1.5707963"/>
+    <site name="start_region" class="region" pos="0 -1.6 0.01" size="0.6 1.2 0.01" euler="0 0 1.5707963"/>
+    <site name="waypoint_1" class="region" pos="0 1.1 0.01" size="0.1 0.1 0.01" euler="0 0 1.5707963" rgba="0.9 0.8 0.2 0.3"/>
     <site name="goal_region" class="region" pos="0 2.22 0.01" size="0.05 0.05 0.01" euler="0 0 1.5707963" rgba="0.9 0.3 0.2 0.3"/>
   </worldbody>
 </mujoco>
