@@ -1,0 +1,326 @@
+"""Radial-basis-function networks (paper, Sections 5 and 6) in torch.
+
+Units are Gaussians phi_i(x) = exp(-||x - c_i||^2 / sigma_i^2): the form for which the paper's
+insertion width sigma = ||x - x_k|| / sqrt(-ln delta) gives the nearest existing centre exactly the
+activation delta. `activations(x)` exposes the phi_i, which is how the skill knows whether it has
+seen a situation before (Section 6, the novelty test phi_i(x) < r_min for every i).
+
+Output form: NORMALISED, f(x) = sum_i phi_i(x) w_i / sum_j phi_j(x). Why:
+- f(x) is a convex combination of the unit weights, so the output stays inside the range of the
+  demonstrated actions (or rewards) wherever x is; clipping to the bounds is only a safeguard.
+- Far from every centre a plain network decays to zero (the robot would stop dead where it knows
+  least); the normalised one continues the nearest unit's action, which is also what the paper's
+  refinement does when it clones the nearest unit's action into a new unit.
+- It is computed as softmax(-||x - c||^2 / sigma^2) @ W, which stays finite even where every
+  phi_i underflows to 0.
+Novelty is judged on the raw phi_i, not on the normalised weights.
+
+Construction (`build`): the paper uses the clustering algorithm of its reference [3], which we
+could not obtain. We use a resource-allocating construction (Platt 1991): samples are presented
+once in a seeded order; a new unit is placed at x when x is far from every centre (distance >
+`dist_tol`) AND the network's current error there is large (> `err_tol` of the output range),
+with the insertion width of Section 6; otherwise the weights take a least-mean-squares step. The
+number of units therefore comes from the data: many where the demonstrated actions change, few
+where they repeat, and few for a critic whose targets take two values. Gradient descent on
+centres, widths and weights follows. Everything is float64 and seeded, hence deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+ArrayLike = np.ndarray | torch.Tensor | Sequence[float] | Sequence[Sequence[float]]
+
+
+def _median_nn_distance(x: np.ndarray) -> float:
+    """Median distance from each sample to its nearest other sample (0 when all coincide)."""
+    if x.shape[0] < 2:
+        return 0.0
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    np.fill_diagonal(d2, np.inf)
+    return float(np.sqrt(np.median(d2.min(axis=1))))
+
+
+class RBFNetwork(nn.Module):
+    """A normalised Gaussian RBF network R^n -> R^m, batched, float64 by default."""
+
+    def __init__(
+        self,
+        centers: ArrayLike,
+        widths: ArrayLike,
+        weights: ArrayLike,
+        out_lo: ArrayLike | None = None,
+        out_hi: ArrayLike | None = None,
+        dtype: torch.dtype = torch.float64,
+    ) -> None:
+        super().__init__()
+        c = torch.as_tensor(np.asarray(centers, dtype=np.float64), dtype=dtype)
+        s = torch.as_tensor(np.asarray(widths, dtype=np.float64), dtype=dtype).reshape(-1)
+        w = torch.as_tensor(np.asarray(weights, dtype=np.float64), dtype=dtype)
+        if c.ndim != 2:
+            raise ValueError(f"centers: expected shape (units, inputs), got {tuple(c.shape)}")
+        if w.ndim != 2 or w.shape[0] != c.shape[0]:
+            raise ValueError(
+                f"weights: expected shape ({c.shape[0]}, outputs), got {tuple(w.shape)}"
+            )
+        if s.shape != (c.shape[0],):
+            raise ValueError(f"widths: expected {c.shape[0]} widths, got {tuple(s.shape)}")
+        if not (torch.isfinite(c).all() and torch.isfinite(w).all() and torch.isfinite(s).all()):
+            raise ValueError("centers, widths, weights: expected finite values")
+        if (s <= 0).any():
+            raise ValueError(f"widths: expected positive widths, got minimum {float(s.min())}")
+        m = w.shape[1]
+        lo = (
+            torch.full((m,), -math.inf, dtype=dtype)
+            if out_lo is None
+            else torch.as_tensor(np.asarray(out_lo, dtype=np.float64).reshape(-1), dtype=dtype)
+        )
+        hi = (
+            torch.full((m,), math.inf, dtype=dtype)
+            if out_hi is None
+            else torch.as_tensor(np.asarray(out_hi, dtype=np.float64).reshape(-1), dtype=dtype)
+        )
+        if lo.shape != (m,) or hi.shape != (m,) or (lo > hi).any() or lo.isnan().any():
+            raise ValueError(f"out_lo, out_hi: expected {m} bounds each with lo <= hi")
+        self.centers = nn.Parameter(c.clone())
+        self.widths = nn.Parameter(s.clone())
+        self.weights = nn.Parameter(w.clone())
+        self.register_buffer("out_lo", lo.clone())
+        self.register_buffer("out_hi", hi.clone())
+
+    # ---------------------------------------------------------------------------------------
+    @property
+    def n_units(self) -> int:
+        return int(self.centers.shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        return int(self.centers.shape[1])
+
+    @property
+    def n_outputs(self) -> int:
+        return int(self.weights.shape[1])
+
+    def extra_repr(self) -> str:
+        return f"units={self.n_units}, inputs={self.n_inputs}, outputs={self.n_outputs}"
+
+    def _input(self, x: ArrayLike) -> torch.Tensor:
+        t = torch.as_tensor(np.asarray(x) if not isinstance(x, torch.Tensor) else x)
+        t = t.to(self.centers.dtype)
+        if t.ndim == 1:
+            t = t[None]
+        if t.ndim != 2 or t.shape[1] != self.n_inputs:
+            raise ValueError(
+                f"x: expected shape (batch, {self.n_inputs}) or ({self.n_inputs},), "
+                f"got {tuple(torch.as_tensor(x).shape)}"
+            )
+        if not torch.isfinite(t).all():
+            raise ValueError("x: expected finite inputs")
+        return t
+
+    def log_activations(self, x: ArrayLike) -> torch.Tensor:
+        """-||x - c_i||^2 / sigma_i^2, shape (batch, units)."""
+        t = self._input(x)
+        d2 = (t[:, None, :] - self.centers[None, :, :]).pow(2).sum(-1)
+        return -d2 / self.widths.pow(2)[None, :]
+
+    def activations(self, x: ArrayLike) -> torch.Tensor:
+        """phi_i(x) = exp(-||x - c_i||^2 / sigma_i^2), shape (batch, units)."""
+        return self.log_activations(x).exp()
+
+    def raw_forward(self, x: ArrayLike) -> torch.Tensor:
+        """The normalised output before clipping (what gradient descent trains)."""
+        if self.n_units == 0:
+            raise ValueError("RBFNetwork has no units; insert one or build it from data")
+        g = torch.softmax(self.log_activations(x), dim=1)
+        return g @ self.weights
+
+    def forward(self, x: ArrayLike) -> torch.Tensor:
+        """Output for x (batch, inputs) or (inputs,), clipped to [out_lo, out_hi]: (batch, m)."""
+        return torch.clamp(self.raw_forward(x), self.out_lo, self.out_hi)
+
+    def is_novel(self, x: ArrayLike, r_min: float) -> torch.Tensor:
+        """True where every activation is below r_min (Section 6), shape (batch,)."""
+        a = self.activations(x)
+        if self.n_units == 0:
+            return torch.ones(a.shape[0], dtype=torch.bool)
+        return (a < r_min).all(dim=1)
+
+    @torch.no_grad()
+    def insert(
+        self, x: ArrayLike, output: ArrayLike, delta: float, width: float | None = None
+    ) -> int:
+        """Add a unit at x with weight `output` and return its index (Section 6).
+
+        The width is sigma = ||x - x_k|| / sqrt(-ln delta), k the nearest unit, so the new
+        Gaussian has exactly activation delta at the nearest existing centre. `width` is used
+        only for the first unit of an empty network.
+        """
+        if not (0.0 < float(delta) < 1.0):
+            raise ValueError(f"delta: expected 0 < delta < 1, got {delta!r}")
+        t = self._input(x)
+        if t.shape[0] != 1:
+            raise ValueError(f"x: expected one input vector, got a batch of {t.shape[0]}")
+        out = torch.as_tensor(np.asarray(output, dtype=np.float64), dtype=self.weights.dtype)
+        out = out.reshape(-1)
+        if out.shape != (self.n_outputs,) or not torch.isfinite(out).all():
+            raise ValueError(
+                f"output: expected {self.n_outputs} finite values, got {tuple(out.shape)}"
+            )
+        if self.n_units == 0:
+            if width is None or not width > 0:
+                raise ValueError(
+                    "width: an empty network needs a positive width for its first unit"
+                )
+            sigma = torch.tensor([float(width)], dtype=self.widths.dtype)
+        else:
+            dist = (self.centers - t).pow(2).sum(-1).sqrt()
+            d_k = dist.min()
+            if not d_k > 0:
+                raise ValueError(
+                    "x: coincides with an existing centre; a new unit would have zero width"
+                )
+            sigma = (d_k / math.sqrt(-math.log(delta))).reshape(1)
+        self.centers = nn.Parameter(torch.cat([self.centers.detach(), t]))
+        self.widths = nn.Parameter(torch.cat([self.widths.detach(), sigma]))
+        self.weights = nn.Parameter(torch.cat([self.weights.detach(), out[None]]))
+        return self.n_units - 1
+
+    # ---------------------------------------------------------------------------------------
+    def to_tensors(self) -> dict[str, torch.Tensor]:
+        """The network as named, contiguous tensors (for safetensors)."""
+        return {
+            "centers": self.centers.detach().clone().contiguous(),
+            "widths": self.widths.detach().clone().contiguous(),
+            "weights": self.weights.detach().clone().contiguous(),
+            "out_lo": self.out_lo.clone().contiguous(),
+            "out_hi": self.out_hi.clone().contiguous(),
+        }
+
+    @classmethod
+    def from_tensors(cls, tensors: dict[str, torch.Tensor]) -> RBFNetwork:
+        """Inverse of `to_tensors`; bit-identical parameters."""
+        net = cls(
+            tensors["centers"].numpy(),
+            tensors["widths"].numpy(),
+            tensors["weights"].numpy(),
+            tensors["out_lo"].numpy(),
+            tensors["out_hi"].numpy(),
+            dtype=tensors["centers"].dtype,
+        )
+        return net
+
+    # ---------------------------------------------------------------------------------------
+    @classmethod
+    def build(
+        cls,
+        inputs: ArrayLike,
+        targets: ArrayLike,
+        *,
+        out_lo: ArrayLike | None = None,
+        out_hi: ArrayLike | None = None,
+        dist_tol: float | None = None,
+        err_tol: float = 0.1,
+        overlap: float = 0.5,
+        lms_rate: float = 0.5,
+        epochs: int = 200,
+        lr: float = 0.01,
+        seed: int = 0,
+    ) -> RBFNetwork:
+        """Build a network from (inputs (N, n), targets (N, m)) by resource allocation + descent.
+
+        dist_tol: an input farther than this from every centre may get a unit (default: the
+        median nearest-neighbour distance of the inputs). err_tol: ... and does when the error
+        max_j |y_j - f_j(x)| / range_j exceeds it (range_j: the output bounds, else the target
+        range). overlap: the delta of the insertion width. lms_rate: step of the weight update
+        for samples that get no unit. epochs, lr: full-batch Adam on centres, widths and weights
+        afterwards (0 epochs skips it). seed: the presentation order.
+        """
+        X = np.asarray(
+            inputs.detach() if isinstance(inputs, torch.Tensor) else inputs, dtype=np.float64
+        )
+        Y = np.asarray(
+            targets.detach() if isinstance(targets, torch.Tensor) else targets, dtype=np.float64
+        )
+        if X.ndim != 2 or X.shape[0] == 0 or X.shape[1] == 0:
+            raise ValueError(f"inputs: expected a non-empty (samples, inputs) array, got {X.shape}")
+        if Y.ndim == 1:
+            Y = Y[:, None]
+        if Y.ndim != 2 or Y.shape[0] != X.shape[0] or Y.shape[1] == 0:
+            raise ValueError(f"targets: expected shape ({X.shape[0]}, outputs), got {Y.shape}")
+        if not (np.isfinite(X).all() and np.isfinite(Y).all()):
+            raise ValueError("inputs, targets: expected finite values")
+        for name, v in (("err_tol", err_tol), ("lms_rate", lms_rate), ("lr", lr)):
+            if not v >= 0:
+                raise ValueError(f"{name}: expected >= 0, got {v!r}")
+        if not 0.0 < overlap < 1.0:
+            raise ValueError(f"overlap: expected 0 < overlap < 1, got {overlap!r}")
+        if not isinstance(epochs, int) or epochs < 0:
+            raise ValueError(f"epochs: expected an integer >= 0, got {epochs!r}")
+        m = Y.shape[1]
+        lo = np.full(m, -np.inf) if out_lo is None else np.asarray(out_lo, np.float64).reshape(-1)
+        hi = np.full(m, np.inf) if out_hi is None else np.asarray(out_hi, np.float64).reshape(-1)
+        if lo.shape != (m,) or hi.shape != (m,):
+            raise ValueError(f"out_lo, out_hi: expected {m} bounds each")
+        scale = hi - lo
+        data_range = Y.max(axis=0) - Y.min(axis=0)
+        scale = np.where(np.isfinite(scale) & (scale > 0), scale, data_range)
+        scale = np.where(scale > 0, scale, 1.0)  # a constant target: measure errors in its units
+        nn_dist = _median_nn_distance(X)
+        tol = nn_dist if dist_tol is None else float(dist_tol)
+        if not tol >= 0:
+            raise ValueError(f"dist_tol: expected >= 0, got {dist_tol!r}")
+        # The first unit has no neighbour to take its width from: make it cover a typical gap.
+        first_width = max(nn_dist, tol, 1e-3 * (np.linalg.norm(X.std(axis=0)) + 1.0))
+        first_width /= math.sqrt(-math.log(overlap))
+
+        rng = np.random.default_rng(seed)
+        order = rng.permutation(X.shape[0])
+        C = [X[order[0]]]
+        S = [first_width]
+        W = [Y[order[0]].copy()]
+        for idx in order[1:]:
+            x, y = X[idx], Y[idx]
+            Ca = np.asarray(C)
+            d2 = ((Ca - x) ** 2).sum(axis=1)
+            logits = -d2 / np.asarray(S) ** 2
+            g = np.exp(logits - logits.max())
+            g /= g.sum()
+            err = y - g @ np.asarray(W)
+            d_min = math.sqrt(float(d2.min()))
+            if d_min > tol and d_min > 0 and np.max(np.abs(err) / scale) > err_tol:
+                C.append(x.copy())
+                S.append(d_min / math.sqrt(-math.log(overlap)))
+                W.append(y.copy())
+            else:
+                for i in np.flatnonzero(g > 1e-12):
+                    W[i] = W[i] + lms_rate * g[i] * err
+        net = cls(np.asarray(C), np.asarray(S), np.asarray(W), lo, hi)
+        if epochs > 0 and lr > 0:
+            net._descend(X, Y, scale, epochs, lr)
+        return net
+
+    def _descend(
+        self, X: np.ndarray, Y: np.ndarray, scale: np.ndarray, epochs: int, lr: float
+    ) -> None:
+        """Full-batch gradient descent (Adam) of the scaled squared error on every parameter."""
+        x = torch.as_tensor(X, dtype=self.centers.dtype)
+        y = torch.as_tensor(Y, dtype=self.centers.dtype)
+        s = torch.as_tensor(scale, dtype=self.centers.dtype)
+        # Widths may not collapse: a unit narrower than this would only memorise one sample.
+        min_width = float(self.widths.detach().min()) * 0.1
+        opt = torch.optim.Adam(self.parameters(), lr=lr)
+        for _ in range(epochs):
+            opt.zero_grad()
+            loss = (((self.raw_forward(x) - y) / s) ** 2).mean()
+            loss.backward()
+            opt.step()
+            with torch.no_grad():
+                self.widths.clamp_(min=min_width)
+        if not all(torch.isfinite(p).all() for p in self.parameters()):
+            raise FloatingPointError("RBF training produced non-finite parameters")

@@ -1,0 +1,317 @@
+"""A skill S = (C_S, r_S, t_S, e_S) and everything needed to apply it; one-file checkpoints.
+
+File format: a single safetensors file. Tensors: the two networks (`control.*`, `critic.*`) and the
+region bounds (`goal.*`, `error.*`). The safetensors header's metadata holds
+`format` ("priamos-skill"), `format_version`, `checksum` (SHA-256 over the `skill` JSON and every
+tensor's name, dtype, shape and bytes, in name order) and `skill` (JSON: sensors, actions, d, p,
+norms, bounds, region labels, free-form info). Nothing is ever unpickled.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import struct
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load as st_load
+from safetensors.torch import save as st_save
+
+from learning.preprocess import state_from_history
+from learning.rbf import RBFNetwork
+from learning.regions import ERROR, GOAL, RegionList
+
+FORMAT = "priamos-skill"
+FORMAT_VERSION = 1
+
+
+class SkillFileError(ValueError):
+    """A skill file that is missing, truncated, corrupt, or of an unsupported format version."""
+
+
+@dataclass
+class Skill:
+    """C_S (control), r_S (critic), t_S (goal regions), e_S (error regions) and their context.
+
+    Regions live over the selected sensors of the latest reading; networks over the state
+    x = (y_latest, ..., y_latest-p) restricted to the selected sensors. `actions` are the relevant
+    components; the others are always zero in `act`'s full-size output.
+    """
+
+    control: RBFNetwork
+    critic: RBFNetwork
+    goal: RegionList
+    error: RegionList
+    sensors: list[int]
+    actions: list[int]
+    n_sensors: int
+    n_actions: int
+    d: int = 1
+    p: int = 0
+    action_weights: tuple[float, ...] = ()
+    action_lo: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    action_hi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.sensors = [int(i) for i in self.sensors]
+        self.actions = [int(i) for i in self.actions]
+        self.action_lo = np.asarray(self.action_lo, dtype=np.float64).reshape(-1)
+        self.action_hi = np.asarray(self.action_hi, dtype=np.float64).reshape(-1)
+        self.action_weights = tuple(float(w) for w in self.action_weights)
+        n_x = len(self.sensors) * (self.p + 1)
+        problems = []
+        if self.control.n_inputs != n_x or self.critic.n_inputs != n_x:
+            problems.append(
+                f"networks take {self.control.n_inputs}/{self.critic.n_inputs} inputs, "
+                f"the state has {n_x}"
+            )
+        if self.control.n_outputs != len(self.actions):
+            problems.append(
+                f"C_S gives {self.control.n_outputs} outputs for {len(self.actions)} "
+                "relevant actions"
+            )
+        if self.critic.n_outputs != 1:
+            problems.append(f"r_S must give one output, gives {self.critic.n_outputs}")
+        if self.goal.dim != len(self.sensors) or self.error.dim != len(self.sensors):
+            problems.append("t_S and e_S must be over the selected sensors")
+        if any(not 0 <= i < self.n_sensors for i in self.sensors):
+            problems.append(f"sensor indices {self.sensors} outside 0..{self.n_sensors - 1}")
+        if any(not 0 <= i < self.n_actions for i in self.actions):
+            problems.append(f"action indices {self.actions} outside 0..{self.n_actions - 1}")
+        if self.action_lo.shape != (self.n_actions,) or self.action_hi.shape != (self.n_actions,):
+            problems.append(f"action bounds must have {self.n_actions} entries each")
+        if problems:
+            raise ValueError("inconsistent skill: " + "; ".join(problems))
+
+    # ---------------------------------------------------------------------------------------
+    def perception(self, readings: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The latest reading reduced to the selected sensors (what t_S and e_S look at)."""
+        y = np.asarray(readings, dtype=np.float64).reshape(-1)
+        if y.shape != (self.n_sensors,):
+            raise ValueError(
+                f"readings: expected {self.n_sensors} values, got shape {np.shape(readings)}"
+            )
+        if not np.isfinite(y).all():
+            raise ValueError(
+                "readings: expected finite values (a lost echo reads the maximum range)"
+            )
+        return y[self.sensors]
+
+    def state(self, history: Sequence[np.ndarray]) -> np.ndarray:
+        """x = (y_latest, ..., y_latest-p) over the selected sensors; `history` oldest first.
+
+        At application the latest reading plays the part of y(t-d): the robot has no reaction
+        time (see `learning.preprocess.make_states`).
+        """
+        return state_from_history([self.perception(y) for y in history[-(self.p + 1) :]], self.p)
+
+    def act(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """C_S(x) as a full-size action: irrelevant components zero, clipped to the bounds."""
+        with torch.no_grad():
+            out = self.control(np.asarray(x, dtype=np.float64))[0].numpy()
+        u = np.zeros(self.n_actions)
+        u[self.actions] = out
+        return np.clip(u, self.action_lo, self.action_hi)
+
+    def evaluate(self, x: Sequence[float] | np.ndarray) -> float:
+        """r_S(x), the critic's evaluation of state x."""
+        with torch.no_grad():
+            return float(self.critic(np.asarray(x, dtype=np.float64))[0, 0])
+
+    def activations(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """C_S's unit activations at x, shape (units,)."""
+        with torch.no_grad():
+            return self.control.activations(np.asarray(x, dtype=np.float64))[0].numpy()
+
+    def at_goal(self, readings: Sequence[float] | np.ndarray) -> bool:
+        """t_S: does the latest reading lie in a goal region?"""
+        return self.goal.classify(self.perception(readings)) == GOAL
+
+    def in_error(self, readings: Sequence[float] | np.ndarray) -> bool:
+        """e_S: does the latest reading lie outside the known states (or in an error region)?"""
+        return self.error.classify(self.perception(readings)) == ERROR
+
+    # ---------------------------------------------------------------------------------------
+    def _tensors_and_meta(self) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+        tensors: dict[str, torch.Tensor] = {}
+        for prefix, net in (("control", self.control), ("critic", self.critic)):
+            for k, v in net.to_tensors().items():
+                tensors[f"{prefix}.{k}"] = v
+        regions_meta = {}
+        for prefix, rl in (("goal", self.goal), ("error", self.error)):
+            arrays, meta = rl.to_arrays()
+            for k, v in arrays.items():
+                tensors[f"{prefix}.{k}"] = torch.from_numpy(np.ascontiguousarray(v))
+            regions_meta[prefix] = meta
+        tensors["action_lo"] = torch.from_numpy(self.action_lo.copy())
+        tensors["action_hi"] = torch.from_numpy(self.action_hi.copy())
+        meta = {
+            "sensors": self.sensors,
+            "actions": self.actions,
+            "n_sensors": self.n_sensors,
+            "n_actions": self.n_actions,
+            "d": self.d,
+            "p": self.p,
+            "action_weights": list(self.action_weights),
+            "regions": regions_meta,
+            "info": self.info,
+        }
+        return tensors, meta
+
+    def to_bytes(self) -> bytes:
+        """The skill file's content."""
+        tensors, meta = self._tensors_and_meta()
+        meta_json = json.dumps(meta, sort_keys=True, allow_nan=False)
+        header = {
+            "format": FORMAT,
+            "format_version": str(FORMAT_VERSION),
+            "checksum": _checksum(tensors, meta_json),
+            "skill": meta_json,
+        }
+        return st_save(tensors, metadata=header)
+
+    def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:
+        """Write the skill atomically to `path`; an existing file is kept unless `overwrite`."""
+        path = Path(path)
+        if path.exists() and not overwrite:
+            raise FileExistsError(f"{path}: exists; pass overwrite=True to replace it")
+        data = self.to_bytes()
+        folder = path.parent if str(path.parent) else Path(".")
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        # The rename itself is only durable once the folder's entry is on disk.
+        try:
+            dfd = os.open(folder, os.O_RDONLY)
+        except OSError:
+            return path
+        try:
+            os.fsync(dfd)
+        except OSError:
+            pass
+        finally:
+            os.close(dfd)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Skill:
+        """Read a skill written by `save`; any defect raises `SkillFileError` naming the file."""
+        path = Path(path)
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise SkillFileError(f"{path}: no such skill file") from None
+        except OSError as e:
+            raise SkillFileError(f"{path}: cannot read skill file ({e})") from e
+        return cls.from_bytes(data, str(path))
+
+    @classmethod
+    def from_bytes(cls, data: bytes, name: str = "<bytes>") -> Skill:
+        """Inverse of `to_bytes`; `name` appears in every error."""
+        header = _read_header(data, name)
+        if header.get("format") != FORMAT:
+            raise SkillFileError(f"{name}: not a skill file (format {header.get('format')!r})")
+        try:
+            version = int(header["format_version"])
+        except (KeyError, ValueError):
+            raise SkillFileError(f"{name}: missing or unreadable format_version") from None
+        if version > FORMAT_VERSION:
+            raise SkillFileError(
+                f"{name}: format version {version} is newer than this program reads "
+                f"({FORMAT_VERSION}); update the software"
+            )
+        if version < 1:
+            raise SkillFileError(f"{name}: unknown format version {version}")
+        try:
+            tensors = st_load(data)
+        except Exception as e:  # safetensors raises its own error type for any malformed file
+            raise SkillFileError(f"{name}: corrupt tensor data ({e})") from e
+        if not isinstance(header.get("skill"), str):
+            raise SkillFileError(f"{name}: no skill description in the header")
+        if header.get("checksum") != _checksum(tensors, header["skill"]):
+            raise SkillFileError(f"{name}: checksum mismatch, the file is corrupt")
+        try:
+            meta = json.loads(header["skill"])
+            nets = {}
+            for prefix in ("control", "critic"):
+                nets[prefix] = RBFNetwork.from_tensors(
+                    {
+                        k.split(".", 1)[1]: v
+                        for k, v in tensors.items()
+                        if k.startswith(prefix + ".")
+                    }
+                )
+            regions = {}
+            for prefix in ("goal", "error"):
+                arrays = {
+                    k.split(".", 1)[1]: v.numpy()
+                    for k, v in tensors.items()
+                    if k.startswith(prefix + ".")
+                }
+                regions[prefix] = RegionList.from_arrays(arrays, meta["regions"][prefix])
+            return cls(
+                control=nets["control"],
+                critic=nets["critic"],
+                goal=regions["goal"],
+                error=regions["error"],
+                sensors=meta["sensors"],
+                actions=meta["actions"],
+                n_sensors=meta["n_sensors"],
+                n_actions=meta["n_actions"],
+                d=meta["d"],
+                p=meta["p"],
+                action_weights=tuple(meta["action_weights"]),
+                action_lo=tensors["action_lo"].numpy(),
+                action_hi=tensors["action_hi"].numpy(),
+                info=meta.get("info", {}),
+            )
+        except (KeyError, TypeError, ValueError, json.JSONDecodeError) as e:
+            raise SkillFileError(f"{name}: inconsistent skill content ({e})") from e
+
+
+def _checksum(tensors: dict[str, torch.Tensor], meta_json: str) -> str:
+    """SHA-256 over the skill JSON and every tensor's name, dtype, shape and bytes (name order)."""
+    h = hashlib.sha256()
+    h.update(meta_json.encode())
+    for k in sorted(tensors):
+        t = tensors[k].contiguous()
+        h.update(k.encode())
+        h.update(str(t.dtype).encode())
+        h.update(repr(tuple(t.shape)).encode())
+        h.update(t.numpy().tobytes())
+    return h.hexdigest()
+
+
+def _read_header(data: bytes, name: str) -> dict[str, str]:
+    """The safetensors header's `__metadata__`, parsed without touching the tensor bytes."""
+    if len(data) < 8:
+        raise SkillFileError(f"{name}: truncated ({len(data)} bytes), not a skill file")
+    (n,) = struct.unpack("<Q", data[:8])
+    if n > len(data) - 8:
+        raise SkillFileError(
+            f"{name}: truncated (header claims {n} bytes, only {len(data) - 8} follow)"
+        )
+    try:
+        header = json.loads(data[8 : 8 + n].decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise SkillFileError(f"{name}: corrupt header ({e})") from e
+    meta = header.get("__metadata__") if isinstance(header, dict) else None
+    if not isinstance(meta, dict):
+        raise SkillFileError(f"{name}: no skill metadata in the header")
+    return meta
