@@ -1,0 +1,119 @@
+"""The `priamos` command line: thin parsing; the work lives in the modules it calls."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+_EPILOG = """examples:
+  priamos scenes --out outputs/scenes
+  priamos demo record --task corner_t --episodes 10 --seed 0 --out demos/corner_t.hdf5
+  priamos demo show demos/corner_t.hdf5
+  priamos bench
+"""
+
+
+def _parser() -> argparse.ArgumentParser:
+    from priamos_mj.suite import ALL_TASKS
+
+    parser = argparse.ArgumentParser(
+        prog="priamos",
+        description="PRIAMOS skill acquisition from human demonstration, in MuJoCo.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    scenes = commands.add_parser("scenes", help="render every scene and print what the sonar sees")
+    scenes.add_argument("--out", default="outputs/scenes", help="folder for the PNG pictures")
+    scenes.add_argument("--seed", type=int, default=0, help="seed of the start poses")
+
+    demo = commands.add_parser("demo", help="record, show or drive demonstrations")
+    demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
+    record = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
+    record.add_argument("--task", required=True, choices=ALL_TASKS)
+    record.add_argument("--teacher", default="scripted", choices=["scripted"],
+                        help="who drives: the scripted human-like teacher")  # fmt: skip
+    record.add_argument("--episodes", type=int, default=10, help="number of demonstrations")
+    record.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    record.add_argument("--out", required=True, help="HDF5 file to write")
+    record.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    record.add_argument("--operator-side", choices=["left", "right"], default="left",
+                        help="where the operator walks beside the robot")  # fmt: skip
+    record.add_argument("--no-operator", action="store_true", help="record without an operator")
+    show = demo_commands.add_parser("show", help="summarise a demonstration file")
+    show.add_argument("path", help="HDF5 demonstration file")
+    teleop = demo_commands.add_parser("teleop", help="drive the robot by keyboard and record")
+    teleop.add_argument("--task", required=True, choices=ALL_TASKS)
+    teleop.add_argument("--seed", type=int, default=0)
+    teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
+    teleop.add_argument("--overwrite", action="store_true")
+
+    bench = commands.add_parser("bench", help="cost of the sonar against the physics")
+    bench.add_argument("--task", default="corner_t", choices=ALL_TASKS)
+    bench.add_argument("--repeats", type=int, default=30)
+    return parser
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from priamos_mj import demos
+
+    if args.demo_command == "show":
+        print(demos.summarize(demos.load(args.path)))
+        return 0
+    if args.demo_command == "record":
+        from tqdm import tqdm
+
+        from priamos_mj.operator import OperatorConfig
+        from priamos_mj.recording import record
+
+        operator = OperatorConfig(enabled=not args.no_operator, side=args.operator_side)
+        samples = []
+        progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")
+        for episode in record(args.task, args.episodes, args.seed, args.out,
+                              overwrite=args.overwrite, operator=operator):  # fmt: skip
+            samples.append(episode.num_samples)
+            progress.update(1)
+            progress.set_postfix(samples=episode.num_samples)
+        progress.close()
+        print(f"wrote {len(samples)} demonstrations ({sum(samples)} samples: "
+              f"{min(samples)}-{max(samples)} each) to {args.out}")  # fmt: skip
+        return 0
+    if args.demo_command == "teleop":
+        from priamos_mj.teleop import run_viewer
+
+        return run_viewer(args.task, args.seed, args.out or f"demos/{args.task}.hdf5",
+                          overwrite=args.overwrite)  # fmt: skip
+    raise AssertionError(args.demo_command)
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Parse `argv` and run the command; returns the exit status."""
+    args = _parser().parse_args(argv)
+    if args.command == "scenes":
+        from experiments.scenes import render_scenes
+
+        render_scenes(args.out, seed=args.seed)
+        return 0
+    if args.command == "demo":
+        return _demo(args)
+    if args.command == "bench":
+        from experiments.bench import main_bench
+
+        main_bench(args.task, args.repeats)
+        return 0
+    raise AssertionError(args.command)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: errors in the user's input become one line on stderr and exit status 1."""
+    try:
+        status = run(argv)
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, OSError) as error:
+        print(f"priamos: error: {error}", file=sys.stderr)
+        status = 1
+    sys.exit(status)
+
+
+if __name__ == "__main__":
+    main()

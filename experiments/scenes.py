@@ -1,0 +1,46 @@
+"""`priamos scenes`: a picture of every scene and what the robot's sonar sees at its start."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from priamos_mj import render, suite
+from priamos_mj.operator import OperatorConfig
+from priamos_mj.sonar import NUM_SENSORS, valid
+
+
+def sonar_table(readings: np.ndarray, operator_sensors: np.ndarray) -> str:
+    """Readings as a table: sensor, beam direction, distance, validity, operator echo."""
+    lines = ["  sensor  beam(deg)  reading(m)  valid  operator"]
+    for k in range(NUM_SENSORS):
+        reading = float(readings[k])
+        shown = "no echo" if reading >= 5.0 else f"{reading:.2f}"
+        lines.append(
+            f"  {k:6d}  {15 * k:9d}  {shown:>10}  {'yes' if valid(reading) else 'no':>5}"
+            f"  {'yes' if operator_sensors[k] else '':>8}"
+        )
+    return "\n".join(lines)
+
+
+def render_scenes(
+    out: str | Path, seed: int = 0, width: int = 640, height: int = 480
+) -> list[Path]:
+    """Render each task's scene from its cameras at a seeded start; print the sonar readings."""
+    out = Path(out)
+    written = []
+    for task in suite.ALL_TASKS:
+        env = suite.load(task, {"random": seed, "operator": OperatorConfig()})
+        timestep = env.reset()
+        readings = timestep.observation["sonar"]
+        privileged = suite.privileged(env)
+        for camera in ("top", "overview"):
+            image = render.render(env.physics, camera, readings, width, height)
+            written.append(render.save_png(image, out / f"{task}_{camera}.png"))
+        x, y, yaw = privileged["pose"]
+        print(f"\n{task}: robot at x={x:.2f} m, y={y:.2f} m, yaw={np.rad2deg(yaw):.1f} deg; "
+              f"{int(valid(readings).sum())} of {NUM_SENSORS} readings valid")  # fmt: skip
+        print(sonar_table(readings, privileged["operator_sensors"]))
+    print(f"\nwrote {len(written)} pictures to {out}/")
+    return written
