@@ -22,43 +22,65 @@ def episode_seed(seed: int, index: int) -> int:
     return seed + index
 
 
-def record_episode(env: Any, policy: Callable[[Any], np.ndarray]) -> demos.Episode:
-    """Reset `env` and run `policy(env) -> action` until the episode ends.
+class EpisodeBuffer:
+    """Collects one episode sample by sample, for scripted and keyboard demonstrations alike.
 
     Sample t holds the scan y(t), the action u(t) taken after it and the reward that followed;
     the last sample is the final state y(T) with a null action, as in the paper's
     ((y(0), u(0)), ..., (y(T), u(T))).
     """
-    period = env.control_timestep()
-    sonar, actions, rewards, poses, hits = [], [], [], [], []
-    timestep = env.reset()
+
+    def __init__(self, env: Any, first: Any) -> None:
+        self.env = env
+        self.sonar: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+        self.rewards: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self.hits: list[np.ndarray] = []
+        self.timestep = first
+        self._observe(first)
+
+    def _observe(self, timestep: Any) -> None:
+        privileged = suite.privileged(self.env)
+        self.sonar.append(timestep.observation["sonar"])
+        self.poses.append(privileged["pose"])
+        self.hits.append(privileged["operator_sensors"])
+
+    def step(self, action: Any) -> Any:
+        """Execute `action` in the environment and keep the sample; returns the new TimeStep."""
+        if self.timestep.last():
+            raise RuntimeError("the episode has ended; start a new EpisodeBuffer")
+        action = np.asarray(action, dtype=np.float64)
+        self.timestep = self.env.step(action)
+        self.actions.append(action)
+        self.rewards.append(float(self.timestep.reward))
+        self._observe(self.timestep)
+        return self.timestep
+
+    def episode(self) -> demos.Episode:
+        """The samples so far as an Episode (the last state gets the null action)."""
+        T = len(self.sonar)
+        share = np.mean(self.hits, axis=0)
+        return demos.Episode(
+            sonar=np.array(self.sonar),
+            actions=np.array([*self.actions, np.zeros(3)]),
+            rewards=np.array([*self.rewards, 0.0]),
+            dones=np.arange(T) == T - 1,
+            poses=np.array(self.poses),
+            timestamps=np.arange(T) * self.env.control_timestep(),
+            operator_sensors=[int(i) for i in np.flatnonzero(share >= OPERATOR_SHARE)],
+            success=bool(suite.privileged(self.env)["success"]),
+        )
+
+
+def record_episode(env: Any, policy: Callable[[Any], np.ndarray]) -> demos.Episode:
+    """Reset `env` and run `policy(env) -> action` (with an optional `reset(env)`) to the end."""
+    buffer = EpisodeBuffer(env, env.reset())
     if hasattr(policy, "reset"):
         policy.reset(env)
-    while True:
-        privileged = suite.privileged(env)
-        sonar.append(timestep.observation["sonar"])
-        poses.append(privileged["pose"])
-        hits.append(privileged["operator_sensors"])
-        if timestep.last():
-            actions.append(np.zeros(3))
-            rewards.append(0.0)
-            break
-        action = np.asarray(policy(env), dtype=np.float64)
-        timestep = env.step(action)
-        actions.append(action)
-        rewards.append(float(timestep.reward))
-    T = len(sonar)
-    share = np.mean(hits, axis=0)
-    return demos.Episode(
-        sonar=np.array(sonar),
-        actions=np.array(actions),
-        rewards=np.array(rewards),
-        dones=np.arange(T) == T - 1,
-        poses=np.array(poses),
-        timestamps=np.arange(T) * period,
-        operator_sensors=[int(i) for i in np.flatnonzero(share >= OPERATOR_SHARE)],
-        success=bool(suite.privileged(env)["success"]),
-    )
+    while not buffer.timestep.last():
+        buffer.step(policy(env))
+    return buffer.episode()
 
 
 class TeacherPolicy:
