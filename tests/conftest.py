@@ -1,0 +1,45 @@
+"""Shared fixtures: small MuJoCo scenes around the real PRIAMOS model, built in the tests."""
+
+from __future__ import annotations
+
+import os
+
+# Offscreen rendering without a display: choose EGL before anything imports mujoco.
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses
+from collections.abc import Callable
+
+import mujoco
+import pytest
+
+from priamos_mj.models import MODELS_DIR, ROBOT_XML
+
+OPERATOR_XML = MODELS_DIR / "operator.xml"
+
+
+@dataclasses.dataclass
+class RawPhysics:
+    """The smallest thing priamos_mj accepts as a physics: an MjModel and its MjData."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+
+def build_scene(worldbody: str = "", operator: bool = False) -> RawPhysics:
+    """Compile a scene that includes the real models/priamos.xml plus `worldbody` elements."""
+    include = f'<include file="{ROBOT_XML}"/>'
+    if operator:
+        include += f'<include file="{OPERATOR_XML}"/>'
+    xml = f'<mujoco model="test_scene">{include}<worldbody>{worldbody}</worldbody></mujoco>'
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return RawPhysics(model, data)
+
+
+@pytest.fixture
+def make_scene() -> Callable[..., RawPhysics]:
+    """A factory: make_scene(worldbody_xml, operator=False) -> RawPhysics at the origin."""
+    return build_scene

@@ -1,0 +1,332 @@
+"""Menagerie-style checks of models/*.xml: compile, stay warning-free, named, and move as told."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from priamos_mj import base, get_pose, set_pose
+from priamos_mj._physics import ACTUATORS, JOINTS, ROBOT_BODY
+from priamos_mj.models import MODELS_DIR, ROBOT_XML
+from priamos_mj.sonar import NUM_SENSORS, SENSOR_SITES
+from tests.conftest import RawPhysics, build_scene
+
+SCENE_FILES = sorted(MODELS_DIR.glob("scene*.xml"))
+ALL_FILES = [ROBOT_XML, *SCENE_FILES]
+NAMED = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "joint": mujoco.mjtObj.mjOBJ_JOINT,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
+    "sensor": mujoco.mjtObj.mjOBJ_SENSOR,
+    "camera": mujoco.mjtObj.mjOBJ_CAMERA,
+}
+COUNTS = {
+    "body": "nbody",
+    "joint": "njnt",
+    "geom": "ngeom",
+    "site": "nsite",
+    "actuator": "nu",
+    "sensor": "nsensor",
+    "camera": "ncam",
+}
+
+
+def load(path) -> RawPhysics:
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return RawPhysics(model, data)
+
+
+def site_pose(physics: RawPhysics, name: str) -> tuple[float, float, float]:
+    sid = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_SITE, name)
+    assert sid >= 0, f"no site {name!r}"
+    xmat = physics.data.site_xmat[sid].reshape(3, 3)
+    x, y = physics.data.site_xpos[sid][:2]
+    return float(x), float(y), float(np.arctan2(xmat[1, 0], xmat[0, 0]))
+
+
+def wrap(angle: float) -> float:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def warning_counts(data: mujoco.MjData) -> dict[str, int]:
+    return {
+        mujoco.mjtWarning(i).name: int(data.warning[i].number)
+        for i in range(mujoco.mjtWarning.mjNWARNING.value)
+    }
+
+
+def test_there_are_three_scenes() -> None:
+    names = {p.name for p in SCENE_FILES}
+    assert {"scene_t_corner.xml", "scene_l_corner.xml", "scene_docking.xml"} <= names
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=lambda p: p.name)
+def test_compiles_with_robot_and_no_warnings(path) -> None:
+    physics = load(path)
+    model = physics.model
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY) >= 0
+    for joint in JOINTS:
+        assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint) >= 0, joint
+    for act in ACTUATORS:
+        assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, act) >= 0, act
+    assert warning_counts(physics.data) == dict.fromkeys(warning_counts(physics.data), 0)
+
+
+@pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.name)
+def test_one_second_of_random_commands_gives_no_warnings(path) -> None:
+    physics = load(path)
+    model, data = physics.model, physics.data
+    set_pose(physics, *site_pose(physics, "start_region"))
+    rng = np.random.default_rng(20240601)
+    start = np.array(get_pose(physics))
+    # Half a second of raw servo set-points drawn around the current pose, within what the
+    # base can reach in half a sample period.
+    reach = base.offset_bounds(0.5)
+    while data.time < 0.5 - 1e-9:
+        data.ctrl[:] = np.array(get_pose(physics)) + rng.uniform(-reach, reach)
+        for _ in range(10):
+            mujoco.mj_step(model, data)
+    # Half a second of body-frame offsets over their whole range, through the base planner.
+    period = 0.125
+    bounds = base.offset_bounds(period)
+    while data.time < 1.0 - 1e-9:
+        base.execute_offset(physics, rng.uniform(-bounds, bounds), period)
+    assert data.time == pytest.approx(1.0)
+    counts = warning_counts(data)
+    assert all(n == 0 for n in counts.values()), counts
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    assert not np.allclose(get_pose(physics), start), "the random commands did not move the robot"
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=lambda p: p.name)
+def test_every_element_is_named(path) -> None:
+    model = load(path).model
+    unnamed = []
+    for kind, obj in NAMED.items():
+        first = 1 if kind == "body" else 0  # the world body
+        for i in range(first, getattr(model, COUNTS[kind])):
+            if not mujoco.mj_id2name(model, obj, i):
+                unnamed.append(f"{kind} {i}")
+    assert not unnamed, f"unnamed elements in {path.name}: {unnamed}"
+
+
+def test_24_horizontal_sonar_sites_15_degrees_apart_on_the_hull() -> None:
+    model = load(ROBOT_XML).model
+    sonar_sites = [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i)
+        for i in range(model.nsite)
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i) or "").startswith("sonar")
+    ]
+    assert sorted(sonar_sites) == list(SENSOR_SITES) and NUM_SENSORS == 24
+    hull = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "priamos_hull_collision")
+    half, centre = model.geom_size[hull], model.geom_pos[hull]
+    headings = []
+    for k, name in enumerate(SENSOR_SITES):
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, model.site_quat[sid])
+        axis = mat.reshape(3, 3)[:, 2]
+        assert abs(axis[2]) < 1e-6, f"{name} beam is not horizontal: {axis}"
+        headings.append(np.arctan2(axis[1], axis[0]))
+        assert np.rad2deg(headings[-1]) == pytest.approx(
+            ((15.0 * k + 180) % 360) - 180, abs=0.05
+        ), name
+        # On the hull's outer surface, within its height, beam pointing outwards.
+        pos = model.site_pos[sid] - centre
+        assert np.max(np.abs(pos[:2]) / half[:2]) == pytest.approx(1.0, abs=0.01), name
+        assert abs(pos[2]) < half[2], name
+        assert axis[:2] @ pos[:2] > 0, f"{name} points into the robot"
+    gaps = np.diff(np.unwrap(headings))
+    np.testing.assert_allclose(np.rad2deg(gaps), 15.0, atol=0.05)
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=lambda p: p.name)
+def test_home_keyframe(path) -> None:
+    physics = load(path)
+    model, data = physics.model, physics.data
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    assert key >= 0, "no keyframe named 'home'"
+    data.qpos[:] = 1.0
+    mujoco.mj_resetDataKeyframe(model, data, key)
+    mujoco.mj_forward(model, data)
+    assert get_pose(physics) == (0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(data.ctrl, 0.0)
+
+
+@pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.name)
+def test_cameras_include_a_top_down_view_and_render(path) -> None:
+    physics = load(path)
+    model, data = physics.model, physics.data
+    robot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+    scene_cams = [i for i in range(model.ncam) if model.cam_bodyid[i] != robot]
+    assert len(scene_cams) >= 2, "a scene needs at least two cameras of its own"
+    # A camera looks along its -z axis: top-down means its z axis points up.
+    looking_down = [i for i in range(model.ncam) if data.cam_xmat[i].reshape(3, 3)[2, 2] > 0.99]
+    assert looking_down, "no top-down camera"
+    with mujoco.Renderer(model, height=48, width=64) as renderer:
+        for cam in range(model.ncam):
+            renderer.update_scene(data, camera=cam)
+            image = renderer.render()
+            assert image.shape == (48, 64, 3)
+            assert image.std() > 1.0, f"camera {cam} renders a blank image"
+
+
+@pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.name)
+def test_start_and_goal_regions_are_free_floor(path) -> None:
+    physics = load(path)
+    for name in ("start_region", "goal_region"):
+        sid = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        assert sid >= 0, f"no site {name!r}"
+        assert physics.model.site_type[sid] == mujoco.mjtGeom.mjGEOM_BOX
+        set_pose(physics, *site_pose(physics, name))
+        assert physics.data.ncon == 0, f"the robot collides at the centre of {name}"
+
+
+@pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.name)
+def test_walls_are_thick(path) -> None:
+    model = load(path).model
+    robot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+    walls = [
+        i
+        for i in range(model.ngeom)
+        if model.geom_bodyid[i] != robot
+        and model.geom_type[i] == mujoco.mjtGeom.mjGEOM_BOX
+        and (model.geom_contype[i] or model.geom_conaffinity[i])
+    ]
+    assert len(walls) >= 3
+    for i in walls:
+        thickness = 2 * float(np.min(model.geom_size[i]))
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i)
+        assert thickness >= 0.15, f"{name} is only {thickness:.3f} m thick"
+
+
+# -- the omnidirectional base -----------------------------------------------------------------
+
+OFFSETS = {
+    "forward": (0.4, 0.0, 0.0),
+    "backward": (-0.3, 0.0, 0.0),
+    "left": (0.0, 0.4, 0.0),
+    "right": (0.0, -0.25, 0.0),
+    "turn_left": (0.0, 0.0, np.deg2rad(30)),
+    "turn_right": (0.0, 0.0, np.deg2rad(-20)),
+    "combined": (0.3, -0.2, np.deg2rad(25)),
+    "combined_back": (-0.4, 0.4, np.deg2rad(-30)),
+}
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 37.0, 90.0, -135.0, 180.0])
+@pytest.mark.parametrize("offset", OFFSETS.values(), ids=OFFSETS.keys())
+def test_base_executes_the_body_frame_offset(offset, yaw_deg) -> None:
+    physics = build_scene()
+    x0, y0, yaw0 = 0.5, -0.3, np.deg2rad(yaw_deg)
+    set_pose(physics, x0, y0, yaw0)
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    want = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
+    # Halfway through the period the robot is on its way, in the commanded direction.
+    base.execute_offset(physics, np.asarray(offset) / 2, 0.5)
+    x, y, _ = get_pose(physics)
+    if np.linalg.norm(want) > 0:
+        mid = np.array([x - x0, y - y0])
+        assert mid @ want / np.linalg.norm(want) ** 2 == pytest.approx(0.5, abs=0.05)
+    set_pose(physics, x0, y0, yaw0)
+    physics.data.time = 0.0
+    base.execute_offset(physics, offset, 1.0)
+    x, y, yaw = get_pose(physics)
+    assert np.hypot(x - x0 - want[0], y - y0 - want[1]) < 0.01
+    # The servos lag a few millimetres behind the set-point and then settle on the target.
+    for _ in range(40):
+        mujoco.mj_step(physics.model, physics.data)
+    settled = np.array(get_pose(physics)) - (x0 + want[0], y0 + want[1], 0.0)
+    assert np.hypot(*settled[:2]) < 1e-3
+    assert abs(np.rad2deg(wrap(yaw - yaw0 - offset[2]))) < 0.5
+    assert abs(np.rad2deg(wrap(settled[2] - yaw0 - offset[2]))) < 0.05
+
+
+def test_offset_bounds_are_speed_limits() -> None:
+    np.testing.assert_allclose(base.offset_bounds(1.0), [0.4, 0.4, np.deg2rad(30)])
+    np.testing.assert_allclose(base.offset_bounds(0.5), base.offset_bounds(1.0) / 2)
+    physics = build_scene()
+    with pytest.raises(ValueError, match="speed limits"):
+        base.plan_offset(physics, (0.41, 0.0, 0.0), 1.0)
+    with pytest.raises(ValueError, match="speed limits"):
+        base.plan_offset(physics, (0.0, 0.0, np.deg2rad(31)), 1.0)
+
+
+def test_minimum_jerk_profile_is_smooth() -> None:
+    s = np.linspace(0, 1, 101)
+    b = base.minimum_jerk(s)
+    assert b[0] == 0.0 and b[-1] == 1.0 and np.all(np.diff(b) >= 0)
+    assert base.minimum_jerk(-1.0) == 0.0 and base.minimum_jerk(2.0) == 1.0
+    assert np.max(np.gradient(b, s)) == pytest.approx(1.875, abs=1e-3)
+
+
+BAD_NUMBERS = [np.nan, np.inf, -np.inf]
+
+
+@pytest.mark.parametrize("bad", BAD_NUMBERS)
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_non_finite_pose_is_refused_and_nothing_changes(bad, index) -> None:
+    physics = build_scene()
+    set_pose(physics, 0.1, 0.2, 0.3)
+    before = physics.data.qpos.copy(), physics.data.ctrl.copy()
+    pose = [1.0, 2.0, 0.5]
+    pose[index] = bad
+    with pytest.raises(ValueError, match=r"pose.*finite"):
+        set_pose(physics, *pose)
+    np.testing.assert_array_equal(physics.data.qpos, before[0])
+    np.testing.assert_array_equal(physics.data.ctrl, before[1])
+
+
+@pytest.mark.parametrize("bad", BAD_NUMBERS)
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_non_finite_offset_is_refused(bad, index) -> None:
+    physics = build_scene()
+    offset = [0.1, 0.1, 0.1]
+    offset[index] = bad
+    for call in (base.plan_offset, base.execute_offset):
+        with pytest.raises(ValueError, match=r"offset.*finite"):
+            call(physics, offset, 1.0)
+    assert physics.data.time == 0.0 and get_pose(physics) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("duration", [np.nan, np.inf, 0.0, -1.0])
+def test_bad_duration_is_refused(duration) -> None:
+    with pytest.raises(ValueError, match="duration"):
+        base.plan_offset(build_scene(), (0.0, 0.0, 0.0), duration)
+
+
+@pytest.mark.parametrize("value", [(0.1, 0.2), (0.1, 0.2, 0.3, 0.4), [[0.1, 0.2, 0.3]] * 2])
+def test_offset_of_wrong_shape_is_refused(value) -> None:
+    with pytest.raises(ValueError, match="3 elements"):
+        base.plan_offset(build_scene(), value, 1.0)
+
+
+def test_non_finite_state_is_reported_by_get_pose() -> None:
+    physics = build_scene()
+    physics.data.qpos[0] = np.nan
+    with pytest.raises(FloatingPointError, match="not finite"):
+        get_pose(physics)
+
+
+def test_set_pose_wraps_yaw_and_keeps_the_robot_still() -> None:
+    physics = build_scene()
+    set_pose(physics, 1.0, -2.0, 3 * np.pi / 2)
+    x, y, yaw = get_pose(physics)
+    assert (x, y) == (1.0, -2.0) and yaw == pytest.approx(-np.pi / 2)
+    for _ in range(200):
+        mujoco.mj_step(physics.model, physics.data)
+    np.testing.assert_allclose(get_pose(physics), (1.0, -2.0, -np.pi / 2), atol=1e-6)
+
+
+def test_a_model_without_the_robot_is_refused_clearly() -> None:
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+    physics = RawPhysics(model, mujoco.MjData(model))
+    with pytest.raises(ValueError, match=r"joint named .joint_x.*priamos\.xml"):
+        set_pose(physics, 0, 0, 0)
+    with pytest.raises(TypeError, match="MjModel"):
+        get_pose(RawPhysics(None, None))
