@@ -275,6 +275,9 @@ class RBFNetwork(nn.Module):
         tol = nn_dist if dist_tol is None else float(dist_tol)
         if not tol >= 0:
             raise ValueError(f"dist_tol: expected >= 0, got {dist_tol!r}")
+        # Inputs closer than rounding noise are one point; a unit between them would get a width
+        # whose cube underflows in the gradient.
+        tol = max(tol, 1e-9 * (1.0 + float(np.abs(X).max())))
         # The first unit has no neighbour to take its width from: make it cover a typical gap.
         first_width = max(nn_dist, tol, 1e-3 * (np.linalg.norm(X.std(axis=0)) + 1.0))
         first_width /= math.sqrt(-math.log(overlap))

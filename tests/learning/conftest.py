@@ -1,0 +1,27 @@
+"""Shared fixtures: corridor demonstrations and a skill learned from them (built once)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _corridor import demonstrate
+
+from learning.pipeline import LearnConfig, RBFConfig, learn_skill
+
+FAST = LearnConfig(rbf=RBFConfig(epochs=50))
+
+
+@pytest.fixture(scope="session")
+def corridor_demos():
+    return [demonstrate(seed) for seed in range(6)]
+
+
+@pytest.fixture(scope="session")
+def corridor_skill(corridor_demos):
+    skill, report = learn_skill(corridor_demos, config=FAST)
+    return skill, report
