@@ -111,7 +111,9 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
     site_ids = [name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES]
     n = config.rays_per_sensor
-    fan = np.deg2rad(np.linspace(-config.beam_half_angle_deg, config.beam_half_angle_deg, n))
+    # One ray looks along the axis (linspace would put it at the cone's edge).
+    half = config.beam_half_angle_deg if n > 1 else 0.0
+    fan = np.deg2rad(np.linspace(-half, half, n))
     cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
 
     readings = np.full(NUM_SENSORS, config.max_range)
