@@ -52,14 +52,19 @@ class SonarConfig:
     corner_tolerance: float = 0.25
 
     def __post_init__(self) -> None:
+        rays = self.rays_per_sensor
+        if isinstance(rays, np.integer):
+            object.__setattr__(self, "rays_per_sensor", int(rays))
         checks = {
             "beam_half_angle_deg": 0.0 <= self.beam_half_angle_deg < 90.0,
-            "rays_per_sensor": isinstance(self.rays_per_sensor, int) and self.rays_per_sensor >= 1,
+            "rays_per_sensor": isinstance(rays, int | np.integer)
+            and not isinstance(rays, bool)
+            and rays >= 1,
             "critical_angle_deg": 0.0 < self.critical_angle_deg <= 90.0,
-            "noise_std": self.noise_std >= 0.0,
+            "noise_std": 0.0 <= self.noise_std < np.inf,
+            "max_range": 0.0 < self.max_range < np.inf,
             "blind_zone": 0.0 <= self.blind_zone < self.max_range,
-            "max_range": self.max_range > 0.0,
-            "corner_tolerance": self.corner_tolerance >= 0.0,
+            "corner_tolerance": 0.0 <= self.corner_tolerance < np.inf,
         }
         for name, ok in checks.items():
             if not ok:
