@@ -144,7 +144,9 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
             if cos_inc >= cos_crit:
                 echo = float(dist[r])
             elif config.corner_echoes:
-                echo = _corner_echo(model, data, body, origin, rays[r], dist[r], normals[r], config)
+                echo = _corner_echo(
+                    model, data, body, origin, axis, rays[r], dist[r], normals[r], config
+                )
             else:
                 continue
             if echo < best:
@@ -166,18 +168,27 @@ def _corner_echo(
     data: mujoco.MjData,
     body: int,
     origin: np.ndarray,
+    axis: np.ndarray,
     ray: np.ndarray,
     dist: float,
     normal: np.ndarray,
     config: SonarConfig,
 ) -> float:
-    """Range of the echo that returns after two specular reflections, or inf if none does."""
+    """Range of the echo that returns after two specular reflections, or inf if none does.
+
+    The pulse is a spherical wave: after reflecting off both walls it seems to come from the
+    transducer's image in the two walls, and it is heard when the ray that reaches the
+    transducer from that image left it within the beam (for a right-angled corner: when the
+    corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
+    the transducer is heard as well.
+    """
     hit1 = origin + dist * ray
     out1 = ray - 2.0 * (ray @ normal) * normal
     normal2 = np.empty(3)
     geom = np.empty(1, dtype=np.int32)
     dist2 = mujoco.mj_ray(model, data, hit1 + 1e-6 * out1, out1, None, 1, body, geom, normal2)
-    if dist2 < 0 or dist + dist2 >= 2.0 * config.max_range:
+    # No second wall, or the ray left through the inside of one (it hit the vertex itself).
+    if dist2 < 0 or out1 @ normal2 >= 0 or dist + dist2 >= 2.0 * config.max_range:
         return np.inf
     hit2 = hit1 + dist2 * out1
     out2 = out1 - 2.0 * (out1 @ normal2) * normal2
@@ -186,6 +197,19 @@ def _corner_echo(
     if along <= 0:
         return np.inf
     miss = np.linalg.norm(back - along * out2)
-    if miss > config.corner_tolerance:
+    if miss <= config.corner_tolerance:
+        return 0.5 * (dist + dist2 + float(np.linalg.norm(back)))
+    # Image source: reflect the transducer in the first wall, then in the second.
+    image = origin - 2.0 * ((origin - hit1) @ normal) * normal
+    image = image - 2.0 * ((image - hit2) @ normal2) * normal2
+    path = float(np.linalg.norm(origin - image))
+    if path <= 0.0:
         return np.inf
-    return 0.5 * (dist + dist2 + float(np.linalg.norm(back)))
+    arriving = (origin - image) / path
+    # Undo the two reflections (in reverse order) to find the direction it was emitted in.
+    emitted = arriving - 2.0 * (arriving @ normal2) * normal2
+    emitted = emitted - 2.0 * (emitted @ normal) * normal
+    cos_beam = np.cos(np.deg2rad(config.beam_half_angle_deg))
+    if emitted @ axis < cos_beam - 1e-9:
+        return np.inf
+    return 0.5 * path
