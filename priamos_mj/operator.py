@@ -66,12 +66,12 @@ def follow(physics: Any, config: OperatorConfig) -> None:
     mocap = _mocap_id(model)
     if not config.enabled:
         data.mocap_pos[mocap] = _PARKED
-        return
-    x, y, yaw = get_pose(physics)
-    c, s = np.cos(yaw), np.sin(yaw)
-    ox, oy = config.offset
-    data.mocap_pos[mocap] = (x + c * ox - s * oy, y + s * ox + c * oy, 0.0)
-    data.mocap_quat[mocap] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+    else:
+        x, y, yaw = get_pose(physics)
+        c, s = np.cos(yaw), np.sin(yaw)
+        ox, oy = config.offset
+        data.mocap_pos[mocap] = (x + c * ox - s * oy, y + s * ox + c * oy, 0.0)
+        data.mocap_quat[mocap] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
     mujoco.mj_kinematics(model, data)
 
 
