@@ -123,21 +123,29 @@ class RBFNetwork(nn.Module):
             raise ValueError("x: expected finite inputs")
         return t
 
-    def log_activations(self, x: ArrayLike) -> torch.Tensor:
-        """-||x - c_i||^2 / sigma_i^2, shape (batch, units)."""
+    def log_activations(self, x: ArrayLike, fast: bool = False) -> torch.Tensor:
+        """-||x - c_i||^2 / sigma_i^2, shape (batch, units).
+
+        `fast` expands ||x||^2 - 2 x.c + ||c||^2 into a matrix product (for training: many
+        times quicker backward); the default forms the differences, exact for nearby points.
+        """
         t = self._input(x)
-        d2 = (t[:, None, :] - self.centers[None, :, :]).pow(2).sum(-1)
+        if fast:
+            c = self.centers
+            d2 = (t.pow(2).sum(1, keepdim=True) - 2.0 * t @ c.T + c.pow(2).sum(1)).clamp(min=0.0)
+        else:
+            d2 = (t[:, None, :] - self.centers[None, :, :]).pow(2).sum(-1)
         return -d2 / self.widths.pow(2)[None, :]
 
     def activations(self, x: ArrayLike) -> torch.Tensor:
         """phi_i(x) = exp(-||x - c_i||^2 / sigma_i^2), shape (batch, units)."""
         return self.log_activations(x).exp()
 
-    def raw_forward(self, x: ArrayLike) -> torch.Tensor:
+    def raw_forward(self, x: ArrayLike, fast: bool = False) -> torch.Tensor:
         """The normalised output before clipping (what gradient descent trains)."""
         if self.n_units == 0:
             raise ValueError("RBFNetwork has no units; insert one or build it from data")
-        g = torch.softmax(self.log_activations(x), dim=1)
+        g = torch.softmax(self.log_activations(x, fast), dim=1)
         return g @ self.weights
 
     def forward(self, x: ArrayLike) -> torch.Tensor:
@@ -318,12 +326,24 @@ class RBFNetwork(nn.Module):
         # Widths may not collapse: a unit narrower than this would only memorise one sample.
         min_width = float(self.widths.detach().min()) * 0.1
         opt = torch.optim.Adam(self.parameters(), lr=lr)
-        for _ in range(epochs):
-            opt.zero_grad()
-            loss = (((self.raw_forward(x) - y) / s) ** 2).mean()
-            loss.backward()
-            opt.step()
-            with torch.no_grad():
-                self.widths.clamp_(min=min_width)
+        # Far units' softmax weights are subnormal numbers, which make CPU arithmetic crawl;
+        # flushing them to zero changes nothing that matters and is restored afterwards.
+        flushed = torch.set_flush_denormal(True)
+        # These tensors are small: threads only contend (5x slower on a busy 2-core machine),
+        # and one thread makes the sums' order, hence the result, independent of the machine.
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            for _ in range(epochs):
+                opt.zero_grad()
+                loss = (((self.raw_forward(x, fast=True) - y) / s) ** 2).mean()
+                loss.backward()
+                opt.step()
+                with torch.no_grad():
+                    self.widths.clamp_(min=min_width)
+        finally:
+            torch.set_num_threads(threads)
+            if flushed:
+                torch.set_flush_denormal(False)
         if not all(torch.isfinite(p).all() for p in self.parameters()):
             raise FloatingPointError("RBF training produced non-finite parameters")
