@@ -213,7 +213,8 @@ class Navigate(base.Task):
             -self.start_yaw_spread, self.start_yaw_spread
         )
         set_pose(physics, x, y, yaw)
-        self._after_motion(physics, first=True)
+        # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
+        self._pose_before = physics.data.qpos[:3].copy()
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
@@ -225,18 +226,12 @@ class Navigate(base.Task):
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
-        self._after_motion(physics, first=False)
-
-    def _after_motion(self, physics: Physics, first: bool) -> None:
         follow(physics, self.operator)
-        if first:
-            self._odometry = np.zeros(3)
-        else:
-            delta = physics.data.qpos[:3] - self._pose_before
-            c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
-            self._odometry = np.array(
-                [c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1], delta[2]]
-            )
+        delta = physics.data.qpos[:3] - self._pose_before
+        c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
+        self._odometry = np.array(
+            [c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1], delta[2]]
+        )
         self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
 
     # -- specs ----------------------------------------------------------------------------
