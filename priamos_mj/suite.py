@@ -83,6 +83,9 @@ class Physics(mujoco.Physics):
 
     _command: omnibase.OffsetCommand | None = None
     diverged: bool = False
+    # Whether the robot touched anything during the last `step` (a contact mid-period that is
+    # gone by its end is still a collision).
+    _touched: bool = False
 
     def pose(self) -> np.ndarray:
         """The robot's (x, y, yaw)."""
@@ -96,6 +99,7 @@ class Physics(mujoco.Physics):
         """Forget any offset in progress (the servos hold the current set-point)."""
         self._command = None
         self.diverged = False
+        self._touched = False
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` sub-steps, moving the servo set-point along the current command.
@@ -108,6 +112,7 @@ class Physics(mujoco.Physics):
         ids = self._actuator_ids()
         dt = self.model.opt.timestep
         saved = self.get_state()
+        self._touched = False
         for _ in range(nstep):
             if self._command is not None:
                 self.data.ctrl[ids] = self._command.setpoint(self.data.time + dt)
@@ -118,6 +123,7 @@ class Physics(mujoco.Physics):
                 self.forward()
                 self.diverged = True
                 return
+            self._touched = self._touched or self._robot_in_contact()
 
     def _actuator_ids(self) -> np.ndarray:
         ids = getattr(self, "_ids_cache", None)
@@ -158,11 +164,15 @@ class Physics(mujoco.Physics):
         return float(np.linalg.norm(self.pose()[:2] - self.site_pose(site)[:2]))
 
     def collided(self) -> bool:
-        """Whether any geom of the robot is in contact with anything."""
-        body = self.model.name2id(ROBOT_BODY, "body")
+        """Whether any geom of the robot is in contact with anything, or was at any sub-step
+        of the last `step`."""
+        return self._touched or self._robot_in_contact()
+
+    def _robot_in_contact(self) -> bool:
         ncon = self.data.ncon
         if ncon == 0:
             return False
+        body = self.model.name2id(ROBOT_BODY, "body")
         geoms = self.data.contact.geom[:ncon]
         bodies = self.model.geom_bodyid[geoms]
         return bool(np.any(bodies == body))
