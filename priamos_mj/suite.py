@@ -15,7 +15,13 @@ from dm_env import specs
 
 from priamos_mj import base as omnibase
 from priamos_mj import sonar as sonar_model
-from priamos_mj._physics import ROBOT_BODY, actuator_ids, name_id, require_finite
+from priamos_mj._physics import (
+    ROBOT_BODY,
+    actuator_ids,
+    joint_dof_addresses,
+    name_id,
+    require_finite,
+)
 from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, operator_geoms
 from priamos_mj.pose import get_pose, set_pose, wrap_angle
@@ -24,6 +30,10 @@ _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
 _DOCKING_TIME_LIMIT = 200.0
 _INCLUDED = ("priamos.xml", "operator.xml")
+# Joint speeds (m/s, rad/s) no servo-driven motion or collision of the base comes near: 25 times
+# its top speed, still under 5 cm per 5 ms sub-step, so nothing can pass through a 0.15 m wall
+# unnoticed. Faster means the simulation has gone wrong.
+_DIVERGED_SPEED = 10.0
 
 SUITE = containers.TaggedTasks()
 
@@ -118,12 +128,20 @@ class Physics(mujoco.Physics):
                 self.data.ctrl[ids] = self._command.setpoint(self.data.time + dt)
             try:
                 super().step(1)
+                if np.any(np.abs(self.data.qvel[self._dof_ids()]) > _DIVERGED_SPEED):
+                    raise control.PhysicsError("the robot moves implausibly fast")
             except control.PhysicsError:
                 self.set_state(saved)
                 self.forward()
                 self.diverged = True
                 return
             self._touched = self._touched or self._robot_in_contact()
+
+    def _dof_ids(self) -> np.ndarray:
+        ids = getattr(self, "_dof_cache", None)
+        if ids is None:
+            ids = self._dof_cache = joint_dof_addresses(self.model.ptr)
+        return ids
 
     def _actuator_ids(self) -> np.ndarray:
         ids = getattr(self, "_ids_cache", None)
