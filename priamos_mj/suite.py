@@ -271,10 +271,10 @@ class Navigate(base.Task):
         )  # fmt: skip
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
-        """`sonar` (24,) float64 in [0, MAX_RANGE]; `odometry` (3,) float64."""
+        """`sonar` (24,) float64 in [0, max_range] (MAX_RANGE by default); `odometry` (3,)."""
         return collections.OrderedDict(
             sonar=specs.BoundedArray((sonar_model.NUM_SENSORS,), np.float64, 0.0,
-                                     sonar_model.MAX_RANGE, name="sonar"),
+                                     self.sonar_config.max_range, name="sonar"),
             odometry=specs.Array((3,), np.float64, name="odometry"),
         )  # fmt: skip
 
