@@ -1,0 +1,67 @@
+"""The Gymnasium view of every task, through shimmy's dm-control compatibility wrapper."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from shimmy import DmControlCompatibilityV0
+
+from priamos_mj import suite
+
+
+def make(task: str) -> DmControlCompatibilityV0:
+    return DmControlCompatibilityV0(suite.load(task, task_kwargs={"random": 0}))
+
+
+@pytest.mark.parametrize("task", suite.ALL_TASKS)
+def test_passes_the_gymnasium_env_checker(task) -> None:
+    env = make(task)
+    with warnings.catch_warnings():
+        # The odometry is unbounded by design; the checker warns about infinite Box bounds.
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("task", suite.ALL_TASKS)
+def test_spaces_mirror_the_dm_control_specs(task) -> None:
+    env = make(task)
+    spec = env._env.action_spec()
+    assert isinstance(env.action_space, gymnasium.spaces.Box)
+    np.testing.assert_array_equal(env.action_space.low, spec.minimum)
+    np.testing.assert_array_equal(env.action_space.high, spec.maximum)
+    assert set(env.observation_space.spaces) == {"sonar", "odometry"}
+    sonar_space = env.observation_space["sonar"]
+    assert sonar_space.shape == (24,) and sonar_space.high.max() == 5.0
+    obs, _ = env.reset(seed=5)
+    again, _ = env.reset(seed=5)
+    np.testing.assert_array_equal(obs["sonar"], again["sonar"])
+    assert env.observation_space.contains(obs)
+    obs, reward, terminated, truncated, _ = env.step(np.zeros(3))
+    assert env.observation_space.contains(obs)
+    assert 0.0 <= reward <= 1.0 and not terminated and not truncated
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(3, np.nan))
+    env.close()
+
+
+def test_collision_terminates_and_time_limit_truncates() -> None:
+    env = DmControlCompatibilityV0(
+        suite.load("corner_t", task_kwargs={"random": 1}, environment_kwargs={"time_limit": 5})
+    )
+    env.reset(seed=1)
+    for _ in range(5):
+        _, _, terminated, truncated, _ = env.step(np.zeros(3))
+    assert truncated and not terminated
+    env.reset(seed=1)
+    back = np.array([-0.4, 0.0, 0.0])
+    for _ in range(5):  # the corridor's end wall is at most 1.8 m behind the start
+        _, _, terminated, truncated, _ = env.step(back)
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    env.close()
