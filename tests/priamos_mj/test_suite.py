@@ -293,3 +293,26 @@ def test_a_custom_sonar_range_stays_within_the_observation_spec(max_range) -> No
     assert readings.max() == max_range
     if max_range > sonar.MAX_RANGE:
         assert np.any((readings > sonar.MAX_RANGE) & (readings < max_range))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", TASKS)
+def test_long_bang_bang_rollout_stays_sound(task) -> None:
+    env = suite.load(task, task_kwargs={"random": 123})
+    spec, bounds = env.observation_spec(), env.action_spec().maximum
+    rng = np.random.default_rng(0)
+    env.reset()
+    episodes = 0
+    for _ in range(1500):
+        timestep = env.step(rng.choice([-1.0, 0.0, 1.0], 3) * bounds)
+        assert not env.physics.diverged
+        for key, value in timestep.observation.items():
+            spec[key].validate(value)
+            assert np.all(np.isfinite(value))
+        assert 0.0 <= timestep.reward <= 1.0
+        if timestep.last():
+            assert timestep.discount == 0.0
+            assert suite.privileged(env)["collision"] or suite.privileged(env)["success"]
+            episodes += 1
+            env.reset()
+    assert episodes >= 5
