@@ -9,6 +9,8 @@ _EPILOG = """examples:
   priamos scenes --out outputs/scenes
   priamos demo record --task corner_t --episodes 10 --seed 0 --out demos/corner_t.hdf5
   priamos demo show demos/corner_t.hdf5
+  priamos learn demos/corner_t.hdf5 --out skills/corner.safetensors
+  priamos apply skills/corner.safetensors --task corner_t --episodes 20
   priamos bench
 """
 
@@ -48,6 +50,26 @@ def _parser() -> argparse.ArgumentParser:
     teleop.add_argument("--seed", type=int, default=0)
     teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
     teleop.add_argument("--overwrite", action="store_true")
+
+    learn = commands.add_parser("learn", help="learn a skill from demonstration files")
+    learn.add_argument("demos", nargs="+", help="HDF5 demonstration files of one skill")
+    learn.add_argument("--out", required=True, help="skill file to write (.safetensors)")
+    learn.add_argument(
+        "--allowed",
+        default="auto",
+        help="allowed sensors A: 'auto' (detect the operator), 'all', or a list like '0,1,2'",
+    )
+    learn.add_argument("--min-valid", type=int, default=4, help="MIN_S (paper: 4)")
+    learn.add_argument("--delta-r", type=float, default=0.05, help="null-action threshold delta_R")
+    learn.add_argument("--seed", type=int, default=0, help="seed of the network construction")
+    learn.add_argument("--overwrite", action="store_true", help="replace an existing skill file")
+
+    apply = commands.add_parser("apply", help="apply a skill (no refinement) in a suite task")
+    apply.add_argument("skill", help="skill file written by `priamos learn`")
+    apply.add_argument("--task", required=True, choices=ALL_TASKS)
+    apply.add_argument("--episodes", type=int, default=10)
+    apply.add_argument("--seed", type=int, default=100, help="seed of the first run")
+    apply.add_argument("--max-steps", type=int, default=200)
 
     bench = commands.add_parser("bench", help="cost of the sonar against the physics")
     bench.add_argument("--task", default="corner_t", choices=ALL_TASKS)
@@ -97,6 +119,26 @@ def run(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "demo":
         return _demo(args)
+    if args.command == "learn":
+        from experiments.learn import learn_from_files
+        from learning.pipeline import LearnConfig
+
+        config = LearnConfig(min_valid=args.min_valid, delta_R=args.delta_r, seed=args.seed)
+        skill, report, allowed_line, task = learn_from_files(args.demos, args.allowed, config)
+        print(f"task: {task}")
+        print(allowed_line)
+        print(report)
+        skill.save(args.out, overwrite=args.overwrite)
+        print(f"wrote {args.out}")
+        return 0
+    if args.command == "apply":
+        from experiments.learn import apply_in_suite, summarize_runs
+        from learning.skill import Skill
+
+        skill = Skill.load(args.skill)
+        seeds = range(args.seed, args.seed + args.episodes)
+        print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
+        return 0
     if args.command == "bench":
         from experiments.bench import main_bench
 

@@ -42,7 +42,7 @@
     <geom name="wall_bend_east_end" class="wall" pos="4.900 5.200 0.500" size="1.000 0.100 0.500" euler="0 0 1.5707963"/>
     <camera name="top" pos="1.80 3.00 11.00" xyaxes="1 0 0 0 1 0"/>
     <camera name="overview" pos="4.50 -2.50 7.70" mode="targetbody" target="priamos"/>
-    <site name="start_region" class="region" pos="0 1.2 0.01" size="0.35 0.3 0.01" euler="0 0 1.5707963"/>
+    <site name="start_region" class="region" pos="0 1.2 0.01" size="0.35 0.2 0.01" euler="0 0 1.5707963"/>
     <site name="waypoint_1" class="region" pos="0 5.2 0.01" size="0.1 0.1 0.01" rgba="0.9 0.8 0.2 0.3"/>
     <site name="goal_region" class="region" pos="3.2 5.2 0.01" size="0.4 0.3 0.01" rgba="0.9 0.3 0.2 0.3"/>
   </worldbody>

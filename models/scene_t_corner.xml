@@ -44,7 +44,7 @@
     <geom name="wall_junction_east_end" class="wall" pos="4.600 5.900 0.500" size="1.100 0.100 0.500" euler="0 0 1.5707963"/>
     <camera name="top" pos="0.00 3.50 11.00" xyaxes="1 0 0 0 1 0"/>
     <camera name="overview" pos="3.50 -2.50 7.70" mode="targetbody" target="priamos"/>
-    <site name="start_region" class="region" pos="0 1.2 0.01" size="0.35 0.4 0.01" euler="0 0 1.5707963"/>
+    <site name="start_region" class="region" pos="0 1.2 0.01" size="0.35 0.25 0.01" euler="0 0 1.5707963"/>
     <site name="waypoint_1" class="region" pos="0 5.9 0.01" size="0.1 0.1 0.01" rgba="0.9 0.8 0.2 0.3"/>
     <site name="goal_region" class="region" pos="3.0 5.9 0.01" size="0.4 0.35 0.01" rgba="0.9 0.3 0.2 0.3"/>
   </worldbody>

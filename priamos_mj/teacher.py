@@ -30,6 +30,8 @@ class TeacherConfig:
     final_translation_step: float = 0.2
     final_rotation_step_deg: float = 20.0
     final_approach_distance: float = 0.8  # m from the goal
+    # People nudge sideways with small steps only: they cannot judge the clearance well.
+    max_sideways_step: float = 0.1  # m
     translation_deadband: float = 0.03  # m: errors below this are left alone
     rotation_deadband_deg: float = 2.0
     waypoint_radius: float = 0.3  # m: a waypoint counts as passed this close
@@ -39,6 +41,8 @@ class TeacherConfig:
     hesitation_probability: float = 0.08
     wrong_move_probability: float = 0.05
     reaction_time: int = 1  # samples between seeing the pose and acting on it
+    # Whether the person allows for the keys pressed since what they saw (an expert does).
+    anticipates: bool = False
 
     def __post_init__(self) -> None:
         for name in ("translation_steps", "rotation_steps_deg"):
@@ -78,6 +82,12 @@ def bang_bang(error: float, steps: np.ndarray, deadband: float) -> float:
     return float(np.sign(error) * step)
 
 
+def _capped(steps: np.ndarray, cap: float) -> np.ndarray:
+    """The steps not above `cap` (the smallest one if none is)."""
+    kept = steps[steps <= cap + 1e-12]
+    return kept if kept.size else steps[:1]
+
+
 class ScriptedTeacher:
     """Drives a suite environment to its goal through the scene's waypoints."""
 
@@ -113,7 +123,7 @@ class ScriptedTeacher:
         # React to what was seen `reaction_time` samples ago, remembering the keys pressed since.
         lag = min(cfg.reaction_time, len(self._seen) - 1)
         seen = self._seen[-1 - lag]
-        pending = self._pending[len(self._pending) - lag :] if lag else []
+        pending = self._pending[len(self._pending) - lag :] if lag and cfg.anticipates else []
         action = self._choose(seen, pending)
         if action_bounds is not None:
             action = np.clip(action, -action_bounds, action_bounds)
@@ -134,13 +144,11 @@ class ScriptedTeacher:
         t_steps = np.asarray(cfg.translation_steps, dtype=float)
         r_steps = np.deg2rad(np.asarray(cfg.rotation_steps_deg, dtype=float))
         if near:
-            t_steps = t_steps[t_steps <= cfg.final_translation_step] if np.any(
-                t_steps <= cfg.final_translation_step) else t_steps[:1]  # fmt: skip
-            r_cap = np.deg2rad(cfg.final_rotation_step_deg)
-            r_steps = r_steps[r_steps <= r_cap] if np.any(r_steps <= r_cap) else r_steps[:1]
+            t_steps = _capped(t_steps, cfg.final_translation_step)
+            r_steps = _capped(r_steps, np.deg2rad(cfg.final_rotation_step_deg))
         action = np.array([
             bang_bang(error[0], t_steps, cfg.translation_deadband),
-            bang_bang(error[1], t_steps, cfg.translation_deadband),
+            bang_bang(error[1], _capped(t_steps, cfg.max_sideways_step), cfg.translation_deadband),
             bang_bang(error[2], r_steps, np.deg2rad(cfg.rotation_deadband_deg)),
         ])  # fmt: skip
         roll = self.random.uniform()

@@ -1,0 +1,97 @@
+"""`priamos learn` and `priamos apply`: demonstration files in, a skill file out, and back."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from learning.apply import apply_skill
+from learning.pipeline import LearnConfig, LearnReport, learn_skill
+from learning.skill import Skill
+from priamos_mj import demos, suite
+from priamos_mj.impairment import agreement, detect_impaired_sensors
+from priamos_mj.sonar import NUM_SENSORS
+
+
+def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[list[int], str]:
+    """The set A of allowed sensors: `all`, `auto` (detect the operator) or a list `0,1,5`.
+
+    Returns the set and one line that says how it was chosen.
+    """
+    if allowed == "all":
+        return list(range(NUM_SENSORS)), "allowed sensors: all 24"
+    if allowed == "auto":
+        readings = [e.sonar for s in demo_sets for e in s.episodes]
+        impaired = detect_impaired_sensors(readings)
+        truth = sorted({i for s in demo_sets for e in s.episodes for i in e.operator_sensors})
+        line = f"operator-impaired sensors detected from the readings: {impaired}"
+        if truth:
+            scores = agreement(impaired, truth)
+            line += (f" (recorded ground truth {truth}: precision {scores['precision']:.2f}, "
+                     f"recall {scores['recall']:.2f})")  # fmt: skip
+        return [i for i in range(NUM_SENSORS) if i not in impaired], line
+    try:
+        chosen = sorted({int(v) for v in allowed.split(",") if v.strip()})
+    except ValueError:
+        raise ValueError(
+            f"--allowed: expected 'auto', 'all' or comma-separated sensor numbers, got {allowed!r}"
+        ) from None
+    if not chosen or any(not 0 <= i < NUM_SENSORS for i in chosen):
+        raise ValueError(f"--allowed: sensor numbers must lie in 0..{NUM_SENSORS - 1}: {allowed!r}")
+    return chosen, f"allowed sensors (given): {chosen}"
+
+
+def learn_from_files(
+    paths: Sequence[str | Path], allowed: str = "auto", config: LearnConfig | None = None
+) -> tuple[Skill, LearnReport, str, str]:
+    """Learn one skill from every episode of the given demonstration files.
+
+    Returns the skill, the learning report, the line on the allowed sensors, and the task.
+    """
+    if not paths:
+        raise ValueError("expected at least one demonstration file")
+    demo_sets = [demos.load(p) for p in paths]
+    tasks = {s.task for s in demo_sets}
+    if len(tasks) != 1:
+        raise ValueError(f"demonstration files of one skill must share a task, got {sorted(tasks)}")
+    A, allowed_line = allowed_sensors(demo_sets, allowed)
+    pairs = [(e.sonar, e.actions) for s in demo_sets for e in s.episodes]
+    names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
+    skill, report = learn_skill(pairs, allowed=A, config=config, names=names)
+    return skill, report, allowed_line, tasks.pop()
+
+
+def apply_in_suite(skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200
+                   ) -> list[dict]:  # fmt: skip
+    """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run."""
+    results = []
+    for seed in seeds:
+        env = suite.load(task, {"random": int(seed)})
+        record = apply_skill(skill, env, max_steps=max_steps)
+        privileged = suite.privileged(env)
+        miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
+        results.append({
+            "seed": int(seed),
+            "outcome": record.outcome,
+            "steps": record.steps,
+            "success": bool(privileged["success"]),
+            "collision": bool(privileged["collision"]),
+            "final_distance": float(miss),
+        })  # fmt: skip
+    return results
+
+
+def summarize_runs(task: str, results: Sequence[dict]) -> str:
+    """One line per run and the success rate."""
+    lines = [f"{len(results)} runs of the skill in {task} (no refinement):"]
+    for r in results:
+        lines.append(
+            f"  seed {r['seed']:3d}: {r['outcome']:<11} after {r['steps']:3d} steps, "
+            f"{'success' if r['success'] else 'no success'}"
+            f"{', collision' if r['collision'] else ''}, {r['final_distance']:.2f} m from goal"
+        )
+    rate = np.mean([r["success"] for r in results]) if results else 0.0
+    lines.append(f"success rate: {rate:.2f}")
+    return "\n".join(lines)
