@@ -10,8 +10,8 @@ the beam axis) is modelled as:
   half the path length;
 * first echo wins: the reading is the shortest valid echo over the cone;
 * Gaussian noise of `noise_std` metres drawn from the episode's random state;
-* a blind zone: an echo nearer than `blind_zone` is reported as measured, which `valid`
-  rejects, as the paper's validity bounds do;
+* a blind zone: an echo nearer than MIN_VALID (0.15 m) is reported as measured, and `valid`
+  rejects it, as the paper's validity bounds do;
 * a lost echo (nothing in range, or every ray reflected away) reads exactly MAX_RANGE.
 
 The robot's own body is excluded from the ray casts, so the robot never sees itself. The sonar
@@ -45,7 +45,6 @@ class SonarConfig:
     rays_per_sensor: int = 7
     critical_angle_deg: float = 20.0
     noise_std: float = 0.02
-    blind_zone: float = MIN_VALID
     max_range: float = MAX_RANGE
     corner_echoes: bool = True
     # How far (m) a twice-reflected pulse may pass beside the transducer and still be heard.
@@ -63,7 +62,6 @@ class SonarConfig:
             "critical_angle_deg": 0.0 < self.critical_angle_deg <= 90.0,
             "noise_std": 0.0 <= self.noise_std < np.inf,
             "max_range": 0.0 < self.max_range < np.inf,
-            "blind_zone": 0.0 <= self.blind_zone < self.max_range,
             "corner_tolerance": 0.0 <= self.corner_tolerance < np.inf,
         }
         for name, ok in checks.items():

@@ -19,6 +19,7 @@ from priamos_mj._physics import (
     ROBOT_BODY,
     actuator_ids,
     joint_dof_addresses,
+    joint_qpos_addresses,
     name_id,
     require_finite,
 )
@@ -100,6 +101,10 @@ class Physics(mujoco.Physics):
     def pose(self) -> np.ndarray:
         """The robot's (x, y, yaw)."""
         return np.array(get_pose(self))
+
+    def planar_qpos(self) -> np.ndarray:
+        """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""
+        return self.data.qpos[joint_qpos_addresses(self.model.ptr)].copy()
 
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
@@ -242,20 +247,20 @@ class Navigate(base.Task):
         )
         set_pose(physics, x, y, yaw)
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
-        self._pose_before = physics.data.qpos[:3].copy()
+        self._pose_before = physics.planar_qpos()
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
         """Start executing the offset; NaN or infinite actions are refused."""
         action = require_finite("action (Dx, Dy, Dalpha)", action, 3)
         self._action = np.clip(action, -self._bounds, self._bounds)
-        self._pose_before = physics.data.qpos[:3].copy()
+        self._pose_before = physics.planar_qpos()
         physics.command_offset(self._action, self.sample_period)
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
         follow(physics, self.operator)
-        delta = physics.data.qpos[:3] - self._pose_before
+        delta = physics.planar_qpos() - self._pose_before
         c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
         self._odometry = np.array(
             [c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1], delta[2]]

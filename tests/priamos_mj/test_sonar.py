@@ -271,8 +271,6 @@ def test_physics_without_the_robot_is_a_clear_error() -> None:
         ("noise_std", -0.01),
         ("noise_std", np.nan),
         ("noise_std", np.inf),
-        ("blind_zone", -0.1),
-        ("blind_zone", 5.0),
         ("max_range", 0.0),
         ("max_range", np.nan),
         ("max_range", np.inf),
