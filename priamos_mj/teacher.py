@@ -57,16 +57,18 @@ class TeacherConfig:
             raise ValueError(f"TeacherConfig.reaction_time must be >= 0, got {self.reaction_time}")
 
 
-# Docking is slow and careful: people creep the last metre into a tight bay.
+# Docking is slow and careful: people creep the last metre into a tight bay. The smallest
+# key step stays above the paper's null-action threshold delta_R = 0.05, as a real remote
+# control's smallest step would be a deliberate, visible motion.
 DOCKING_TEACHER = TeacherConfig(
-    translation_steps=(0.02, 0.05, 0.08),
+    translation_steps=(0.06, 0.08),
     rotation_steps_deg=(2.0, 5.0, 10.0),
-    final_translation_step=0.05,
+    final_translation_step=0.06,
     final_rotation_step_deg=5.0,
-    final_approach_distance=1.2,
-    translation_deadband=0.015,
+    final_approach_distance=1.5,
+    translation_deadband=0.03,
     rotation_deadband_deg=1.5,
-    hesitation_probability=0.15,
+    hesitation_probability=0.18,
 )
 CORNER_TEACHER = TeacherConfig()
 TEACHERS = {"corner_t": CORNER_TEACHER, "corner_l": CORNER_TEACHER, "docking": DOCKING_TEACHER}
