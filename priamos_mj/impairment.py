@@ -1,26 +1,29 @@
 """Find the sonar sensors impaired by the operator walking beside the robot, from readings alone.
 
 The operator follows the robot at a roughly fixed body-frame offset (about 0.5-1.2 m), so the
-sensors facing them read a short, nearly constant, valid distance through most of a
-demonstration, while the robot moves past walls: the other sensors' readings change, or drop
-out to MAX_RANGE on specular walls. The detector scores that, per sensor j and demonstration k:
+sensors facing them read a short, nearly constant distance through most of a demonstration,
+while the robot moves past walls: the other sensors' readings change, or drop out to MAX_RANGE
+on specular walls. The detector scores that, per sensor j and demonstration k:
 
-1. ``m[k, j]``: the median of the valid readings (``0.15 <= y < 5.0``);
-2. ``stability[k, j]``: the fraction of ALL samples that are valid and within ``band`` metres
-   of ``m[k, j]`` (drop-outs count against it, which is what separates a wall seen at a
-   steady distance now and then from a person who always echoes);
-3. a strong hit when ``m <= max_distance``, ``stability >= min_fraction`` and stability
-   exceeds the demonstration's median stability over all 24 sensors by ``min_contrast``
-   (a robot that hardly moves makes every sensor stable and thus tells nothing).
+1. ``m[k, j]``: the median of the echoes (readings below MAX_RANGE; echoes in the blind zone
+   under 0.15 m count too, since an operator that close impairs the sensor just as well);
+2. ``stability[k, j]``: the fraction of ALL samples with an echo within ``band`` metres of
+   ``m[k, j]`` (drop-outs count against it: that separates a wall seen at a steady distance
+   now and then from a person, who echoes from any angle);
+3. a strong hit when ``m <= max_distance`` and ``stability >= min_fraction``.
+
+Only demonstrations that carry evidence are judged: at least ``min_samples`` samples, and at
+least ``min_changing`` sensors whose readings change (fewer than half of the samples within
+``band`` of that sensor's overall median), because when the robot hardly moves every wall
+looks like a person walking along.
 
 Across demonstrations, a sensor is impaired when it hits in at least ``min_demo_fraction`` of
-the usable demonstrations (those with ``min_samples`` samples or more) with per-demonstration
-medians within ``consistency`` metres of their common median: the operator keeps the same
-offset in every demonstration, while walls seen from randomised start poses do not.
-A person is wider than one sensor's 15 degrees, so the sensors beside an impaired one, which
-see the operator only part of the time (beam edges, lag while turning), are added when they
-pass the weaker ``neighbour_fraction`` threshold (one step of growth, so the set cannot creep
-round the robot along a wall).
+the judged demonstrations with per-demonstration medians within ``consistency`` metres of
+their common median: the operator keeps the same offset in every demonstration, while walls
+seen from randomised start poses do not. A person is wider than one sensor's 15 degrees, so
+the sensors beside an impaired one, which see the operator only part of the time (beam edges,
+lag while turning), are added when they pass the weaker ``neighbour_fraction`` threshold (one
+step of growth, so the set cannot creep round the robot along a wall).
 """
 
 from __future__ import annotations
@@ -39,9 +42,10 @@ MAX_RANGE = 5.0
 class ImpairmentEvidence:
     """Per-sensor statistics behind a detection, for reports and debugging."""
 
-    median: np.ndarray  # (K, 24) median valid reading per demonstration, NaN if never valid
+    median: np.ndarray  # (K, 24) median echo per demonstration, NaN if no echo at all
     stability: np.ndarray  # (K, 24) fraction of samples within the band around the median
-    usable: np.ndarray  # (K,) bool, demonstrations long enough to judge
+    changing: np.ndarray  # (K,) number of sensors whose readings change
+    usable: np.ndarray  # (K,) bool, demonstrations judged (long enough, robot moving)
     hit_fraction: np.ndarray  # (24,) fraction of usable demos with a consistent strong hit
     weak_fraction: np.ndarray  # (24,) same with the neighbour threshold
     impaired: list[int]
@@ -103,7 +107,7 @@ def impairment_evidence(
     band: float = 0.15,
     max_distance: float = 1.5,
     min_fraction: float = 0.6,
-    min_contrast: float = 0.25,
+    min_changing: int = 4,
     neighbour_fraction: float = 0.35,
     min_demo_fraction: float = 0.5,
     consistency: float = 0.3,
@@ -125,33 +129,38 @@ def impairment_evidence(
     ):
         if not 0.0 < v <= 1.0:
             raise ValueError(f"{name}: expected a fraction in (0, 1], got {v!r}")
-    if not 0.0 <= min_contrast < 1.0:
-        raise ValueError(f"min_contrast: expected a value in [0, 1), got {min_contrast!r}")
-    if int(min_samples) != min_samples or min_samples < 1:
-        raise ValueError(f"min_samples: expected a positive int, got {min_samples!r}")
+    for name, v, lo in (("min_samples", min_samples, 1), ("min_changing", min_changing, 0)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name}: expected an int >= {lo}, got {v!r}")
 
     K = len(readings)
     median = np.full((K, NUM_SENSORS), np.nan)
     stability = np.zeros((K, NUM_SENSORS))
+    changing = np.zeros(K, dtype=int)
     for k, y in enumerate(readings):
-        valid = (y >= VALID_MIN) & (y < MAX_RANGE)
+        T = y.shape[0]
+        echo = y < MAX_RANGE
+        overall = np.median(y, axis=0)  # drop-outs included: a sensor that keeps losing echoes
+        changing[k] = np.count_nonzero(np.mean(np.abs(y - overall) <= band, axis=0) < 0.5)
         for j in range(NUM_SENSORS):
-            v = y[valid[:, j], j]
+            v = y[echo[:, j], j]
             if v.size:
                 median[k, j] = np.median(v)
-                stability[k, j] = np.count_nonzero(np.abs(v - median[k, j]) <= band) / y.shape[0]
-    usable = np.array([y.shape[0] >= min_samples for y in readings])
+                stability[k, j] = np.count_nonzero(np.abs(v - median[k, j]) <= band) / T
+    lengths = np.array([y.shape[0] for y in readings])
+    usable = (lengths >= min_samples) & (changing >= min_changing)
     n_usable = int(usable.sum())
     if n_usable == 0:
         raise ValueError(
-            f"readings_list: no demonstration has at least min_samples={min_samples} samples "
-            f"(lengths {[y.shape[0] for y in readings]}); too little data to detect the operator"
+            f"readings_list: no demonstration to judge: each needs at least min_samples="
+            f"{min_samples} samples (lengths {lengths.tolist()}) and at least min_changing="
+            f"{min_changing} sensors whose readings change as the robot moves (counts "
+            f"{changing.tolist()}); too little evidence to detect the operator"
         )
 
-    with np.errstate(invalid="ignore"):  # NaN medians (never valid) compare False, as wanted
+    with np.errstate(invalid="ignore"):  # NaN medians (never an echo) compare False, as wanted
         short = usable[:, None] & (median <= max_distance)
-    typical = np.median(stability, axis=1, keepdims=True)
-    strong_hits = short & (stability >= min_fraction) & (stability >= typical + min_contrast)
+    strong_hits = short & (stability >= min_fraction)
     weak_hits = short & (stability >= neighbour_fraction)
     hit_fraction = _consistent_fraction(strong_hits, median, consistency, n_usable)
     weak_fraction = _consistent_fraction(weak_hits, median, consistency, n_usable)
@@ -166,6 +175,7 @@ def impairment_evidence(
     return ImpairmentEvidence(
         median=median,
         stability=stability,
+        changing=changing,
         usable=usable,
         hit_fraction=hit_fraction,
         weak_fraction=weak_fraction,
@@ -179,7 +189,7 @@ def detect_impaired_sensors(
     band: float = 0.15,
     max_distance: float = 1.5,
     min_fraction: float = 0.6,
-    min_contrast: float = 0.25,
+    min_changing: int = 4,
     neighbour_fraction: float = 0.35,
     min_demo_fraction: float = 0.5,
     consistency: float = 0.3,
@@ -188,15 +198,16 @@ def detect_impaired_sensors(
     """Sorted indices (0..23) of the sensors the operator impaired in `readings_list`.
 
     `readings_list` holds one (T, 24) array of post-processed readings (metres) per
-    demonstration. Raises ValueError on bad input, or when no demonstration is long enough
-    to judge (an empty result would wrongly claim that every sensor may be used).
+    demonstration. Raises ValueError on bad input, or when no demonstration carries evidence
+    (too short, or the robot hardly moved): an empty result would then wrongly claim that
+    every sensor may be used.
     """
     return impairment_evidence(
         readings_list,
         band=band,
         max_distance=max_distance,
         min_fraction=min_fraction,
-        min_contrast=min_contrast,
+        min_changing=min_changing,
         neighbour_fraction=neighbour_fraction,
         min_demo_fraction=min_demo_fraction,
         consistency=consistency,
