@@ -1,29 +1,33 @@
 """Find the sonar sensors impaired by the operator walking beside the robot, from readings alone.
 
 The operator follows the robot at a roughly fixed body-frame offset (about 0.5-1.2 m), so the
-sensors facing them read a short, nearly constant distance through most of a demonstration,
-while the robot moves past walls: the other sensors' readings change, or drop out to MAX_RANGE
-on specular walls. The detector scores that, per sensor j and demonstration k:
+sensors facing them read a short, nearly constant distance through most of every
+demonstration, while the robot moves past walls: the other sensors' readings change, or drop
+out to MAX_RANGE on specular walls. The detector pools the demonstrations and scores, per
+sensor j:
 
-1. ``m[k, j]``: the median of the echoes (readings below MAX_RANGE; echoes in the blind zone
+1. ``m[j]``: the median of its echoes (readings below MAX_RANGE; echoes in the blind zone
    under 0.15 m count too, since an operator that close impairs the sensor just as well);
-2. ``stability[k, j]``: the fraction of ALL samples with an echo within ``band`` metres of
-   ``m[k, j]`` (drop-outs count against it: that separates a wall seen at a steady distance
-   now and then from a person, who echoes from any angle);
-3. a strong hit when ``m <= max_distance`` and ``stability >= min_fraction``.
+2. ``score[j]``: the fraction of ALL pooled samples with an echo within ``band`` metres of
+   ``m[j]``. Drop-outs count against it (a person echoes from any angle, a smooth wall does
+   not), and pooling makes it demand consistency across demonstrations: the operator keeps
+   the same offset every time, while a wall passed at 0.5 m in one demonstration and 0.7 m in
+   the next spreads out of the band.
 
-Only demonstrations that carry evidence are judged: at least ``min_samples`` samples, and at
+A sensor is impaired when ``m[j] <= max_distance`` and ``score[j] >= min_fraction``. A person
+is wider than one sensor's 15 degrees, so a sensor beside an impaired one, which sees the
+operator only part of the time (beam edges, lag while turning), is added when its score
+reaches the weaker ``neighbour_fraction`` (one step of growth, so the set cannot creep round
+the robot along a wall).
+
+Only demonstrations that carry evidence are pooled: at least ``min_samples`` samples, and at
 least ``min_changing`` sensors whose readings change (fewer than half of the samples within
-``band`` of that sensor's overall median), because when the robot hardly moves every wall
-looks like a person walking along.
+``band`` of that sensor's median reading), because when the robot hardly moves every nearby
+wall looks like a person walking along.
 
-Across demonstrations, a sensor is impaired when it hits in at least ``min_demo_fraction`` of
-the judged demonstrations with per-demonstration medians within ``consistency`` metres of
-their common median: the operator keeps the same offset in every demonstration, while walls
-seen from randomised start poses do not. A person is wider than one sensor's 15 degrees, so
-the sensors beside an impaired one, which see the operator only part of the time (beam edges,
-lag while turning), are added when they pass the weaker ``neighbour_fraction`` threshold (one
-step of growth, so the set cannot creep round the robot along a wall).
+Defaults, from the simulated corridor scenes: the operator's sensors score 0.95-1.0 and
+corridor walls 0.4-0.6 with band 0.1 m (sonar noise 0.02 m); a person who jitters and lags
+(the synthetic tests) scores 0.8-0.95 on the sensors facing them.
 """
 
 from __future__ import annotations
@@ -34,20 +38,17 @@ from dataclasses import dataclass
 import numpy as np
 
 NUM_SENSORS = 24
-VALID_MIN = 0.15  # the paper's valid(): 0.15 <= y < 5.0
-MAX_RANGE = 5.0
+MAX_RANGE = 5.0  # a lost echo reads exactly this (priamos_mj.sonar.MAX_RANGE)
 
 
 @dataclass(frozen=True)
 class ImpairmentEvidence:
     """Per-sensor statistics behind a detection, for reports and debugging."""
 
-    median: np.ndarray  # (K, 24) median echo per demonstration, NaN if no echo at all
-    stability: np.ndarray  # (K, 24) fraction of samples within the band around the median
-    changing: np.ndarray  # (K,) number of sensors whose readings change
-    usable: np.ndarray  # (K,) bool, demonstrations judged (long enough, robot moving)
-    hit_fraction: np.ndarray  # (24,) fraction of usable demos with a consistent strong hit
-    weak_fraction: np.ndarray  # (24,) same with the neighbour threshold
+    median: np.ndarray  # (24,) pooled median echo, NaN if a sensor never echoed
+    score: np.ndarray  # (24,) fraction of pooled samples within the band around the median
+    changing: np.ndarray  # (K,) number of sensors whose readings change, per demonstration
+    usable: np.ndarray  # (K,) bool, demonstrations pooled (long enough, robot moving)
     impaired: list[int]
 
 
@@ -87,98 +88,78 @@ def _as_readings(readings_list: Sequence[np.ndarray] | np.ndarray) -> list[np.nd
     return out
 
 
-def _consistent_fraction(
-    hits: np.ndarray, median: np.ndarray, tol: float, n_usable: int
-) -> np.ndarray:
-    """Per sensor: fraction of usable demos that hit with a median near the hits' common median."""
-    frac = np.zeros(NUM_SENSORS)
-    for j in range(NUM_SENSORS):
-        h = hits[:, j]
-        if not h.any():
-            continue
-        ref = np.median(median[h, j])
-        frac[j] = np.count_nonzero(h & (np.abs(median[:, j] - ref) <= tol)) / n_usable
-    return frac
+def _check_settings(**s: float) -> None:
+    if not (np.isfinite(s["band"]) and s["band"] > 0):
+        raise ValueError(f"band: expected a positive number of metres, got {s['band']!r}")
+    if not (np.isfinite(s["max_distance"]) and 0 < s["max_distance"] < MAX_RANGE):
+        raise ValueError(f"max_distance: expected a value in (0, 5) m, got {s['max_distance']!r}")
+    for name in ("min_fraction", "neighbour_fraction"):
+        if not 0.0 < s[name] <= 1.0:
+            raise ValueError(f"{name}: expected a fraction in (0, 1], got {s[name]!r}")
+    for name, lo in (("min_samples", 1), ("min_changing", 0)):
+        v = s[name]
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name}: expected an int >= {lo}, got {v!r}")
 
 
 def impairment_evidence(
     readings_list: Sequence[np.ndarray] | np.ndarray,
     *,
-    band: float = 0.15,
+    band: float = 0.1,
     max_distance: float = 1.5,
-    min_fraction: float = 0.6,
-    min_changing: int = 4,
-    neighbour_fraction: float = 0.35,
-    min_demo_fraction: float = 0.5,
-    consistency: float = 0.3,
+    min_fraction: float = 0.75,
+    neighbour_fraction: float = 0.65,
     min_samples: int = 10,
+    min_changing: int = 4,
 ) -> ImpairmentEvidence:
     """Compute the detector's statistics (see the module docstring for the settings)."""
     readings = _as_readings(readings_list)
-    for name, v, lo, hi in (
-        ("band", band, 0.0, np.inf),
-        ("max_distance", max_distance, VALID_MIN, MAX_RANGE),
-        ("consistency", consistency, 0.0, np.inf),
-    ):
-        if not (np.isfinite(v) and lo < v <= hi):
-            raise ValueError(f"{name}: expected a value in ({lo}, {hi}], got {v!r}")
-    for name, v in (
-        ("min_fraction", min_fraction),
-        ("neighbour_fraction", neighbour_fraction),
-        ("min_demo_fraction", min_demo_fraction),
-    ):
-        if not 0.0 < v <= 1.0:
-            raise ValueError(f"{name}: expected a fraction in (0, 1], got {v!r}")
-    for name, v, lo in (("min_samples", min_samples, 1), ("min_changing", min_changing, 0)):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-            raise ValueError(f"{name}: expected an int >= {lo}, got {v!r}")
-
-    K = len(readings)
-    median = np.full((K, NUM_SENSORS), np.nan)
-    stability = np.zeros((K, NUM_SENSORS))
-    changing = np.zeros(K, dtype=int)
-    for k, y in enumerate(readings):
-        T = y.shape[0]
-        echo = y < MAX_RANGE
-        overall = np.median(y, axis=0)  # drop-outs included: a sensor that keeps losing echoes
-        changing[k] = np.count_nonzero(np.mean(np.abs(y - overall) <= band, axis=0) < 0.5)
-        for j in range(NUM_SENSORS):
-            v = y[echo[:, j], j]
-            if v.size:
-                median[k, j] = np.median(v)
-                stability[k, j] = np.count_nonzero(np.abs(v - median[k, j]) <= band) / T
+    _check_settings(
+        band=band,
+        max_distance=max_distance,
+        min_fraction=min_fraction,
+        neighbour_fraction=neighbour_fraction,
+        min_samples=min_samples,
+        min_changing=min_changing,
+    )
     lengths = np.array([y.shape[0] for y in readings])
+    # Median over all samples, drop-outs included: a sensor that keeps losing echoes changes.
+    changing = np.array(
+        [
+            np.count_nonzero(np.mean(np.abs(y - np.median(y, axis=0)) <= band, axis=0) < 0.5)
+            for y in readings
+        ]
+    )
     usable = (lengths >= min_samples) & (changing >= min_changing)
-    n_usable = int(usable.sum())
-    if n_usable == 0:
+    if not usable.any():
         raise ValueError(
             f"readings_list: no demonstration to judge: each needs at least min_samples="
             f"{min_samples} samples (lengths {lengths.tolist()}) and at least min_changing="
             f"{min_changing} sensors whose readings change as the robot moves (counts "
             f"{changing.tolist()}); too little evidence to detect the operator"
         )
-
+    pooled = np.concatenate([y for y, u in zip(readings, usable, strict=True) if u])
+    median = np.full(NUM_SENSORS, np.nan)
+    score = np.zeros(NUM_SENSORS)
+    for j in range(NUM_SENSORS):
+        echoes = pooled[pooled[:, j] < MAX_RANGE, j]
+        if echoes.size:
+            median[j] = np.median(echoes)
+            score[j] = np.count_nonzero(np.abs(echoes - median[j]) <= band) / pooled.shape[0]
     with np.errstate(invalid="ignore"):  # NaN medians (never an echo) compare False, as wanted
-        short = usable[:, None] & (median <= max_distance)
-    strong_hits = short & (stability >= min_fraction)
-    weak_hits = short & (stability >= neighbour_fraction)
-    hit_fraction = _consistent_fraction(strong_hits, median, consistency, n_usable)
-    weak_fraction = _consistent_fraction(weak_hits, median, consistency, n_usable)
-
-    strong = {j for j in range(NUM_SENSORS) if hit_fraction[j] >= min_demo_fraction}
+        short = median <= max_distance
+    strong = {j for j in range(NUM_SENSORS) if short[j] and score[j] >= min_fraction}
     grown = {
         n
         for j in strong
         for n in ((j - 1) % NUM_SENSORS, (j + 1) % NUM_SENSORS)
-        if weak_fraction[n] >= min_demo_fraction
+        if short[n] and score[n] >= neighbour_fraction
     }
     return ImpairmentEvidence(
         median=median,
-        stability=stability,
+        score=score,
         changing=changing,
         usable=usable,
-        hit_fraction=hit_fraction,
-        weak_fraction=weak_fraction,
         impaired=sorted(strong | grown),
     )
 
@@ -186,14 +167,12 @@ def impairment_evidence(
 def detect_impaired_sensors(
     readings_list: Sequence[np.ndarray] | np.ndarray,
     *,
-    band: float = 0.15,
+    band: float = 0.1,
     max_distance: float = 1.5,
-    min_fraction: float = 0.6,
-    min_changing: int = 4,
-    neighbour_fraction: float = 0.35,
-    min_demo_fraction: float = 0.5,
-    consistency: float = 0.3,
+    min_fraction: float = 0.75,
+    neighbour_fraction: float = 0.65,
     min_samples: int = 10,
+    min_changing: int = 4,
 ) -> list[int]:
     """Sorted indices (0..23) of the sensors the operator impaired in `readings_list`.
 
@@ -207,11 +186,9 @@ def detect_impaired_sensors(
         band=band,
         max_distance=max_distance,
         min_fraction=min_fraction,
-        min_changing=min_changing,
         neighbour_fraction=neighbour_fraction,
-        min_demo_fraction=min_demo_fraction,
-        consistency=consistency,
         min_samples=min_samples,
+        min_changing=min_changing,
     ).impaired
 
 

@@ -16,10 +16,15 @@ WALLS = np.array(ROOM + OBSTACLE, dtype=float)
 OPERATOR_RADIUS = 0.25
 
 
-def _ray_walls(origin: np.ndarray, d: np.ndarray, critical: float) -> tuple[float, float]:
+CORRIDOR = np.array([((-6, -0.75), (6, -0.75)), ((-6, 0.75), (6, 0.75)), ((4, -1), (4, 1))])
+
+
+def _ray_walls(
+    origin: np.ndarray, d: np.ndarray, critical: float, walls: np.ndarray
+) -> tuple[float, float]:
     """(geometric distance to the nearest wall along d, its echo: MAX_RANGE if specular)."""
     best, best_cos = np.inf, 1.0
-    for p, q in WALLS:
+    for p, q in walls:
         e = q - p
         den = d[0] * -e[1] + d[1] * e[0]
         if abs(den) < 1e-12:
@@ -57,13 +62,16 @@ def simulate(
     noise: float = 0.02,
     dropout: float = 0.05,
     critical_deg: float = 25.0,
+    walls: np.ndarray = WALLS,
+    bounds=(3.8, 2.8),
+    yaw=None,
 ) -> tuple[np.ndarray, set[int]]:
     """Readings (T, 24) of a robot driving around the room; operator at (bearing deg, distance).
 
     Returns the readings and the sensors whose rays hit the operator in most samples.
     """
     pos = np.array(start if start is not None else rng.uniform([-3, -2.5], [0, -1]), float)
-    yaw = rng.uniform(-np.pi, np.pi)
+    yaw = rng.uniform(-np.pi, np.pi) if yaw is None else yaw
     head = heading if heading is not None else rng.uniform(0, 2 * np.pi)
     readings = np.empty((T, 24))
     hits = np.zeros(24)
@@ -75,9 +83,9 @@ def simulate(
         dyaw = turn_rate * rng.choice([-1, 0, 0, 1])
         yaw += dyaw
         head += rng.normal(0, 0.1)
-        if np.any(np.abs(pos) > [3.8, 2.8]):  # keep away from the walls: turn back
+        if np.any(np.abs(pos) > bounds):  # keep away from the walls: turn back
             head += np.pi
-            pos = np.clip(pos, [-3.8, -2.8], [3.8, 2.8])
+            pos = np.clip(pos, -np.array(bounds), bounds)
         centre = None
         if operator is not None:
             bearing, dist = operator
@@ -94,7 +102,7 @@ def simulate(
                 origin = pos + 0.3 * np.array(
                     [np.cos(yaw + SENSOR_ANGLES[j]), np.sin(yaw + SENSOR_ANGLES[j])]
                 )
-                wall, echo = _ray_walls(origin, d, np.deg2rad(critical_deg))
+                wall, echo = _ray_walls(origin, d, np.deg2rad(critical_deg), walls)
                 person = np.inf
                 if centre is not None:
                     person = _ray_circle(origin, d, centre, OPERATOR_RADIUS)
@@ -165,6 +173,23 @@ def test_wall_followed_in_one_demo_is_not_the_operator() -> None:
     assert detect_impaired_sensors(readings) == []
 
 
+def test_corridor_walls_are_not_the_operator() -> None:
+    """Driving down a 1.5 m corridor: side walls at 0.45 m +- the robot's lateral wander."""
+    rng = np.random.default_rng(21)
+    for operator in (None, (180.0, 0.9)):
+        readings, truth = [], set()
+        for _ in range(10):
+            start = (-3.0, rng.uniform(-0.15, 0.15))
+            r, t = simulate(
+                rng, 45, operator, start=start, heading=0.0, yaw=0.0, turn_rate=0.0,
+                walls=CORRIDOR, bounds=(3.0, 0.3),
+            )  # fmt: skip
+            readings.append(r)
+            truth |= t
+        found = detect_impaired_sensors(readings)
+        assert found == sorted(truth), (operator, found, sorted(truth))
+
+
 def test_constant_far_reading_is_not_the_operator() -> None:
     readings, _ = demo_set(12, 3, None)
     for r in readings:
@@ -198,11 +223,11 @@ def test_operator_in_the_blind_zone_is_found() -> None:
 def test_evidence_is_reported() -> None:
     readings, _ = demo_set(0, 4, (90.0, 0.8))
     ev = impairment_evidence(readings)
-    assert ev.median.shape == ev.stability.shape == (4, 24)
+    assert ev.median.shape == ev.score.shape == (24,)
     assert ev.usable.all()
-    assert ev.hit_fraction[6] == 1.0
+    assert ev.score[6] > 0.85 and np.sort(ev.score)[-4] < 0.3
     # Seen from the sensor (0.3 m from the centre) to the person's surface (radius 0.25 m).
-    assert np.all(np.abs(ev.median[:, 6] - (0.8 - 0.3 - OPERATOR_RADIUS)) < 0.05)
+    assert abs(ev.median[6] - (0.8 - 0.3 - OPERATOR_RADIUS)) < 0.05
     assert np.all(ev.changing >= 4)
     assert ev.impaired == detect_impaired_sensors(readings)
 
@@ -250,10 +275,10 @@ def test_bad_input_is_refused_clearly() -> None:
         {"band": 0.0},
         {"max_distance": 6.0},
         {"min_fraction": 0.0},
-        {"min_demo_fraction": 1.5},
+        {"neighbour_fraction": 1.5},
         {"min_changing": -1},
         {"min_samples": 0},
-        {"consistency": float("nan")},
+        {"band": float("nan")},
     ],
 )
 def test_bad_settings_are_refused(kw) -> None:
