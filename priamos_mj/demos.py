@@ -40,12 +40,9 @@ from typing import Any
 import h5py
 import numpy as np
 
+from priamos_mj.sonar import MAX_RANGE, MIN_VALID, NUM_SENSORS, valid
+
 FORMAT_VERSION = 1
-NUM_SENSORS = 24
-# The paper's valid(): 0.15 <= y < 5.0 (DESIGN.md); repeated here so that reading a file never
-# needs the simulator.
-VALID_MIN = 0.15
-MAX_RANGE = 5.0
 
 _DIGEST_ATTR = "sha256"
 _DIGEST_SALT = b"priamos-demo-digest-v1\0"
@@ -642,12 +639,14 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
         f"   (total {counts.sum()})"
     )
     sonar = np.concatenate([e.sonar for e in eps])
-    valid = ((sonar >= VALID_MIN) & (sonar < MAX_RANGE)).sum(axis=0)
+    valid_counts = valid(sonar).sum(axis=0)
     lines.append(
-        f"valid readings per sensor ({VALID_MIN} <= y < {MAX_RANGE} m, of {counts.sum()} samples):"
+        f"valid readings per sensor ({MIN_VALID} <= y < {MAX_RANGE} m, of {counts.sum()} samples):"
     )
     for row in range(0, NUM_SENSORS, 6):
-        lines.append("  " + "  ".join(f"s{j:02d} {valid[j]:5d}" for j in range(row, row + 6)))
+        lines.append(
+            "  " + "  ".join(f"s{j:02d} {valid_counts[j]:5d}" for j in range(row, row + 6))
+        )
     truth = sorted({s for e in eps for s in e.operator_sensors})
     varies = len({tuple(e.operator_sensors) for e in eps}) > 1
     lines.append("operator-impaired sensors:")

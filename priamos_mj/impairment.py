@@ -37,8 +37,36 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NUM_SENSORS = 24
-MAX_RANGE = 5.0  # a lost echo reads exactly this (priamos_mj.sonar.MAX_RANGE)
+from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """The detector's thresholds (see the module docstring); validated on construction."""
+
+    band: float = 0.1  # m around a sensor's median that counts as "the same reading"
+    max_distance: float = 1.5  # m: an operator walks closer than this
+    min_fraction: float = 0.75
+    neighbour_fraction: float = 0.65
+    min_samples: int = 10
+    min_changing: int = 4
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.band) and self.band > 0):
+            raise ValueError(f"band: expected a positive number of metres, got {self.band!r}")
+        if not (np.isfinite(self.max_distance) and 0 < self.max_distance < MAX_RANGE):
+            raise ValueError(
+                f"max_distance: expected a value in (0, {MAX_RANGE}) m, got {self.max_distance!r}"
+            )
+        for name in ("min_fraction", "neighbour_fraction"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(
+                    f"{name}: expected a fraction in (0, 1], got {getattr(self, name)!r}"
+                )
+        for name, lo in (("min_samples", 1), ("min_changing", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+                raise ValueError(f"{name}: expected an int >= {lo}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -88,40 +116,15 @@ def _as_readings(readings_list: Sequence[np.ndarray] | np.ndarray) -> list[np.nd
     return out
 
 
-def _check_settings(**s: float) -> None:
-    if not (np.isfinite(s["band"]) and s["band"] > 0):
-        raise ValueError(f"band: expected a positive number of metres, got {s['band']!r}")
-    if not (np.isfinite(s["max_distance"]) and 0 < s["max_distance"] < MAX_RANGE):
-        raise ValueError(f"max_distance: expected a value in (0, 5) m, got {s['max_distance']!r}")
-    for name in ("min_fraction", "neighbour_fraction"):
-        if not 0.0 < s[name] <= 1.0:
-            raise ValueError(f"{name}: expected a fraction in (0, 1], got {s[name]!r}")
-    for name, lo in (("min_samples", 1), ("min_changing", 0)):
-        v = s[name]
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-            raise ValueError(f"{name}: expected an int >= {lo}, got {v!r}")
-
-
 def impairment_evidence(
-    readings_list: Sequence[np.ndarray] | np.ndarray,
-    *,
-    band: float = 0.1,
-    max_distance: float = 1.5,
-    min_fraction: float = 0.75,
-    neighbour_fraction: float = 0.65,
-    min_samples: int = 10,
-    min_changing: int = 4,
+    readings_list: Sequence[np.ndarray] | np.ndarray, **settings: float
 ) -> ImpairmentEvidence:
-    """Compute the detector's statistics (see the module docstring for the settings)."""
+    """Compute the detector's statistics; `settings` are the fields of DetectorSettings."""
     readings = _as_readings(readings_list)
-    _check_settings(
-        band=band,
-        max_distance=max_distance,
-        min_fraction=min_fraction,
-        neighbour_fraction=neighbour_fraction,
-        min_samples=min_samples,
-        min_changing=min_changing,
-    )
+    cfg = DetectorSettings(**settings)
+    band, max_distance = cfg.band, cfg.max_distance
+    min_fraction, neighbour_fraction = cfg.min_fraction, cfg.neighbour_fraction
+    min_samples, min_changing = cfg.min_samples, cfg.min_changing
     lengths = np.array([y.shape[0] for y in readings])
     # Median over all samples, drop-outs included: a sensor that keeps losing echoes changes.
     changing = np.array(
@@ -165,14 +168,7 @@ def impairment_evidence(
 
 
 def detect_impaired_sensors(
-    readings_list: Sequence[np.ndarray] | np.ndarray,
-    *,
-    band: float = 0.1,
-    max_distance: float = 1.5,
-    min_fraction: float = 0.75,
-    neighbour_fraction: float = 0.65,
-    min_samples: int = 10,
-    min_changing: int = 4,
+    readings_list: Sequence[np.ndarray] | np.ndarray, **settings: float
 ) -> list[int]:
     """Sorted indices (0..23) of the sensors the operator impaired in `readings_list`.
 
@@ -181,15 +177,7 @@ def detect_impaired_sensors(
     (too short, or the robot hardly moved): an empty result would then wrongly claim that
     every sensor may be used.
     """
-    return impairment_evidence(
-        readings_list,
-        band=band,
-        max_distance=max_distance,
-        min_fraction=min_fraction,
-        neighbour_fraction=neighbour_fraction,
-        min_samples=min_samples,
-        min_changing=min_changing,
-    ).impaired
+    return impairment_evidence(readings_list, **settings).impaired
 
 
 def _index_set(name: str, values: Iterable[int]) -> set[int]:
