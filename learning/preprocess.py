@@ -40,25 +40,31 @@ class NullActionsError(ValueError):
 # Input checks
 
 
-def as_readings(readings: object, name: str = "readings", min_samples: int = 1) -> np.ndarray:
-    """Return `readings` as a finite float64 (T, n) array, or raise naming `name`."""
-    y = np.asarray(readings, dtype=np.float64)
-    if y.ndim != 2:
-        raise ValueError(f"{name}: expected a 2-D array (samples, sensors), got shape {y.shape}")
-    if y.shape[0] < min_samples:
+def _as_matrix(value: object, name: str, min_samples: int, columns: str, what: str) -> np.ndarray:
+    """`value` as a finite float64 (samples, columns) array, or raise naming `name`."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim != 2:
+        raise ValueError(f"{name}: expected a 2-D array (samples, {columns}s), got shape {a.shape}")
+    if a.shape[0] < min_samples:
         raise ValueError(
-            f"{name}: expected at least {min_samples} sample(s), got {y.shape[0]} (shape {y.shape})"
+            f"{name}: expected at least {min_samples} sample(s), got {a.shape[0]} (shape {a.shape})"
         )
-    if y.shape[1] == 0:
-        raise ValueError(f"{name}: expected at least one sensor column, got shape {y.shape}")
-    bad = ~np.isfinite(y)
+    if a.shape[1] == 0:
+        raise ValueError(f"{name}: expected at least one {columns} column, got shape {a.shape}")
+    bad = ~np.isfinite(a)
     if bad.any():
         t, i = np.argwhere(bad)[0]
         raise ValueError(
-            f"{name}: expected finite readings, found {int(bad.sum())} non-finite value(s), "
-            f"first at sample {t}, sensor {i} ({y[t, i]}); a lost echo should read the maximum "
-            "range"
+            f"{name}: expected finite {what}, found {int(bad.sum())} non-finite value(s), "
+            f"first at sample {t}, {columns} {i} ({a[t, i]})"
+            + ("; a lost echo should read the maximum range" if what == "readings" else "")
         )
+    return a
+
+
+def as_readings(readings: object, name: str = "readings", min_samples: int = 1) -> np.ndarray:
+    """Return `readings` as a finite, non-negative float64 (T, n) array, or raise naming `name`."""
+    y = _as_matrix(readings, name, min_samples, "sensor", "readings")
     if (y < 0).any():
         t, i = np.argwhere(y < 0)[0]
         raise ValueError(f"{name}: expected ranges >= 0, sample {t} sensor {i} reads {y[t, i]}")
@@ -67,23 +73,7 @@ def as_readings(readings: object, name: str = "readings", min_samples: int = 1) 
 
 def as_actions(actions: object, name: str = "actions", min_samples: int = 1) -> np.ndarray:
     """Return `actions` as a finite float64 (T, m) array, or raise naming `name`."""
-    u = np.asarray(actions, dtype=np.float64)
-    if u.ndim != 2:
-        raise ValueError(f"{name}: expected a 2-D array (samples, components), got shape {u.shape}")
-    if u.shape[0] < min_samples:
-        raise ValueError(
-            f"{name}: expected at least {min_samples} sample(s), got {u.shape[0]} (shape {u.shape})"
-        )
-    if u.shape[1] == 0:
-        raise ValueError(f"{name}: expected at least one action component, got shape {u.shape}")
-    bad = ~np.isfinite(u)
-    if bad.any():
-        t, i = np.argwhere(bad)[0]
-        raise ValueError(
-            f"{name}: expected finite actions, found {int(bad.sum())} non-finite value(s), "
-            f"first at sample {t}, component {i} ({u[t, i]})"
-        )
-    return u
+    return _as_matrix(actions, name, min_samples, "component", "actions")
 
 
 def check_demonstration(
