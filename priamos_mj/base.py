@@ -42,10 +42,11 @@ class OffsetCommand:
     t0: float
     duration: float
 
-    def setpoint(self, t: float) -> np.ndarray:
-        """The servo set-point (joint_x, joint_y, joint_th) at simulation time t."""
-        blend = minimum_jerk((t - self.t0) / self.duration)
-        return self.start + (self.target - self.start) * blend
+    def setpoint(self, t: float | np.ndarray) -> np.ndarray:
+        """The servo set-point (joint_x, joint_y, joint_th) at simulation time t: shape (3,),
+        or (len(t), 3) for an array of times."""
+        blend = minimum_jerk((np.asarray(t) - self.t0) / self.duration)
+        return self.start + np.multiply.outer(blend, self.target - self.start)
 
 
 def plan_offset(physics: Any, offset: Any, duration: float) -> OffsetCommand:
@@ -79,7 +80,8 @@ def execute_offset(physics: Any, offset: Any, duration: float) -> OffsetCommand:
     command = plan_offset(physics, offset, duration)
     model, data = raw(physics)
     ids = actuator_ids(model)
-    for _ in range(round(duration / model.opt.timestep)):
-        data.ctrl[ids] = command.setpoint(data.time + model.opt.timestep)
+    n = round(duration / model.opt.timestep)
+    for setpoint in command.setpoint(data.time + model.opt.timestep * np.arange(1, n + 1)):
+        data.ctrl[ids] = setpoint
         mujoco.mj_step(model, data)
     return command

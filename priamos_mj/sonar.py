@@ -119,38 +119,36 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     fan = np.deg2rad(np.linspace(-half, half, n))
     cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
 
-    readings = np.full(NUM_SENSORS, config.max_range)
-    echo_geoms = np.full(NUM_SENSORS, _NO_GEOM, dtype=np.int64)
-    geom_id = np.empty(n, dtype=np.int32)
-    dist = np.empty(n)
-    normal = np.empty(3 * n)
-    up = np.array([0.0, 0.0, 1.0])
-    for k, sid in enumerate(site_ids):
-        origin = data.site_xpos[sid].copy()
-        axis = data.site_xmat[sid].reshape(3, 3)[:, 2]
-        side = np.cross(up, axis)
-        side /= max(np.linalg.norm(side), 1e-12)
-        rays = np.cos(fan)[:, None] * axis + np.sin(fan)[:, None] * side
+    # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
+    origins = data.site_xpos[site_ids]
+    axes = data.site_xmat[site_ids].reshape(-1, 3, 3)[:, :, 2]
+    sides = np.cross([0.0, 0.0, 1.0], axes)
+    sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
+    rays = np.cos(fan)[None, :, None] * axes[:, None] + np.sin(fan)[None, :, None] * sides[:, None]
+    geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
+    dist = np.empty((NUM_SENSORS, n))
+    normal = np.empty((NUM_SENSORS, n * 3))
+    for k in range(NUM_SENSORS):  # mj_multiRay casts from one origin
         mujoco.mj_multiRay(
-            model, data, origin, rays.reshape(-1), None, 1, body,
-            geom_id, dist, normal, n, config.max_range,
+            model, data, origins[k], rays[k].reshape(-1), None, 1, body,
+            geom_id[k], dist[k], normal[k], n, config.max_range,
         )  # fmt: skip
-        normals = normal.reshape(n, 3)
-        best, best_geom = np.inf, _NO_GEOM
-        for r in np.flatnonzero(dist >= 0):
-            cos_inc = abs(float(rays[r] @ normals[r]))
-            if cos_inc >= cos_crit:
-                echo = float(dist[r])
-            elif config.corner_echoes:
-                echo = _corner_echo(
-                    model, data, body, origin, axis, rays[r], dist[r], normals[r], config
-                )
-            else:
-                continue
-            if echo < best:
-                best, best_geom = echo, int(geom_id[r])
-        if best < config.max_range:
-            readings[k], echo_geoms[k] = best, best_geom
+    hit = dist >= 0
+    cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal.reshape(NUM_SENSORS, n, 3)))
+    direct = hit & (cos_inc >= cos_crit)
+    echo = np.where(direct, dist, np.inf)
+    if config.corner_echoes:
+        # A twice-reflected echo travels at least as far as the first leg, so only rays whose
+        # first hit is nearer than the sensor's best direct echo can change its reading.
+        best_direct = echo.min(axis=1, keepdims=True)
+        for k, r in np.argwhere(hit & ~direct & (dist < best_direct)):
+            echo[k, r] = _corner_echo(model, data, body, origins[k], axes[k], rays[k, r],
+                                      dist[k, r], normal[k, 3 * r : 3 * r + 3], config)  # fmt: skip
+    first = echo.argmin(axis=1)
+    best = echo[np.arange(NUM_SENSORS), first]
+    heard = best < config.max_range
+    readings = np.where(heard, best, config.max_range)
+    echo_geoms = np.where(heard, geom_id[np.arange(NUM_SENSORS), first], _NO_GEOM).astype(np.int64)
 
     if random is not None and config.noise_std > 0:
         # Draw for every sensor, echo or not, so the random stream does not depend on the scene.

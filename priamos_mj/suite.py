@@ -120,38 +120,43 @@ class Physics(mujoco.Physics):
         """Advance `nstep` sub-steps, moving the servo set-point along the current command.
 
         A diverging simulation does not raise: it is rolled back to the last good state and
-        `diverged` is set, so that the task can end the episode cleanly.
+        `diverged` is set, so that the task can end the episode cleanly. This is the hot loop
+        of the suite, so each sub-step does only the set-point, `mj_step` and two cheap checks.
         """
         if self.diverged:
             return
-        ids = self._actuator_ids()
-        dt = self.model.opt.timestep
+        model, data = self.model.ptr, self.data.ptr
+        actuators, dofs, robot = self._ids()
         saved = self.get_state()
-        self._touched = False
-        for _ in range(nstep):
-            if self._command is not None:
-                self.data.ctrl[ids] = self._command.setpoint(self.data.time + dt)
-            try:
-                super().step(1)
-                if np.any(np.abs(self.data.qvel[self._dof_ids()]) > _DIVERGED_SPEED):
-                    raise control.PhysicsError("the robot moves implausibly fast")
-            except control.PhysicsError:
+        bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
+        setpoints = None
+        if self._command is not None:
+            times = data.time + model.opt.timestep * np.arange(1, nstep + 1)
+            setpoints = self._command.setpoint(times)
+        touched = False
+        for k in range(nstep):
+            if setpoints is not None:
+                data.ctrl[actuators] = setpoints[k]
+            mj.mj_step(model, data)
+            if data.ncon and not touched:
+                touched = bool(np.any(model.geom_bodyid[data.contact.geom[: data.ncon]] == robot))
+            # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.
+            too_fast = np.abs(data.qvel[dofs]).max() > _DIVERGED_SPEED
+            if too_fast or data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
                 self.set_state(saved)
                 self.forward()
                 self.diverged = True
                 return
-            self._touched = self._touched or self._robot_in_contact()
+        mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
+        self._touched = touched
 
-    def _dof_ids(self) -> np.ndarray:
-        ids = getattr(self, "_dof_cache", None)
-        if ids is None:
-            ids = self._dof_cache = joint_dof_addresses(self.model.ptr)
-        return ids
-
-    def _actuator_ids(self) -> np.ndarray:
+    def _ids(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """(actuator ids, dof addresses, robot body id), looked up once per model."""
         ids = getattr(self, "_ids_cache", None)
         if ids is None:
-            ids = self._ids_cache = actuator_ids(self.model.ptr)
+            model = self.model.ptr
+            robot = name_id(model, mj.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+            ids = self._ids_cache = (actuator_ids(model), joint_dof_addresses(model), robot)
         return ids
 
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
@@ -195,10 +200,8 @@ class Physics(mujoco.Physics):
         ncon = self.data.ncon
         if ncon == 0:
             return False
-        body = self.model.name2id(ROBOT_BODY, "body")
-        geoms = self.data.contact.geom[:ncon]
-        bodies = self.model.geom_bodyid[geoms]
-        return bool(np.any(bodies == body))
+        bodies = self.model.geom_bodyid[self.data.contact.geom[:ncon]]
+        return bool(np.any(bodies == self._ids()[2]))
 
 
 class Navigate(base.Task):
