@@ -339,10 +339,8 @@ class DemoWriter:
                 "sensor_directions: expected unit vectors, norms range "
                 f"{norms.min():.4g}..{norms.max():.4g}"
             )
-        if not self.path.parent.is_dir():
-            raise FileNotFoundError(f"{self.path}: folder {self.path.parent} does not exist")
         if self.path.exists() and not overwrite:
-            raise FileExistsError(f"{self.path} exists; pass overwrite=True to replace it")
+            raise FileExistsError(_exists_message(self.path))
         self.overwrite = overwrite
         self._data_attrs: dict[str, Any] = {
             "format_version": np.int64(FORMAT_VERSION),
@@ -377,7 +375,7 @@ class DemoWriter:
         _check_timestamps(f"episode {len(self.episodes)}", episode.timestamps, self.sample_period)
         # Checked again here, not only in __init__: another process may have created the file since.
         if not self.episodes and not self.overwrite and self.path.exists():
-            raise FileExistsError(f"{self.path} exists; pass overwrite=True to replace it")
+            raise FileExistsError(_exists_message(self.path))
         self._replace_file(self._tree([*self.episodes, episode]))
         self.episodes.append(episode)
 
@@ -407,6 +405,7 @@ class DemoWriter:
         return tree
 
     def _replace_file(self, tree: _Tree) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(
             dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
         )
@@ -426,6 +425,10 @@ class DemoWriter:
                 tmp.unlink()
             raise
         _fsync_dir(self.path.parent)
+
+
+def _exists_message(path: Path) -> str:
+    return f"{path} exists; pass overwrite=True (--overwrite) to replace it"
 
 
 def _umask() -> int:

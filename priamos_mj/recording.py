@@ -17,9 +17,13 @@ from priamos_mj.teacher import TEACHERS, ScriptedTeacher, TeacherConfig
 OPERATOR_SHARE = 0.25
 
 
-def episode_seed(seed: int, index: int) -> int:
-    """The environment seed of episode `index` of a recording started with `seed`."""
-    return seed + index
+def episode_seeds(seed: int, index: int) -> tuple[int, int]:
+    """(environment seed, teacher seed) of attempt `index` of a recording made with `seed`.
+
+    Drawn from a SeedSequence, so that recordings with different seeds share no episode.
+    """
+    env_seed, teacher_seed = np.random.SeedSequence([seed, index]).generate_state(2)
+    return int(env_seed), int(teacher_seed)
 
 
 class EpisodeBuffer:
@@ -37,6 +41,7 @@ class EpisodeBuffer:
         self.rewards: list[float] = []
         self.poses: list[np.ndarray] = []
         self.hits: list[np.ndarray] = []
+        self.times: list[float] = []
         self.timestep = first
         self._observe(first)
 
@@ -45,12 +50,17 @@ class EpisodeBuffer:
         self.sonar.append(timestep.observation["sonar"])
         self.poses.append(privileged["pose"])
         self.hits.append(privileged["operator_sensors"])
+        self.times.append(float(self.env.physics.data.time))
 
     def step(self, action: Any) -> Any:
-        """Execute `action` in the environment and keep the sample; returns the new TimeStep."""
+        """Execute `action` in the environment and keep the sample; returns the new TimeStep.
+
+        The action is clipped to the action spec first, so the file holds what was executed.
+        """
         if self.timestep.last():
             raise RuntimeError("the episode has ended; start a new EpisodeBuffer")
-        action = np.asarray(action, dtype=np.float64)
+        spec = self.env.action_spec()
+        action = np.clip(np.asarray(action, dtype=np.float64), spec.minimum, spec.maximum)
         self.timestep = self.env.step(action)
         self.actions.append(action)
         self.rewards.append(float(self.timestep.reward))
@@ -67,7 +77,7 @@ class EpisodeBuffer:
             rewards=np.array([*self.rewards, 0.0]),
             dones=np.arange(T) == T - 1,
             poses=np.array(self.poses),
-            timestamps=np.arange(T) * self.env.control_timestep(),
+            timestamps=np.array(self.times),
             operator_sensors=[int(i) for i in np.flatnonzero(share >= OPERATOR_SHARE)],
             success=bool(suite.privileged(self.env)["success"]),
         )
@@ -120,19 +130,21 @@ def record(task: str, episodes: int, seed: int, out: str | Path, *, overwrite: b
     operator = operator or OperatorConfig()
     env = demonstration_env(task, seed, operator)
     positions, directions = sensor_layout(env.physics)
+    period = env.control_timestep()
     max_attempts = max_attempts or 3 * episodes
     with demos.DemoWriter(
-        out, task=task, seed=seed, sample_period=env.control_timestep(),
+        out, task=task, seed=seed, sample_period=period,
         sensor_positions=positions, sensor_directions=directions, overwrite=overwrite,
         env_kwargs={"operator": {"side": operator.side, "distance": operator.distance,
                                  "behind": operator.behind, "enabled": operator.enabled}},
-        extra_attrs={"teacher": "scripted", "episode_seed": "seed + attempt index",
-                     "num_sensors": NUM_SENSORS},
+        extra_attrs={"teacher": "scripted", "num_sensors": NUM_SENSORS,
+                     "episode_seeds": "SeedSequence([seed, attempt]).generate_state(2)"},
     ) as writer:  # fmt: skip
         kept = 0
         for attempt in range(max_attempts):
-            env = demonstration_env(task, episode_seed(seed, attempt), operator)
-            episode = record_episode(env, TeacherPolicy(config, episode_seed(seed, attempt)))
+            env_seed, teacher_seed = episode_seeds(seed, attempt)
+            env = demonstration_env(task, env_seed, operator)
+            episode = record_episode(env, TeacherPolicy(config, teacher_seed))
             if only_successful and not episode.success:
                 continue
             writer.add(episode)

@@ -244,9 +244,12 @@ def test_writer_rejects_bad_metadata(tmp_path: Path, kw, message: str) -> None:
         writer(tmp_path / "w.hdf5", **kw)
 
 
-def test_writer_needs_an_existing_folder(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match="does not exist"):
-        writer(tmp_path / "nowhere" / "w.hdf5")
+def test_writer_creates_a_missing_folder(tmp_path: Path) -> None:
+    path = tmp_path / "nowhere" / "w.hdf5"
+    with writer(path) as w:
+        assert not path.parent.exists()  # nothing is written before the first episode
+        w.add(make_episode(np.random.default_rng(0), 5))
+    assert len(demos.load(path).episodes) == 1
 
 
 # --------------------------------------------------------------------------- bad files

@@ -5,7 +5,7 @@ import pytest
 
 from priamos_mj import demos, suite
 from priamos_mj.operator import OperatorConfig
-from priamos_mj.recording import episode_seed, record
+from priamos_mj.recording import episode_seeds, record
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_replaying_actions_reproduces_observations(corner_file):
     path, _ = corner_file
     loaded = demos.load(path)
     episode = loaded.episodes[0]
-    env = suite.load("corner_t", {"random": episode_seed(loaded.seed, 0),
+    env = suite.load("corner_t", {"random": episode_seeds(loaded.seed, 0)[0],
                                   "operator": OperatorConfig()})  # fmt: skip
     timestep = env.reset()
     np.testing.assert_array_equal(timestep.observation["sonar"], episode.sonar[0])
@@ -54,3 +54,10 @@ def test_record_refuses_to_overwrite(corner_file):
 def test_record_rejects_unknown_task(tmp_path):
     with pytest.raises(ValueError, match="unknown task"):
         list(record("kitchen", 1, 0, tmp_path / "x.hdf5"))
+
+
+def test_recordings_with_different_seeds_share_no_episode(corner_file, tmp_path):
+    _, episodes = corner_file
+    other = list(record("corner_t", 2, 8, tmp_path / "other.hdf5"))
+    starts = {tuple(e.poses[0]) for e in episodes}
+    assert not starts & {tuple(e.poses[0]) for e in other}
