@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 _EPILOG = """examples:
   priamos scenes --out outputs/scenes
@@ -34,14 +35,22 @@ def _parser() -> argparse.ArgumentParser:
     demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
     record = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
     record.add_argument("--task", required=True, choices=ALL_TASKS)
-    record.add_argument("--teacher", default="scripted", choices=["scripted"],
-                        help="who drives: the scripted human-like teacher")  # fmt: skip
+    record.add_argument(
+        "--teacher",
+        default="scripted",
+        choices=["scripted"],
+        help="who drives: the scripted human-like teacher",
+    )
     record.add_argument("--episodes", type=int, default=10, help="number of demonstrations")
     record.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     record.add_argument("--out", required=True, help="HDF5 file to write")
     record.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    record.add_argument("--operator-side", choices=["left", "right"], default="left",
-                        help="where the operator walks beside the robot")  # fmt: skip
+    record.add_argument(
+        "--operator-side",
+        choices=["left", "right"],
+        default="left",
+        help="where the operator walks beside the robot",
+    )
     record.add_argument("--no-operator", action="store_true", help="record without an operator")
     show = demo_commands.add_parser("show", help="summarise a demonstration file")
     show.add_argument("path", help="HDF5 demonstration file")
@@ -90,22 +99,32 @@ def _demo(args: argparse.Namespace) -> int:
         from priamos_mj.recording import record
 
         operator = OperatorConfig(enabled=not args.no_operator, side=args.operator_side)
+        recording = record(
+            args.task,
+            args.episodes,
+            args.seed,
+            args.out,
+            overwrite=args.overwrite,
+            operator=operator,
+        )
         samples = []
         progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")
-        for episode in record(args.task, args.episodes, args.seed, args.out,
-                              overwrite=args.overwrite, operator=operator):  # fmt: skip
+        for episode in recording:
             samples.append(episode.num_samples)
             progress.update(1)
             progress.set_postfix(samples=episode.num_samples)
         progress.close()
-        print(f"wrote {len(samples)} demonstrations ({sum(samples)} samples: "
-              f"{min(samples)}-{max(samples)} each) to {args.out}")  # fmt: skip
+        print(
+            f"wrote {len(samples)} demonstrations ({sum(samples)} samples: "
+            f"{min(samples)}-{max(samples)} each) to {args.out}"
+        )
         return 0
     if args.demo_command == "teleop":
         from priamos_mj.teleop import run_viewer
 
-        return run_viewer(args.task, args.seed, args.out or f"demos/{args.task}.hdf5",
-                          overwrite=args.overwrite)  # fmt: skip
+        return run_viewer(
+            args.task, args.seed, args.out or f"demos/{args.task}.hdf5", overwrite=args.overwrite
+        )
     raise AssertionError(args.demo_command)
 
 
@@ -123,6 +142,8 @@ def run(argv: list[str] | None = None) -> int:
         from experiments.learn import learn_from_files
         from learning.pipeline import LearnConfig
 
+        if Path(args.out).exists() and not args.overwrite:
+            raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
         config = LearnConfig(min_valid=args.min_valid, delta_R=args.delta_r, seed=args.seed)
         skill, report, allowed_line, task = learn_from_files(args.demos, args.allowed, config)
         print(f"task: {task}")
@@ -135,7 +156,10 @@ def run(argv: list[str] | None = None) -> int:
         from experiments.learn import apply_in_suite, summarize_runs
         from learning.skill import Skill
 
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         skill = Skill.load(args.skill)
+        print(f"skill learned for {skill.info.get('task', 'an unrecorded task')}")
         seeds = range(args.seed, args.seed + args.episodes)
         print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
         return 0

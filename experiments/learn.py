@@ -29,8 +29,10 @@ def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[l
         line = f"operator-impaired sensors detected from the readings: {impaired}"
         if truth:
             scores = agreement(impaired, truth)
-            line += (f" (recorded ground truth {truth}: precision {scores['precision']:.2f}, "
-                     f"recall {scores['recall']:.2f})")  # fmt: skip
+            line += (
+                f" (recorded ground truth {truth}: precision {scores['precision']:.2f}, "
+                f"recall {scores['recall']:.2f})"
+            )
         return [i for i in range(NUM_SENSORS) if i not in impaired], line
     try:
         chosen = sorted({int(v) for v in allowed.split(",") if v.strip()})
@@ -60,26 +62,44 @@ def learn_from_files(
     pairs = [(e.sonar, e.actions) for s in demo_sets for e in s.episodes]
     names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
     skill, report = learn_skill(pairs, allowed=A, config=config, names=names)
-    return skill, report, allowed_line, tasks.pop()
+    periods = {s.sample_period for s in demo_sets}
+    if len(periods) != 1:
+        raise ValueError(f"demonstration files of one skill must share a sample period: {periods}")
+    task = tasks.pop()
+    # What applying the skill needs to know besides its functions: a (Dx, Dy, Dalpha) offset
+    # only means something for the sample period it was demonstrated with.
+    skill.info.update(
+        task=task, sample_period=periods.pop(), demonstrations=[str(p) for p in paths]
+    )
+    return skill, report, allowed_line, task
 
 
-def apply_in_suite(skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200
-                   ) -> list[dict]:  # fmt: skip
+def apply_in_suite(
+    skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200
+) -> list[dict]:
     """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run."""
     results = []
     for seed in seeds:
         env = suite.load(task, {"random": int(seed)})
+        period = skill.info.get("sample_period")
+        if period is not None and period != env.control_timestep():
+            raise ValueError(
+                f"the skill was demonstrated with a {period} s sample period, but {task} runs "
+                f"at {env.control_timestep()} s: its offsets would mean other motions"
+            )
         record = apply_skill(skill, env, max_steps=max_steps)
         privileged = suite.privileged(env)
         miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
-        results.append({
-            "seed": int(seed),
-            "outcome": record.outcome,
-            "steps": record.steps,
-            "success": bool(privileged["success"]),
-            "collision": bool(privileged["collision"]),
-            "final_distance": float(miss),
-        })  # fmt: skip
+        results.append(
+            {
+                "seed": int(seed),
+                "outcome": record.outcome,
+                "steps": record.steps,
+                "success": bool(privileged["success"]),
+                "collision": bool(privileged["collision"]),
+                "final_distance": float(miss),
+            }
+        )
     return results
 
 

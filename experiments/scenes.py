@@ -8,17 +8,18 @@ import numpy as np
 
 from priamos_mj import render, suite
 from priamos_mj.operator import OperatorConfig
-from priamos_mj.sonar import NUM_SENSORS, valid
+from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, sensor_layout, valid
 
 
-def sonar_table(readings: np.ndarray, operator_sensors: np.ndarray) -> str:
+def sonar_table(readings: np.ndarray, operator_sensors: np.ndarray, directions: np.ndarray) -> str:
     """Readings as a table: sensor, beam direction, distance, validity, operator echo."""
+    bearings = np.rad2deg(np.arctan2(directions[:, 1], directions[:, 0])) % 360
     lines = ["  sensor  beam(deg)  reading(m)  valid  operator"]
     for k in range(NUM_SENSORS):
         reading = float(readings[k])
-        shown = "no echo" if reading >= 5.0 else f"{reading:.2f}"
+        shown = "no echo" if reading >= MAX_RANGE else f"{reading:.2f}"
         lines.append(
-            f"  {k:6d}  {15 * k:9d}  {shown:>10}  {'yes' if valid(reading) else 'no':>5}"
+            f"  {k:6d}  {bearings[k]:9.0f}  {shown:>10}  {'yes' if valid(reading) else 'no':>5}"
             f"  {'yes' if operator_sensors[k] else '':>8}"
         )
     return "\n".join(lines)
@@ -39,8 +40,11 @@ def render_scenes(
             image = render.render(env.physics, camera, readings, width, height)
             written.append(render.save_png(image, out / f"{task}_{camera}.png"))
         x, y, yaw = privileged["pose"]
-        print(f"\n{task}: robot at x={x:.2f} m, y={y:.2f} m, yaw={np.rad2deg(yaw):.1f} deg; "
-              f"{int(valid(readings).sum())} of {NUM_SENSORS} readings valid")  # fmt: skip
-        print(sonar_table(readings, privileged["operator_sensors"]))
+        print(
+            f"\n{task}: robot at x={x:.2f} m, y={y:.2f} m, yaw={np.rad2deg(yaw):.1f} deg; "
+            f"{int(valid(readings).sum())} of {NUM_SENSORS} readings valid"
+        )
+        directions = sensor_layout(env.physics)[1]
+        print(sonar_table(readings, privileged["operator_sensors"], directions))
     print(f"\nwrote {len(written)} pictures to {out}/")
     return written

@@ -182,7 +182,9 @@ class Skill:
         """Write the skill atomically to `path`; an existing file is kept unless `overwrite`."""
         path = Path(path)
         if path.exists() and not overwrite:
-            raise FileExistsError(f"{path}: exists; pass overwrite=True (--overwrite) to replace it")
+            raise FileExistsError(
+                f"{path}: exists; pass overwrite=True (--overwrite) to replace it"
+            )
         data = self.to_bytes()
         folder = path.parent if str(path.parent) else Path(".")
         folder.mkdir(parents=True, exist_ok=True)

@@ -113,19 +113,46 @@ def demonstration_env(task: str, seed: int, operator: OperatorConfig | None = No
     return suite.load(task, {"random": seed, "operator": operator or OperatorConfig()})
 
 
-def record(task: str, episodes: int, seed: int, out: str | Path, *, overwrite: bool = False,
-           teacher: TeacherConfig | None = None, operator: OperatorConfig | None = None,
-           only_successful: bool = True, max_attempts: int | None = None,
-           ) -> Iterator[demos.Episode]:  # fmt: skip
+def record(
+    task: str,
+    episodes: int,
+    seed: int,
+    out: str | Path,
+    *,
+    overwrite: bool = False,
+    teacher: TeacherConfig | None = None,
+    operator: OperatorConfig | None = None,
+    only_successful: bool = True,
+    max_attempts: int | None = None,
+) -> Iterator[demos.Episode]:
     """Record `episodes` scripted demonstrations of `task` into the HDF5 file `out`.
 
-    A generator: yields each episode once it is durable on disk (for progress bars). Failed
-    attempts are dropped when `only_successful`, as a person would discard a failed run.
+    Returns a generator that yields each episode once it is durable on disk (for progress
+    bars); the arguments are checked at once, before anything runs. Failed attempts are
+    dropped when `only_successful`, as a person would discard a failed run.
     """
     if task not in suite.ALL_TASKS:
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if Path(out).exists() and not overwrite:
+        raise FileExistsError(f"{out} exists; pass overwrite=True (--overwrite) to replace it")
+    return _record(
+        task, episodes, seed, out, overwrite, teacher, operator, only_successful, max_attempts
+    )
+
+
+def _record(
+    task: str,
+    episodes: int,
+    seed: int,
+    out: str | Path,
+    overwrite: bool,
+    teacher: TeacherConfig | None,
+    operator: OperatorConfig | None,
+    only_successful: bool,
+    max_attempts: int | None,
+) -> Iterator[demos.Episode]:
     config = teacher or TEACHERS[task]
     operator = operator or OperatorConfig()
     env = demonstration_env(task, seed, operator)
@@ -133,13 +160,27 @@ def record(task: str, episodes: int, seed: int, out: str | Path, *, overwrite: b
     period = env.control_timestep()
     max_attempts = max_attempts or 3 * episodes
     with demos.DemoWriter(
-        out, task=task, seed=seed, sample_period=period,
-        sensor_positions=positions, sensor_directions=directions, overwrite=overwrite,
-        env_kwargs={"operator": {"side": operator.side, "distance": operator.distance,
-                                 "behind": operator.behind, "enabled": operator.enabled}},
-        extra_attrs={"teacher": "scripted", "num_sensors": NUM_SENSORS,
-                     "episode_seeds": "SeedSequence([seed, attempt]).generate_state(2)"},
-    ) as writer:  # fmt: skip
+        out,
+        task=task,
+        seed=seed,
+        sample_period=period,
+        sensor_positions=positions,
+        sensor_directions=directions,
+        overwrite=overwrite,
+        env_kwargs={
+            "operator": {
+                "side": operator.side,
+                "distance": operator.distance,
+                "behind": operator.behind,
+                "enabled": operator.enabled,
+            }
+        },
+        extra_attrs={
+            "teacher": "scripted",
+            "num_sensors": NUM_SENSORS,
+            "episode_seeds": "SeedSequence([seed, attempt]).generate_state(2)",
+        },
+    ) as writer:
         kept = 0
         for attempt in range(max_attempts):
             env_seed, teacher_seed = episode_seeds(seed, attempt)

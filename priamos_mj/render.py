@@ -37,22 +37,30 @@ def beam_drawer(readings: np.ndarray):
                 rgba, length = (_ECHO_RGBA if valid(reading) else _INVALID_RGBA), reading
             scene.ngeom += 1  # the geoms view only reaches ngeom, so grow it first
             geom = scene.geoms[scene.ngeom - 1]
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3),
-                                np.zeros(9), rgba)  # fmt: skip
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, 3.0, start,
-                                 start + length * axis)  # fmt: skip
+            mujoco.mjv_initGeom(
+                geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), rgba
+            )
+            mujoco.mjv_connector(
+                geom, mujoco.mjtGeom.mjGEOM_LINE, 3.0, start, start + length * axis
+            )
 
     return draw
 
 
-def render(physics: Any, camera: str, readings: np.ndarray | None = None,
-           width: int = 640, height: int = 480) -> np.ndarray:  # fmt: skip
+def render(
+    physics: Any,
+    camera: str,
+    readings: np.ndarray | None = None,
+    width: int = 640,
+    height: int = 480,
+) -> np.ndarray:
     """An RGB image (height, width, 3) from a named camera, with sonar beams if given."""
     callback = beam_drawer(readings) if readings is not None else None
     option = dm_wrapper.MjvOption()
     option.sitegroup[5] = 1  # start, goal and waypoint regions
-    return physics.render(height=height, width=width, camera_id=camera,
-                          scene_option=option, scene_callback=callback)  # fmt: skip
+    return physics.render(
+        height=height, width=width, camera_id=camera, scene_option=option, scene_callback=callback
+    )
 
 
 def save_png(image: np.ndarray, path: str | Path) -> Path:

@@ -130,9 +130,19 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     normal = np.empty((NUM_SENSORS, n * 3))
     for k in range(NUM_SENSORS):  # mj_multiRay casts from one origin
         mujoco.mj_multiRay(
-            model, data, origins[k], rays[k].reshape(-1), None, 1, body,
-            geom_id[k], dist[k], normal[k], n, config.max_range,
-        )  # fmt: skip
+            model,
+            data,
+            origins[k],
+            rays[k].reshape(-1),
+            None,
+            1,
+            body,
+            geom_id[k],
+            dist[k],
+            normal[k],
+            n,
+            config.max_range,
+        )
     hit = dist >= 0
     cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal.reshape(NUM_SENSORS, n, 3)))
     direct = hit & (cos_inc >= cos_crit)
@@ -142,8 +152,17 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         # first hit is nearer than the sensor's best direct echo can change its reading.
         best_direct = echo.min(axis=1, keepdims=True)
         for k, r in np.argwhere(hit & ~direct & (dist < best_direct)):
-            echo[k, r] = _corner_echo(model, data, body, origins[k], axes[k], rays[k, r],
-                                      dist[k, r], normal[k, 3 * r : 3 * r + 3], config)  # fmt: skip
+            echo[k, r] = _corner_echo(
+                model,
+                data,
+                body,
+                origins[k],
+                axes[k],
+                rays[k, r],
+                dist[k, r],
+                normal[k, 3 * r : 3 * r + 3],
+                config,
+            )
     first = echo.argmin(axis=1)
     best = echo[np.arange(NUM_SENSORS), first]
     heard = best < config.max_range

@@ -46,8 +46,13 @@ def get_model_and_assets(scene: str) -> tuple[str, dict[str, bytes]]:
     return xml, assets
 
 
-def _make(scene: str, task_cls: type, task_kwargs: dict | None, environment_kwargs: dict | None,
-          time_limit: float) -> control.Environment:  # fmt: skip
+def _make(
+    scene: str,
+    task_cls: type,
+    task_kwargs: dict | None,
+    environment_kwargs: dict | None,
+    time_limit: float,
+) -> control.Environment:
     physics = Physics.from_xml_string(*get_model_and_assets(scene))
     task = task_cls(**(task_kwargs or {}))
     environment_kwargs = dict(environment_kwargs or {})
@@ -73,16 +78,15 @@ def corner_l(time_limit=_CORNER_TIME_LIMIT, random=None, environment_kwargs=None
 def docking(time_limit=_DOCKING_TIME_LIMIT, random=None, environment_kwargs=None, **kwargs):
     """Enter the docking bay and stop, aligned, in front of the charging plate."""
     kwargs = {"yaw_tolerance_deg": 5.0, "start_yaw_spread_deg": 30.0, **kwargs}
-    return _make("docking", Navigate, {"random": random, **kwargs}, environment_kwargs,
-                 time_limit)  # fmt: skip
+    return _make("docking", Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit)
 
 
 ALL_TASKS = tuple(name for name, _ in SUITE.items())
-TASKS_BY_SCENE = {"corner_t": "t_corner", "corner_l": "l_corner", "docking": "docking"}
 
 
-def load(task_name: str, task_kwargs: dict | None = None,
-         environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
+def load(
+    task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None
+) -> control.Environment:
     """Load a PRIAMOS task by name, e.g. `load("corner_t", task_kwargs={"random": 0})`."""
     if task_name not in SUITE:
         raise ValueError(f"unknown task {task_name!r}: expected one of {list(ALL_TASKS)}")
@@ -217,10 +221,15 @@ class Navigate(base.Task):
     simulation (discount 0); the time limit ends with discount 1.
     """
 
-    def __init__(self, random: Any = None, sample_period: float = _DEFAULT_SAMPLE_PERIOD,
-                 yaw_tolerance_deg: float = 35.0, start_yaw_spread_deg: float = 10.0,
-                 operator: OperatorConfig | None = None,
-                 sonar_config: sonar_model.SonarConfig | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        random: Any = None,
+        sample_period: float = _DEFAULT_SAMPLE_PERIOD,
+        yaw_tolerance_deg: float = 35.0,
+        start_yaw_spread_deg: float = 10.0,
+        operator: OperatorConfig | None = None,
+        sonar_config: sonar_model.SonarConfig | None = None,
+    ) -> None:
         if not (np.isfinite(sample_period) and sample_period > 0):
             raise ValueError(f"sample_period must be a positive number of s, got {sample_period}")
         self.sample_period = float(sample_period)
@@ -274,17 +283,25 @@ class Navigate(base.Task):
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         """Body-frame offset per sample period: Dx [m], Dy [m], Dalpha [rad]."""
         return specs.BoundedArray(
-            shape=(3,), dtype=np.float64, minimum=-self._bounds, maximum=self._bounds,
+            shape=(3,),
+            dtype=np.float64,
+            minimum=-self._bounds,
+            maximum=self._bounds,
             name="offset_dx_m_dy_m_dalpha_rad",
-        )  # fmt: skip
+        )
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         """`sonar` (24,) float64 in [0, max_range] (MAX_RANGE by default); `odometry` (3,)."""
         return collections.OrderedDict(
-            sonar=specs.BoundedArray((sonar_model.NUM_SENSORS,), np.float64, 0.0,
-                                     self.sonar_config.max_range, name="sonar"),
+            sonar=specs.BoundedArray(
+                (sonar_model.NUM_SENSORS,),
+                np.float64,
+                0.0,
+                self.sonar_config.max_range,
+                name="sonar",
+            ),
             odometry=specs.Array((3,), np.float64, name="odometry"),
-        )  # fmt: skip
+        )
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """The sonar scan of this step and the odometry of the last period (fresh copies)."""
@@ -299,11 +316,20 @@ class Navigate(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         """1 in the goal region with the right heading, decaying smoothly with distance."""
-        near = rewards.tolerance(physics.distance_to("goal_region"), bounds=(0.0, 0.1),
-                                 margin=5.0, sigmoid="gaussian", value_at_margin=0.1)  # fmt: skip
-        aligned = rewards.tolerance(abs(physics.yaw_error("goal_region")),
-                                    bounds=(0.0, self.yaw_tolerance), margin=np.pi,
-                                    sigmoid="gaussian", value_at_margin=0.1)  # fmt: skip
+        near = rewards.tolerance(
+            physics.distance_to("goal_region"),
+            bounds=(0.0, 0.1),
+            margin=5.0,
+            sigmoid="gaussian",
+            value_at_margin=0.1,
+        )
+        aligned = rewards.tolerance(
+            abs(physics.yaw_error("goal_region")),
+            bounds=(0.0, self.yaw_tolerance),
+            margin=np.pi,
+            sigmoid="gaussian",
+            value_at_margin=0.1,
+        )
         return 1.0 if self.success(physics) else float(near * (0.5 + 0.5 * aligned)) * 0.99
 
     def get_termination(self, physics: Physics) -> float | None:

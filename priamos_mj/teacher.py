@@ -148,11 +148,15 @@ class ScriptedTeacher:
         if near:
             t_steps = _capped(t_steps, cfg.final_translation_step)
             r_steps = _capped(r_steps, np.deg2rad(cfg.final_rotation_step_deg))
-        action = np.array([
-            bang_bang(error[0], t_steps, cfg.translation_deadband),
-            bang_bang(error[1], _capped(t_steps, cfg.max_sideways_step), cfg.translation_deadband),
-            bang_bang(error[2], r_steps, np.deg2rad(cfg.rotation_deadband_deg)),
-        ])  # fmt: skip
+        action = np.array(
+            [
+                bang_bang(error[0], t_steps, cfg.translation_deadband),
+                bang_bang(
+                    error[1], _capped(t_steps, cfg.max_sideways_step), cfg.translation_deadband
+                ),
+                bang_bang(error[2], r_steps, np.deg2rad(cfg.rotation_deadband_deg)),
+            ]
+        )
         roll = self.random.uniform()
         if roll < cfg.hesitation_probability:
             return np.zeros(3)

@@ -33,9 +33,14 @@ KEY_1, KEY_2, KEY_3, KEY_Q, KEY_E = 49, 50, 51, 81, 69
 
 # Unit directions of the movement keys in (Dx, Dy, Dalpha).
 MOVES = {
-    KEY_UP: (1, 0, 0), KEY_DOWN: (-1, 0, 0), KEY_LEFT: (0, 1, 0), KEY_RIGHT: (0, -1, 0),
-    KEY_Q: (0, 0, 1), KEY_E: (0, 0, -1), KEY_SPACE: (0, 0, 0),
-}  # fmt: skip
+    KEY_UP: (1, 0, 0),
+    KEY_DOWN: (-1, 0, 0),
+    KEY_LEFT: (0, 1, 0),
+    KEY_RIGHT: (0, -1, 0),
+    KEY_Q: (0, 0, 1),
+    KEY_E: (0, 0, -1),
+    KEY_SPACE: (0, 0, 0),
+}
 SPEEDS = {KEY_1: 0, KEY_2: 1, KEY_3: 2}
 
 
@@ -74,10 +79,15 @@ class TeleopSession:
         self.env = demonstration_env(task, seed, self.operator)
         positions, directions = sensor_layout(self.env.physics)
         self.writer = demos.DemoWriter(
-            out, task=task, seed=seed, sample_period=self.env.control_timestep(),
-            sensor_positions=positions, sensor_directions=directions, overwrite=overwrite,
+            out,
+            task=task,
+            seed=seed,
+            sample_period=self.env.control_timestep(),
+            sensor_positions=positions,
+            sensor_directions=directions,
+            overwrite=overwrite,
             extra_attrs={"teacher": "keyboard", "episode_seed": "one seeded stream per session"},
-        )  # fmt: skip
+        )
         self.buffer = self._new_run()
 
     def _new_run(self) -> EpisodeBuffer:

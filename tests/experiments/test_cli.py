@@ -9,8 +9,12 @@ from experiments import cli
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "experiments.cli", *args],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_help_lists_the_commands():
@@ -22,8 +26,9 @@ def test_help_lists_the_commands():
 
 def test_demo_record_and_show(tmp_path):
     out = tmp_path / "docking.hdf5"
-    result = run("demo", "record", "--task", "docking", "--episodes", "2", "--seed", "1",
-                 "--out", str(out))  # fmt: skip
+    result = run(
+        "demo", "record", "--task", "docking", "--episodes", "2", "--seed", "1", "--out", str(out)
+    )
     assert result.returncode == 0, result.stderr
     assert "wrote 2 demonstrations" in result.stdout
     shown = run("demo", "show", str(out))

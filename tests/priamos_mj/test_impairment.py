@@ -181,9 +181,16 @@ def test_corridor_walls_are_not_the_operator() -> None:
         for _ in range(10):
             start = (-3.0, rng.uniform(-0.15, 0.15))
             r, t = simulate(
-                rng, 45, operator, start=start, heading=0.0, yaw=0.0, turn_rate=0.0,
-                walls=CORRIDOR, bounds=(3.0, 0.3),
-            )  # fmt: skip
+                rng,
+                45,
+                operator,
+                start=start,
+                heading=0.0,
+                yaw=0.0,
+                turn_rate=0.0,
+                walls=CORRIDOR,
+                bounds=(3.0, 0.3),
+            )
             readings.append(r)
             truth |= t
         found = detect_impaired_sensors(readings)

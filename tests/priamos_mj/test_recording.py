@@ -32,8 +32,9 @@ def test_replaying_actions_reproduces_observations(corner_file):
     path, _ = corner_file
     loaded = demos.load(path)
     episode = loaded.episodes[0]
-    env = suite.load("corner_t", {"random": episode_seeds(loaded.seed, 0)[0],
-                                  "operator": OperatorConfig()})  # fmt: skip
+    env = suite.load(
+        "corner_t", {"random": episode_seeds(loaded.seed, 0)[0], "operator": OperatorConfig()}
+    )
     timestep = env.reset()
     np.testing.assert_array_equal(timestep.observation["sonar"], episode.sonar[0])
     for t, action in enumerate(episode.actions[:-1]):
