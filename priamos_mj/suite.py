@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+from collections.abc import Callable
 from typing import Any
 
 import mujoco as mj
@@ -101,6 +102,9 @@ class Physics(mujoco.Physics):
     # Whether the robot touched anything during the last `step` (a contact mid-period that is
     # gone by its end is still a collision).
     _touched: bool = False
+    # Called every `substep_callback_every` sub-steps if set, e.g. an interactive viewer's sync.
+    substep_callback: Callable[[], None] | None = None
+    substep_callback_every: int = 10
 
     def pose(self) -> np.ndarray:
         """The robot's (x, y, yaw)."""
@@ -142,6 +146,8 @@ class Physics(mujoco.Physics):
             if setpoints is not None:
                 data.ctrl[actuators] = setpoints[k]
             mj.mj_step(model, data)
+            if self.substep_callback is not None and k % self.substep_callback_every == 0:
+                self.substep_callback()
             if data.ncon and not touched:
                 touched = bool(np.any(model.geom_bodyid[data.contact.geom[: data.ncon]] == robot))
             # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.

@@ -1,13 +1,16 @@
 """Keyboard driving for a real person: bang-bang keys, recorded at the sample period.
 
-Keys (GLFW key codes, as MuJoCo's viewer reports them):
-  Up / Down      forward / backward by the current step
-  Left / Right   sideways left / right
-  Q / E          turn left / right
-  1 / 2 / 3      small / medium / large steps
-  Space          wait one sample (an explicit null action)
-  Enter          end the run and keep it       Backspace   end the run and discard it
-  Escape         stop driving
+Keys (GLFW key codes, as MuJoCo's viewer reports them). MuJoCo's viewer already uses Space
+(pause), Backspace and Delete (reset), Page Up/Down (keyframes), the letters (visual flags)
+and the digits (geom groups), so the driving keys keep clear of them:
+  Up / Down, keypad 8 / 2        forward / backward by the current step
+  Left / Right, keypad 4 / 6     sideways left / right
+  comma / period, keypad 7 / 9   turn left / right
+  keypad 5 or 0                  wait one sample (an explicit null action)
+  = / -, keypad + / -            larger / smaller steps (three sizes)
+  Enter                          end the run and keep it
+  keypad * or Insert             end the run and discard it
+  Escape                         stop driving
 Each sample period executes the last movement key pressed during it (none: a null action).
 `TeleopSession` holds all of that logic and is tested headlessly with scripted key presses;
 `run_viewer` only connects it to MuJoCo's interactive viewer.
@@ -27,30 +30,60 @@ from priamos_mj.recording import EpisodeBuffer, demonstration_env
 from priamos_mj.sonar import sensor_layout
 
 # GLFW key codes.
-KEY_SPACE, KEY_ESCAPE, KEY_ENTER, KEY_BACKSPACE = 32, 256, 257, 259
+KEY_ESCAPE, KEY_ENTER, KEY_KP_ENTER, KEY_INSERT = 256, 257, 335, 260
 KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP = 262, 263, 264, 265
-KEY_1, KEY_2, KEY_3, KEY_Q, KEY_E = 49, 50, 51, 81, 69
+KEY_COMMA, KEY_PERIOD, KEY_MINUS, KEY_EQUAL = 44, 46, 45, 61
+KEY_KP_0, KEY_KP_2, KEY_KP_4, KEY_KP_5, KEY_KP_6 = 320, 322, 324, 325, 326
+KEY_KP_7, KEY_KP_8, KEY_KP_9 = 327, 328, 329
+KEY_KP_MULTIPLY, KEY_KP_SUBTRACT, KEY_KP_ADD = 332, 333, 334
 
 # Unit directions of the movement keys in (Dx, Dy, Dalpha).
 MOVES = {
     KEY_UP: (1, 0, 0),
+    KEY_KP_8: (1, 0, 0),
     KEY_DOWN: (-1, 0, 0),
+    KEY_KP_2: (-1, 0, 0),
     KEY_LEFT: (0, 1, 0),
+    KEY_KP_4: (0, 1, 0),
     KEY_RIGHT: (0, -1, 0),
-    KEY_Q: (0, 0, 1),
-    KEY_E: (0, 0, -1),
-    KEY_SPACE: (0, 0, 0),
+    KEY_KP_6: (0, -1, 0),
+    KEY_COMMA: (0, 0, 1),
+    KEY_KP_7: (0, 0, 1),
+    KEY_PERIOD: (0, 0, -1),
+    KEY_KP_9: (0, 0, -1),
+    KEY_KP_5: (0, 0, 0),
+    KEY_KP_0: (0, 0, 0),
 }
-SPEEDS = {KEY_1: 0, KEY_2: 1, KEY_3: 2}
+FASTER = (KEY_EQUAL, KEY_KP_ADD)
+SLOWER = (KEY_MINUS, KEY_KP_SUBTRACT)
+KEEP = (KEY_ENTER, KEY_KP_ENTER)
+DISCARD = (KEY_KP_MULTIPLY, KEY_INSERT)
 
 
 @dataclasses.dataclass(frozen=True)
 class KeyConfig:
     """Step sizes per speed level: translation in m, rotation in degrees."""
 
-    translation_steps: tuple[float, float, float] = (0.05, 0.1, 0.2)
-    rotation_steps_deg: tuple[float, float, float] = (5.0, 10.0, 20.0)
-    initial_speed: int = 1
+    translation_steps: tuple[float, ...] = (0.05, 0.1, 0.2)
+    rotation_steps_deg: tuple[float, ...] = (5.0, 10.0, 20.0)
+    initial_speed: int = 1  # index into the step sizes
+
+    def __post_init__(self) -> None:
+        n = len(self.translation_steps)
+        if n == 0 or len(self.rotation_steps_deg) != n:
+            raise ValueError(
+                "KeyConfig: translation_steps and rotation_steps_deg must be non-empty and of "
+                f"equal length, got {self.translation_steps} and {self.rotation_steps_deg}"
+            )
+        if any(
+            not (np.isfinite(v) and v > 0)
+            for v in (*self.translation_steps, *self.rotation_steps_deg)
+        ):
+            raise ValueError(f"KeyConfig: step sizes must be positive, got {self}")
+        if not 0 <= self.initial_speed < n:
+            raise ValueError(
+                f"KeyConfig.initial_speed must be in 0..{n - 1}, got {self.initial_speed}"
+            )
 
 
 class TeleopSession:
@@ -99,11 +132,13 @@ class TeleopSession:
         """React to one key press (called from the viewer's key callback)."""
         if keycode in MOVES:
             self._pending = MOVES[keycode]
-        elif keycode in SPEEDS:
-            self.speed = SPEEDS[keycode]
-        elif keycode == KEY_ENTER:
+        elif keycode in FASTER:
+            self.speed = min(self.speed + 1, len(self.keys.translation_steps) - 1)
+        elif keycode in SLOWER:
+            self.speed = max(self.speed - 1, 0)
+        elif keycode in KEEP:
             self._end = "keep"
-        elif keycode == KEY_BACKSPACE:
+        elif keycode in DISCARD:
             self._end = "discard"
         elif keycode == KEY_ESCAPE:
             self.stopped = True
@@ -128,6 +163,11 @@ class TeleopSession:
             self._finish(keep=bool(self.buffer.episode().success))
 
     def _finish(self, keep: bool) -> None:
+        if keep and not self.buffer.actions:
+            # A run without a single sample of driving teaches nothing; keep driving instead.
+            print("nothing to keep yet: drive first, then press Enter")
+            self._end = None
+            return
         episode = self.buffer.episode()
         if keep:
             self.writer.add(episode)
@@ -150,10 +190,14 @@ def run_viewer(task: str, seed: int, out: str | Path, *, overwrite: bool = False
     with mujoco.viewer.launch_passive(
         physics.model.ptr, physics.data.ptr, key_callback=session.handle_key
     ) as viewer:
+        # Show the motion within each period, not only where it ends (20 frames per second).
+        physics.substep_callback = viewer.sync
+        physics.substep_callback_every = max(1, round(0.05 / physics.timestep()))
         while viewer.is_running() and not session.stopped:
             started = time.monotonic()
             session.tick()
             viewer.sync()
             time.sleep(max(0.0, period - (time.monotonic() - started)))
+        physics.substep_callback = None
     print(f"kept {len(session.kept)} runs, discarded {session.discarded}; file: {out}")
     return 0
