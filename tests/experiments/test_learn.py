@@ -37,22 +37,41 @@ def test_skill_drives_up_the_corridor_before_refinement(corner_skill, tmp_path):
     path = tmp_path / "corner.safetensors"
     skill.save(path)
     loaded = Skill.load(path)
-    results = apply_in_suite(loaded, "corner_t", range(100, 106))
-    env = suite.load("corner_t", {"random": 100})
-    env.reset()
-    start = np.linalg.norm(suite.privileged(env)["pose"][:2] - suite.privileged(env)["goal"][:2])
-    progress = [start - r["final_distance"] for r in results]
-    # The demonstrated strategy carries the robot most of the way: at least 2 m of the ~5.5 m.
-    assert np.mean(progress) > 2.0, results
-    assert all(r["outcome"] in {"goal", "error", "episode_end", "step_limit"} for r in results)
+    assert loaded.info["task"] == "corner_t" and loaded.info["sample_period"] == 1.0
+    seeds = range(100, 106)
+    results = apply_in_suite(loaded, "corner_t", seeds)
+    progress = []
+    for seed, result in zip(seeds, results, strict=True):
+        env = suite.load("corner_t", {"random": seed})
+        env.reset()
+        start = suite.privileged(env)
+        progress.append(
+            np.linalg.norm(start["pose"][:2] - start["goal"][:2]) - result["final_distance"]
+        )
+    # The demonstrated strategy carries the robot up the corridor: at least 2 m of the ~5.5 m
+    # in every run (a robot that stands still or turns into a wall makes no such progress).
+    assert min(progress) > 2.0, (progress, results)
+    # Before refinement the paper's trial 1 fails too; the criteria end most runs, never NaN.
+    assert sum(r["outcome"] in ("goal", "error") for r in results) >= len(results) - 1
+
+
+def test_skill_for_another_sample_period_is_refused(corner_skill):
+    skill, _ = corner_skill
+    skill.info["sample_period"] = 0.5
+    try:
+        with pytest.raises(ValueError, match="sample period"):
+            apply_in_suite(skill, "corner_t", [0])
+    finally:
+        skill.info["sample_period"] = 1.0
 
 
 def test_allowed_sensors_choices(corner_demos):
     demo_set = demos.load(corner_demos)
     assert allowed_sensors([demo_set], "all")[0] == list(range(24))
     assert allowed_sensors([demo_set], "0,3,5")[0] == [0, 3, 5]
-    detected, line = allowed_sensors([demo_set], "auto")
-    assert "ground truth" in line and len(detected) < 24
+    allowed, line = allowed_sensors([demo_set], "auto")
+    truth = {i for e in demo_set.episodes for i in e.operator_sensors}
+    assert truth and set(range(24)) - set(allowed) == truth, line
     with pytest.raises(ValueError, match="--allowed"):
         allowed_sensors([demo_set], "north")
     with pytest.raises(ValueError, match=r"0\.\.23"):

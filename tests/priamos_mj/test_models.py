@@ -199,3 +199,13 @@ def test_walls_are_thick(path) -> None:
         thickness = 2 * float(np.min(model.geom_size[i]))
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i)
         assert thickness >= 0.15, f"{name} is only {thickness:.3f} m thick"
+
+
+def test_load_model_by_name_and_path():
+    from priamos_mj import models
+
+    for name in models.SCENES:
+        assert models.load_model(name).nu == 3
+    assert models.load_model(str(models.SCENES["docking"])).nu == 3
+    with pytest.raises(ValueError, match="unknown scene"):
+        models.load_model("kitchen")

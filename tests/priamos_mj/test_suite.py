@@ -242,7 +242,8 @@ def test_unstable_physics_ends_the_episode_cleanly(task, qvel) -> None:
     assert isinstance(timestep.reward, float) and np.isfinite(timestep.reward)
     assert env.physics.diverged or suite.privileged(env)["collision"]
     # The robot is still inside the scene, and the next episode starts afresh.
-    assert env.physics.in_region("start_region") or np.all(np.abs(get_pose(env.physics)) < 20)
+    x, y, _ = get_pose(env.physics)
+    assert abs(x) < 8 and abs(y) < 8, "rolled back inside the scene, not flung out of it"
     first = env.step(np.zeros(3))
     assert first.first() and not env.physics.diverged
     assert np.all(np.isfinite(first.observation["sonar"]))
