@@ -24,7 +24,9 @@ from priamos_mj.pose import wrap_angle
 class TeacherConfig:
     """Habits of the scripted teacher. Step sizes in m (translation) and degrees (rotation)."""
 
-    translation_steps: tuple[float, ...] = (0.05, 0.1, 0.2)
+    # The smallest key step is a deliberate motion, above the paper's null-action threshold
+    # delta_R = 0.05 (a step of exactly delta_R would be removed as "no contribution").
+    translation_steps: tuple[float, ...] = (0.06, 0.1, 0.2)
     rotation_steps_deg: tuple[float, ...] = (5.0, 10.0, 20.0)
     # The largest step the person dares in the last stretch before the goal.
     final_translation_step: float = 0.2
@@ -57,9 +59,8 @@ class TeacherConfig:
             raise ValueError(f"TeacherConfig.reaction_time must be >= 0, got {self.reaction_time}")
 
 
-# Docking is slow and careful: people creep the last metre into a tight bay. The smallest
-# key step stays above the paper's null-action threshold delta_R = 0.05, as a real remote
-# control's smallest step would be a deliberate, visible motion.
+# Docking is slow and careful: people creep the last metres into a tight bay, with the same
+# smallest key step as in the corner.
 DOCKING_TEACHER = TeacherConfig(
     translation_steps=(0.06, 0.08),
     rotation_steps_deg=(2.0, 5.0, 10.0),

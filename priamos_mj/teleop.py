@@ -64,7 +64,8 @@ DISCARD = (KEY_KP_MULTIPLY, KEY_INSERT)
 class KeyConfig:
     """Step sizes per speed level: translation in m, rotation in degrees."""
 
-    translation_steps: tuple[float, ...] = (0.05, 0.1, 0.2)
+    # As the scripted teacher's keys: the smallest step lies above the null threshold delta_R.
+    translation_steps: tuple[float, ...] = (0.06, 0.1, 0.2)
     rotation_steps_deg: tuple[float, ...] = (5.0, 10.0, 20.0)
     initial_speed: int = 1  # index into the step sizes
 
