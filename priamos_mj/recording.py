@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -135,52 +136,49 @@ def record(
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if Path(out).exists() and not overwrite:
-        raise FileExistsError(f"{out} exists; pass overwrite=True (--overwrite) to replace it")
-    return _record(
-        task, episodes, seed, out, overwrite, teacher, operator, only_successful, max_attempts
-    )
-
-
-def _record(
-    task: str,
-    episodes: int,
-    seed: int,
-    out: str | Path,
-    overwrite: bool,
-    teacher: TeacherConfig | None,
-    operator: OperatorConfig | None,
-    only_successful: bool,
-    max_attempts: int | None,
-) -> Iterator[demos.Episode]:
     config = teacher or TEACHERS[task]
     operator = operator or OperatorConfig()
-    env = demonstration_env(task, seed, operator)
-    positions, directions = sensor_layout(env.physics)
-    period = env.control_timestep()
-    max_attempts = max_attempts or 3 * episodes
-    with demos.DemoWriter(
+    layout_env = demonstration_env(task, seed, operator)
+    positions, directions = sensor_layout(layout_env.physics)
+    # Built here, not in the generator, so that a bad path fails before anything runs.
+    writer = demos.DemoWriter(
         out,
         task=task,
         seed=seed,
-        sample_period=period,
+        sample_period=layout_env.control_timestep(),
         sensor_positions=positions,
         sensor_directions=directions,
         overwrite=overwrite,
-        env_kwargs={
-            "operator": {
-                "side": operator.side,
-                "distance": operator.distance,
-                "behind": operator.behind,
-                "enabled": operator.enabled,
-            }
-        },
+        env_kwargs={"operator": dataclasses.asdict(operator)},
         extra_attrs={
             "teacher": "scripted",
             "num_sensors": NUM_SENSORS,
             "episode_seeds": "SeedSequence([seed, attempt]).generate_state(2)",
         },
-    ) as writer:
+    )
+    return _record(
+        writer,
+        task,
+        episodes,
+        seed,
+        config,
+        operator,
+        only_successful,
+        max_attempts or 3 * episodes,
+    )
+
+
+def _record(
+    writer: demos.DemoWriter,
+    task: str,
+    episodes: int,
+    seed: int,
+    config: TeacherConfig,
+    operator: OperatorConfig,
+    only_successful: bool,
+    max_attempts: int,
+) -> Iterator[demos.Episode]:
+    with writer:
         kept = 0
         for attempt in range(max_attempts):
             env_seed, teacher_seed = episode_seeds(seed, attempt)
