@@ -70,6 +70,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     learn.add_argument("--min-valid", type=int, default=4, help="MIN_S (paper: 4)")
     learn.add_argument("--delta-r", type=float, default=0.05, help="null-action threshold delta_R")
+    learn.add_argument(
+        "--reaction-time",
+        type=int,
+        default=1,
+        help="d: samples between seeing and acting (paper: 1)",
+    )
+    learn.add_argument("--history", type=int, default=0, help="p: perceptual history in samples")
     learn.add_argument("--seed", type=int, default=0, help="seed of the network construction")
     learn.add_argument("--overwrite", action="store_true", help="replace an existing skill file")
 
@@ -144,7 +151,13 @@ def run(argv: list[str] | None = None) -> int:
 
         if Path(args.out).exists() and not args.overwrite:
             raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
-        config = LearnConfig(min_valid=args.min_valid, delta_R=args.delta_r, seed=args.seed)
+        config = LearnConfig(
+            min_valid=args.min_valid,
+            delta_R=args.delta_r,
+            d=args.reaction_time,
+            p=args.history,
+            seed=args.seed,
+        )
         skill, report, allowed_line, task = learn_from_files(args.demos, args.allowed, config)
         print(f"task: {task}")
         print(allowed_line)
