@@ -32,6 +32,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import nn
 
 ArrayLike = np.ndarray | torch.Tensor | Sequence[float] | Sequence[Sequence[float]]
@@ -41,9 +42,9 @@ def _median_nn_distance(x: np.ndarray) -> float:
     """Median distance from each sample to its nearest other sample (0 when all coincide)."""
     if x.shape[0] < 2:
         return 0.0
-    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
-    np.fill_diagonal(d2, np.inf)
-    return float(np.sqrt(np.median(d2.min(axis=1))))
+    # A k-d tree, not an (N, N, n) difference array: memory stays linear in the samples.
+    distances, _ = cKDTree(x).query(x, k=2)
+    return float(np.median(distances[:, 1]))
 
 
 class RBFNetwork(nn.Module):
