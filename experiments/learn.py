@@ -77,26 +77,40 @@ def learn_from_files(
 def apply_in_suite(
     skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200
 ) -> list[dict]:
-    """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run."""
+    """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run.
+
+    The task does not end the episode at the goal: the skill's own t_S must. `reached`: the
+    robot's true pose was in the goal region at some sample; `success`: t_S ended the run with
+    the robot in the goal region, without a collision.
+    """
     results = []
     for seed in seeds:
-        env = suite.load(task, {"random": int(seed)})
+        env = suite.load(task, {"random": int(seed), "end_at_goal": False})
         period = skill.info.get("sample_period")
         if period is not None and period != env.control_timestep():
             raise ValueError(
                 f"the skill was demonstrated with a {period} s sample period, but {task} runs "
                 f"at {env.control_timestep()} s: its offsets would mean other motions"
             )
-        record = apply_skill(skill, env, max_steps=max_steps)
+        seen_goal = []
+
+        def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal) -> bool:
+            seen_goal.append(bool(suite.privileged(env)["success"]))
+            return False
+
+        record = apply_skill(skill, env, max_steps=max_steps, stop=watch)
         privileged = suite.privileged(env)
         miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
+        in_goal = bool(privileged["success"])
+        collision = bool(privileged["collision"])
         results.append(
             {
                 "seed": int(seed),
                 "outcome": record.outcome,
                 "steps": record.steps,
-                "success": bool(privileged["success"]),
-                "collision": bool(privileged["collision"]),
+                "success": record.outcome == "goal" and in_goal and not collision,
+                "reached": in_goal or any(seen_goal),
+                "collision": collision,
                 "final_distance": float(miss),
             }
         )
@@ -110,8 +124,11 @@ def summarize_runs(task: str, results: Sequence[dict]) -> str:
         lines.append(
             f"  seed {r['seed']:3d}: {r['outcome']:<11} after {r['steps']:3d} steps, "
             f"{'success' if r['success'] else 'no success'}"
+            f"{', reached the goal' if r['reached'] and not r['success'] else ''}"
             f"{', collision' if r['collision'] else ''}, {r['final_distance']:.2f} m from goal"
         )
     rate = np.mean([r["success"] for r in results]) if results else 0.0
-    lines.append(f"success rate: {rate:.2f}")
+    reached = np.mean([r["reached"] for r in results]) if results else 0.0
+    lines.append(f"success rate: {rate:.2f} (t_S stopped the robot in the goal region)")
+    lines.append(f"reached the goal region: {reached:.2f}")
     return "\n".join(lines)

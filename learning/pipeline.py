@@ -142,7 +142,7 @@ class DemoReport:
     name: str
     samples: int  # T + 1
     states: int  # samples with a full history (t >= d + p)
-    null_dropped: int  # ||u|| <= delta_R
+    null_dropped: int  # ||u|| <= delta_R, before or after smoothing
     smoothed_pairs: int  # corrective motions averaged
     kept: int  # training samples for C_S and r_S
     r_plus: int  # of the kept samples, how many start with r+
@@ -157,7 +157,7 @@ class LearnReport:
     relevant_actions: list[int]
     allowed: list[int]
     sensors: list[int]
-    start_sensors: list[int]  # allowed sensors valid in some final state y(T)
+    start_sensors: list[int]  # allowed sensors valid in the final state y(T) of every demo
     control_units: int
     critic_units: int
     goal_dims: list[int]  # sensor indices (of the full reading) t_S is defined over
@@ -202,22 +202,39 @@ class LearnReport:
 Demo = tuple[np.ndarray, np.ndarray]
 
 
-def learn_skill(
-    demos: Sequence[Demo],
-    allowed: Sequence[int] | None = None,
-    config: LearnConfig | None = None,
-    names: Sequence[str] | None = None,
-) -> tuple[Skill, LearnReport]:
-    """Learn one skill from several demonstrations (readings (T+1, n), actions (T+1, m)) of it.
+@dataclass
+class TrainingSet:
+    """What the networks of a skill learn from (Sections 2 and 4), and how it was obtained.
 
-    Order as in the paper: relevant actions (4.1) and relevant sensors (4.2, Figure 4) over all
-    demonstrations together; per demonstration the states (Section 2), null-action removal and
-    smoothing (4.3), initial rewards (4.4); then C_S and r_S over the union, e_S around every state
-    seen and t_S around the goal states (Section 5). `allowed` is the set A (None: every sensor).
+    `states` (N, n_x) are x(t) = (y(t-d), ..., y(t-d-p)) over the selected `sensors`;
+    `control_targets` (N, |U|) the preprocessed actions on the relevant components `actions`;
+    `critic_targets` (N,) the initial rewards r+ / r-. `percepts` holds every demonstration's
+    readings over the selected sensors (for e_S and t_S), `report` the per-file counts.
     """
-    cfg = LearnConfig() if config is None else config
-    if not isinstance(cfg, LearnConfig):
-        raise TypeError(f"config: expected a LearnConfig, got {type(cfg).__name__}")
+
+    states: np.ndarray
+    control_targets: np.ndarray
+    critic_targets: np.ndarray
+    sensors: list[int]
+    actions: list[int]
+    allowed: list[int]
+    start_sensors: list[int]
+    contributions: list[float]
+    percepts: list[np.ndarray]
+    demos: list[DemoReport]
+    action_lo: np.ndarray  # full-size action bounds (all components)
+    action_hi: np.ndarray
+    n_sensors: int
+    n_actions: int
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.states.shape[0])
+
+
+def _check_demos(
+    demos: Sequence[Demo], names: Sequence[str] | None, cfg: LearnConfig
+) -> tuple[list[str], list[np.ndarray], list[np.ndarray]]:
     if len(demos) == 0:
         raise ValueError("demos: expected at least one demonstration, got none")
     names = [f"demo {k}" for k in range(len(demos))] if names is None else [str(n) for n in names]
@@ -243,6 +260,33 @@ def learn_skill(
             f"config.action_weights: expected {m} factors (one per component), "
             f"got {len(cfg.action_weights)}"
         )
+    return names, ys, us
+
+
+def _config(config: LearnConfig | None) -> LearnConfig:
+    cfg = LearnConfig() if config is None else config
+    if not isinstance(cfg, LearnConfig):
+        raise TypeError(f"config: expected a LearnConfig, got {type(cfg).__name__}")
+    return cfg
+
+
+def training_set(
+    demos: Sequence[Demo],
+    allowed: Sequence[int] | None = None,
+    config: LearnConfig | None = None,
+    names: Sequence[str] | None = None,
+) -> TrainingSet:
+    """Preprocess demonstrations (readings (T+1, n), actions (T+1, m)) of one skill.
+
+    Order as in the paper: relevant actions (4.1) and relevant sensors (4.2, Figure 4) over all
+    demonstrations together; per demonstration the states (Section 2), null-action removal and
+    smoothing (4.3; a smoothed pair whose mean is itself a null action is dropped too, so no
+    target has ||u|| <= delta_R), initial rewards (4.4). `allowed` is the set A (None: every
+    sensor). The baselines learn from the same set.
+    """
+    cfg = _config(config)
+    names, ys, us = _check_demos(demos, names, cfg)
+    n, m = ys[0].shape[1], us[0].shape[1]
     weights = np.asarray(cfg.action_weights)
     A = pp.check_allowed(allowed, n)
 
@@ -250,40 +294,42 @@ def learn_skill(
     K = pp.action_contributions(all_u, weights)
     U = pp.relevant_actions(all_u, weights, cfg.delta)
     R = pp.select_sensors_combined(ys, A, cfg.min_valid, cfg.valid_lo, cfg.valid_hi)
-    start = sorted(
-        {int(i) for y in ys for i in np.flatnonzero(pp.valid(y[-1], cfg.valid_lo, cfg.valid_hi))}
-        & set(A)
-    )
+    start = pp.start_set(ys, A, cfg.valid_lo, cfg.valid_hi)
 
     X_parts, U_parts, r_parts, reports, percepts = [], [], [], [], []
     for name, y, u in zip(names, ys, us, strict=True):
         ysel = y[:, R]
         percepts.append(ysel)
         states, t = pp.make_states(ysel, cfg.d, cfg.p)
-        rewards = pp.initial_rewards(ysel, cfg.r_plus, cfg.r_minus)[t - cfg.d]  # r of y(t-d)
+        rewards = pp.initial_rewards(ysel, cfg.r_plus, cfg.r_minus, cfg.valid_lo, cfg.valid_hi)
+        rewards = rewards[t - cfg.d]  # r of y(t-d), the reading the action answered
         try:
             keep = pp.remove_null_actions(u[t], cfg.delta_R, weights, U)
         except pp.NullActionsError as e:
             raise pp.NullActionsError(f"{name}: {e}") from None
         smoothed, pairs = pp.smooth_corrections(u[t][keep], cfg.smoothing_epsilon, U)
-        X_parts.append(states[keep])
-        U_parts.append(smoothed[:, U])
-        r_parts.append(rewards[keep])
+        # A wrong move undone exactly averages to a null action: not something to learn.
+        moving = pp.action_norm(smoothed, weights, U) > cfg.delta_R
+        X_parts.append(states[keep][moving])
+        U_parts.append(smoothed[moving][:, U])
+        r_parts.append(rewards[keep][moving])
         reports.append(
             DemoReport(
                 name=name,
                 samples=int(y.shape[0]),
                 states=int(t.size),
-                null_dropped=int((~keep).sum()),
+                null_dropped=int((~keep).sum() + (~moving).sum()),
                 smoothed_pairs=len(pairs),
-                kept=int(keep.sum()),
-                r_plus=int((rewards[keep] == cfg.r_plus).sum()),
+                kept=int(moving.sum()),
+                r_plus=int((rewards[keep][moving] == cfg.r_plus).sum()),
             )
         )
     X = np.concatenate(X_parts)
-    Ut = np.concatenate(U_parts)
-    r = np.concatenate(r_parts)[:, None]
-
+    if X.shape[0] == 0:
+        raise pp.NullActionsError(
+            "demos: no sample is left after removing null actions and undone moves; "
+            "lower delta_R or check the action units"
+        )
     a_lo = (
         np.minimum(all_u.min(axis=0), 0.0)
         if cfg.action_lo is None
@@ -294,6 +340,30 @@ def learn_skill(
         if cfg.action_hi is None
         else np.asarray(cfg.action_hi, float)
     )
+    return TrainingSet(
+        states=X,
+        control_targets=np.concatenate(U_parts),
+        critic_targets=np.concatenate(r_parts),
+        sensors=R,
+        actions=U,
+        allowed=A,
+        start_sensors=start,
+        contributions=[float(k) for k in K],
+        percepts=percepts,
+        demos=reports,
+        action_lo=a_lo,
+        action_hi=a_hi,
+        n_sensors=n,
+        n_actions=m,
+    )
+
+
+def build_networks(
+    data: TrainingSet, config: LearnConfig | None = None
+) -> tuple[RBFNetwork, RBFNetwork, float]:
+    """C_S and r_S from a training set (Section 5); returns (control, critic, dist_tol)."""
+    cfg = _config(config)
+    X = data.states
     dist_tol = (
         cfg.rbf.dist_tol
         if cfg.rbf.dist_tol is not None
@@ -308,48 +378,81 @@ def learn_skill(
         lr=cfg.rbf.lr,
         seed=cfg.seed,
     )
-    control = RBFNetwork.build(X, Ut, out_lo=a_lo[U], out_hi=a_hi[U], **common)
-    critic = RBFNetwork.build(
-        X, r, out_lo=[cfg.critic_bounds[0]], out_hi=[cfg.critic_bounds[1]], **common
+    U = data.actions
+    control = RBFNetwork.build(
+        X, data.control_targets, out_lo=data.action_lo[U], out_hi=data.action_hi[U], **common
     )
+    critic = RBFNetwork.build(
+        X,
+        data.critic_targets[:, None],
+        out_lo=[cfg.critic_bounds[0]],
+        out_hi=[cfg.critic_bounds[1]],
+        **common,
+    )
+    return control, critic, float(dist_tol)
 
-    error = RegionList(len(R), default=ERROR)
-    e_lo, e_hi = pp.encountered_interval(np.concatenate(percepts), cfg.error_margin)
+
+def criteria(
+    data: TrainingSet, config: LearnConfig | None = None
+) -> tuple[RegionList, RegionList, pp.GoalDescription]:
+    """t_S (a hypercube around the goal states) and e_S (the encountered states), Section 5."""
+    cfg = _config(config)
+    dim = len(data.sensors)
+    error = RegionList(dim, default=ERROR)
+    e_lo, e_hi = pp.encountered_interval(np.concatenate(data.percepts), cfg.error_margin)
     error.insert(e_lo, e_hi, None)
     g = pp.goal_region(
-        percepts, cfg.sensor_resolution, cfg.goal_accuracy, cfg.valid_lo, cfg.valid_hi
+        data.percepts, cfg.sensor_resolution, cfg.goal_accuracy, cfg.valid_lo, cfg.valid_hi
     )
-    goal = RegionList(len(R), default=None)
+    goal = RegionList(dim, default=None)
     goal.insert(g.lo, g.hi, GOAL)
+    return goal, error, g
 
+
+def learn_skill(
+    demos: Sequence[Demo],
+    allowed: Sequence[int] | None = None,
+    config: LearnConfig | None = None,
+    names: Sequence[str] | None = None,
+) -> tuple[Skill, LearnReport]:
+    """Learn one skill from several demonstrations (readings (T+1, n), actions (T+1, m)) of it.
+
+    `training_set` (Sections 2 and 4), then `build_networks` (C_S and r_S, Section 5) and
+    `criteria` (e_S around every state seen, t_S around the goal states). `allowed` is the set A
+    (None: every sensor).
+    """
+    cfg = _config(config)
+    data = training_set(demos, allowed, cfg, names)
+    control, critic, dist_tol = build_networks(data, cfg)
+    goal, error, g = criteria(data, cfg)
+    R = data.sensors
     report = LearnReport(
-        demos=reports,
-        contributions=[float(k) for k in K],
-        relevant_actions=U,
-        allowed=A,
+        demos=data.demos,
+        contributions=data.contributions,
+        relevant_actions=data.actions,
+        allowed=data.allowed,
         sensors=R,
-        start_sensors=start,
+        start_sensors=data.start_sensors,
         control_units=control.n_units,
         critic_units=critic.n_units,
         goal_dims=[R[i] for i in g.dims],
         goal_indistinguishable=g.indistinguishable,
-        dist_tol=float(dist_tol),
+        dist_tol=dist_tol,
     )
-    cfg_dict = asdict(cfg)
     skill = Skill(
         control=control,
         critic=critic,
         goal=goal,
         error=error,
         sensors=R,
-        actions=U,
-        n_sensors=n,
-        n_actions=m,
+        actions=data.actions,
+        n_sensors=data.n_sensors,
+        n_actions=data.n_actions,
         d=cfg.d,
         p=cfg.p,
         action_weights=tuple(cfg.action_weights),
-        action_lo=a_lo,
-        action_hi=a_hi,
-        info={"config": cfg_dict, "report": report.to_dict()},
+        action_lo=data.action_lo,
+        action_hi=data.action_hi,
+        info={"config": asdict(cfg), "report": report.to_dict()},
     )
     return skill, report

@@ -16,11 +16,12 @@ import numpy as np
 
 VALID_LO = 0.15  # [m] below this the sonar is blind (paper, Figure 4, step 2)
 VALID_HI = 5.0  # [m] a lost echo reads this maximum range
-DEFAULT_ACTION_WEIGHTS = (
-    1.0,
-    1.0,
-    90.0 / math.pi,
-)  # footnote 2: |x| [m], |x| / 2 with x in degrees
+# Footnote 2: ||x|| = |x| for translations, |x| / 2 (x in degrees) for rotations. The footnote
+# names no translational unit; we read centimetres (see DESIGN.md): half a degree then weighs
+# as much as a centimetre, the arc a point on PRIAMOS' hull (about 0.29 m from its centre)
+# travels per degree, so each component is weighed by how far it moves the robot's outline.
+# In the code's units (m, m, rad): 100 per metre, 90 / pi per radian.
+DEFAULT_ACTION_WEIGHTS = (100.0, 100.0, 90.0 / math.pi)
 
 
 class UnresolvableSamplesError(ValueError):
@@ -114,9 +115,8 @@ def make_states(readings: object, d: int = 1, p: int = 0) -> tuple[np.ndarray, n
     history. Only instants t with a full history (t >= d + p) give a state. Returns `(states,
     action_index)`: `states[k]` is x(t) with t = `action_index[k]`, i.e. the state the action u(t)
     pairs with. Training pairs u(t) with y(t-d) because the operator reacted to what they saw d
-    samples earlier. When a skill is applied the robot has no reaction time: its latest readings
-    take the place of y(t-d) (see `state_from_history`), so the learned map is "what the operator
-    did d samples after seeing this".
+    samples earlier; a skill is applied with the same definition (`state_from_history`), so it
+    acts on what the operator would have acted on, not one sample earlier than anything shown.
     """
     if isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0:
         raise ValueError(f"d: expected an integer reaction time >= 0, got {d!r}")
@@ -130,15 +130,20 @@ def make_states(readings: object, d: int = 1, p: int = 0) -> tuple[np.ndarray, n
     return states, t
 
 
-def state_from_history(history: Sequence[np.ndarray], p: int = 0) -> np.ndarray:
-    """The state (y_latest, ..., y_latest-p) at application; `history` holds readings, oldest first.
+def state_from_history(history: Sequence[np.ndarray], p: int = 0, d: int = 1) -> np.ndarray:
+    """The state x(t) = (y(t-d), ..., y(t-d-p)) at application; `history` is y(0..t), oldest first.
 
-    Before p + 1 readings exist the oldest one is repeated: the robot has just started and has not
-    moved, so the earlier perceptions would have been the same.
+    The same definition as in learning (`make_states`). Where the run is younger than d + p
+    samples the oldest reading stands in for the missing ones: the robot has just started and has
+    not moved, so the earlier perceptions would have been the same.
     """
     if len(history) == 0:
         raise ValueError("history: expected at least one reading")
-    parts = [np.asarray(history[max(len(history) - 1 - k, 0)]) for k in range(p + 1)]
+    for name, v in (("d", d), ("p", p)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+            raise ValueError(f"{name}: expected an integer >= 0, got {v!r}")
+    t = len(history) - 1
+    parts = [np.asarray(history[max(t - d - k, 0)]) for k in range(p + 1)]
     return np.concatenate(parts).astype(np.float64)
 
 
@@ -151,8 +156,8 @@ def action_norms(
 ) -> np.ndarray:
     """The normed contributions ||u_i(t)|| = w_i |u_i(t)| of footnote 2, shape (T, m).
 
-    The default weights make translations count in metres and rotations as |x| / 2 with x in
-    degrees (x given in radians: |x| * 180 / pi / 2 = |x| * 90 / pi).
+    The default weights make translations count in centimetres and rotations as |x| / 2 with x
+    in degrees (x given in radians: |x| * 180 / pi / 2 = |x| * 90 / pi).
     """
     u = as_actions(actions, min_samples=0)
     return np.abs(u) * _weights(weights, u.shape[1])
@@ -294,6 +299,26 @@ def select_sensors(
     return select_sensors_combined([y], allowed, min_valid, lo, hi)
 
 
+def start_set(
+    readings_list: Sequence[np.ndarray],
+    allowed: Sequence[int],
+    lo: float = VALID_LO,
+    hi: float = VALID_HI,
+) -> list[int]:
+    """Figure 4, step 5, over several demonstrations: the allowed sensors valid in y(T) of each.
+
+    The intersection over the demonstrations (the union would start from nearly every sensor and
+    leave the selection nothing to do). If it is empty, the sensors valid in the final state of
+    the most demonstrations (ties all kept), so that a single odd goal state cannot empty it.
+    """
+    finals = np.stack([valid(np.asarray(y)[-1], lo, hi) for y in readings_list])
+    counts = finals[:, list(allowed)].sum(axis=0) if len(allowed) else np.zeros(0, int)
+    if counts.size == 0 or counts.max() == 0:
+        return []
+    need = finals.shape[0] if counts.max() == finals.shape[0] else int(counts.max())
+    return sorted(int(a) for a, c in zip(allowed, counts, strict=True) if c >= need)
+
+
 def select_sensors_combined(
     readings_list: Sequence[object],
     allowed: Sequence[int] | None,
@@ -303,9 +328,9 @@ def select_sensors_combined(
 ) -> list[int]:
     """Figure 4 over several demonstrations of one skill at once.
 
-    The start set is the allowed sensors valid in the final state of ANY demonstration (each
-    demonstration's goal must be describable), and every sample of every demonstration must be
-    resolved by the one common set R.
+    The start set is `start_set` (the sensors valid in the final state of every demonstration:
+    the goal as it reliably looks), and every sample of every demonstration must be resolved by
+    the one common set R.
     """
     if isinstance(min_valid, bool) or not isinstance(min_valid, int | np.integer) or min_valid < 0:
         raise ValueError(f"min_valid: expected an integer >= 0, got {min_valid!r}")
@@ -319,9 +344,7 @@ def select_sensors_combined(
                 f"readings of demonstration {k}: expected {n} sensors, got {y.shape[1]}"
             )
     A = check_allowed(allowed, n)
-    start = set()
-    for y in ys:
-        start |= set(np.flatnonzero(valid(y[-1], lo, hi)).tolist())  # step 5: valid(y_i(T))
+    start = set(start_set(ys, A, lo, hi))  # step 5: valid(y(T)), over every demonstration
     V = np.concatenate([valid(y, lo, hi) for y in ys], axis=0)
     what = "readings" if len(ys) == 1 else f"readings of {len(ys)} demonstrations"
     return _select(V, start, A, int(min_valid), what)
@@ -412,17 +435,29 @@ def smooth_corrections(
 # Critic initialisation (Section 4.4)
 
 
-def initial_rewards(readings: object, r_plus: float = 0.7, r_minus: float = 0.2) -> np.ndarray:
+def initial_rewards(
+    readings: object,
+    r_plus: float = 0.7,
+    r_minus: float = 0.2,
+    lo: float = VALID_LO,
+    hi: float = VALID_HI,
+) -> np.ndarray:
     """r(t) = r+ if ||y(T) - y(t)|| < ||y(T) - y(t-1)|| else r- (Section 4.4), one per sample.
 
-    The goal is y(T), the last row; ||.|| is Euclidean over the given sensors. Sample 0 has no
-    predecessor; we read y(-1) := y(0), so the strict test fails and r(0) = r-: nothing shows the
-    start state to be closer to the goal than anything before it.
+    The goal is y(T), the last row; ||.|| is Euclidean over the sensors valid (`valid`, bounds lo
+    and hi) in y(T), y(t) and y(t-1) alike: a lost echo says nothing about how far the goal is,
+    and left in it would decide the label on its own. With no such sensor, r(t) = r-. Sample 0
+    has no predecessor; we read y(-1) := y(0), so the strict test fails and r(0) = r-: nothing
+    shows the start state to be closer to the goal than anything before it.
     """
     y = as_readings(readings)
-    dist = np.linalg.norm(y - y[-1], axis=1)
-    prev = np.concatenate([dist[:1], dist[:-1]])
-    return np.where(dist < prev, float(r_plus), float(r_minus))
+    ok = valid(y, lo, hi)
+    prev_y = np.concatenate([y[:1], y[:-1]])
+    common = ok & np.concatenate([ok[:1], ok[:-1]]) & ok[-1]
+    dist = np.sqrt((np.where(common, y - y[-1], 0.0) ** 2).sum(axis=1))
+    prev = np.sqrt((np.where(common, prev_y - y[-1], 0.0) ** 2).sum(axis=1))
+    closer = (dist < prev) & common.any(axis=1)
+    return np.where(closer, float(r_plus), float(r_minus))
 
 
 # --------------------------------------------------------------------------------------------

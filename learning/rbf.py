@@ -21,8 +21,17 @@ once in a seeded order; a new unit is placed at x when x is far from every centr
 `dist_tol`) AND the network's current error there is large (> `err_tol` of the output range),
 with the insertion width of Section 6; otherwise the weights take a least-mean-squares step. The
 number of units therefore comes from the data: many where the demonstrated actions change, few
-where they repeat, and few for a critic whose targets take two values. Gradient descent on
-centres, widths and weights follows. Everything is float64 and seeded, hence deterministic.
+where they repeat, and few for a critic whose targets take two values.
+
+Locality. Section 6 finds new situations by "every activation below r_min", which works only if a
+unit answers to the states near its centre and not to the whole corridor. Two things would break
+that: units placed early in the construction take their width from the few centres that existed
+then (the second unit of a corridor may get a width of metres), and gradient descent on the widths
+widens units to smooth the fit. So, once every unit is placed, each width is set by the paper's
+own insertion rule applied to the finished network (unit i gives its nearest other centre exactly
+the activation `overlap`), and the gradient descent that follows trains the output weights only;
+centres and widths stay where the construction put them. Everything is float64 and seeded, hence
+deterministic.
 """
 
 from __future__ import annotations
@@ -246,8 +255,9 @@ class RBFNetwork(nn.Module):
         dist_tol: an input farther than this from every centre may get a unit (default: the
         median nearest-neighbour distance of the inputs). err_tol: ... and does when the error
         max_j |y_j - f_j(x)| / range_j exceeds it (range_j: the output bounds, else the target
-        range). overlap: the delta of the insertion width. lms_rate: step of the weight update
-        for samples that get no unit. epochs, lr: full-batch Adam on centres, widths and weights
+        range). overlap: the delta of the insertion width, and of the final widths (each unit
+        gives its nearest other centre the activation `overlap`). lms_rate: step of the weight
+        update for samples that get no unit. epochs, lr: full-batch Adam on the output weights
         afterwards (0 epochs skips it). seed: the presentation order.
         """
         X = np.asarray(
@@ -312,7 +322,12 @@ class RBFNetwork(nn.Module):
             else:
                 for i in np.flatnonzero(g > 1e-12):
                     W[i] = W[i] + lms_rate * g[i] * err
-        net = cls(np.asarray(C), np.asarray(S), np.asarray(W), lo, hi)
+        C_arr = np.asarray(C)
+        if len(C) > 1:
+            # The paper's insertion width over the finished network: local units (see above).
+            d_nn, _ = cKDTree(C_arr).query(C_arr, k=2)
+            S = d_nn[:, 1] / math.sqrt(-math.log(overlap))
+        net = cls(C_arr, np.asarray(S), np.asarray(W), lo, hi)
         if epochs > 0 and lr > 0:
             net._descend(X, Y, scale, epochs, lr)
         return net
@@ -320,13 +335,14 @@ class RBFNetwork(nn.Module):
     def _descend(
         self, X: np.ndarray, Y: np.ndarray, scale: np.ndarray, epochs: int, lr: float
     ) -> None:
-        """Full-batch gradient descent (Adam) of the scaled squared error on every parameter."""
+        """Full-batch gradient descent (Adam) of the scaled squared error on the output weights.
+
+        Centres and widths keep the construction's values so that the units stay local.
+        """
         x = torch.as_tensor(X, dtype=self.centers.dtype)
         y = torch.as_tensor(Y, dtype=self.centers.dtype)
         s = torch.as_tensor(scale, dtype=self.centers.dtype)
-        # Widths may not collapse: a unit narrower than this would only memorise one sample.
-        min_width = float(self.widths.detach().min()) * 0.1
-        opt = torch.optim.Adam(self.parameters(), lr=lr)
+        opt = torch.optim.Adam([self.weights], lr=lr)
         # Far units' softmax weights are subnormal numbers, which make CPU arithmetic crawl;
         # flushing them to zero changes nothing that matters and is restored afterwards.
         flushed = torch.set_flush_denormal(True)
@@ -335,13 +351,14 @@ class RBFNetwork(nn.Module):
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:
+            # Centres and widths are fixed, so the normalised activations are computed once.
+            with torch.no_grad():
+                g = torch.softmax(self.log_activations(x), dim=1)
             for _ in range(epochs):
                 opt.zero_grad()
-                loss = (((self.raw_forward(x, fast=True) - y) / s) ** 2).mean()
+                loss = (((g @ self.weights - y) / s) ** 2).mean()
                 loss.backward()
                 opt.step()
-                with torch.no_grad():
-                    self.widths.clamp_(min=min_width)
         finally:
             torch.set_num_threads(threads)
             if flushed:

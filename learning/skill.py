@@ -41,7 +41,7 @@ class Skill:
     """C_S (control), r_S (critic), t_S (goal regions), e_S (error regions) and their context.
 
     Regions live over the selected sensors of the latest reading; networks over the state
-    x = (y_latest, ..., y_latest-p) restricted to the selected sensors. `actions` are the relevant
+    x(t) = (y(t-d), ..., y(t-d-p)) restricted to the selected sensors. `actions` are the relevant
     components; the others are always zero in `act`'s full-size output.
     """
 
@@ -106,12 +106,14 @@ class Skill:
         return y[self.sensors]
 
     def state(self, history: Sequence[np.ndarray]) -> np.ndarray:
-        """x = (y_latest, ..., y_latest-p) over the selected sensors; `history` oldest first.
+        """x(t) = (y(t-d), ..., y(t-d-p)) over the selected sensors; `history` is y(0..t).
 
-        At application the latest reading plays the part of y(t-d): the robot has no reaction
-        time (see `learning.preprocess.make_states`).
+        The paper's definition, the same as in learning (`learning.preprocess.make_states`):
+        the skill acts on the reading the demonstrating operator would have acted on. The
+        oldest reading stands in where the run is younger than d + p samples.
         """
-        return state_from_history([self.perception(y) for y in history[-(self.p + 1) :]], self.p)
+        recent = history[-(self.d + self.p + 1) :]
+        return state_from_history([self.perception(y) for y in recent], self.p, self.d)
 
     def act(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
         """C_S(x) as a full-size action: irrelevant components zero, clipped to the bounds."""

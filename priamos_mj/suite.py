@@ -224,7 +224,10 @@ class Navigate(base.Task):
     gives it to teachers and evaluators.
     Reward: in [0, 1], 1 inside the goal region (with heading), decaying with distance.
     Termination: reaching the goal (discount 0), a collision (discount 0), a diverging
-    simulation (discount 0); the time limit ends with discount 1.
+    simulation (discount 0); the time limit ends with discount 1. With `end_at_goal=False`
+    (`task_kwargs={"end_at_goal": False}`) reaching the goal does not end the episode, so that a
+    skill's own termination criterion t_S must (application and refinement); the reward still
+    says 1 in the goal.
     """
 
     def __init__(
@@ -235,7 +238,11 @@ class Navigate(base.Task):
         start_yaw_spread_deg: float = 10.0,
         operator: OperatorConfig | None = None,
         sonar_config: sonar_model.SonarConfig | None = None,
+        end_at_goal: bool = True,
     ) -> None:
+        if not isinstance(end_at_goal, bool):
+            raise ValueError(f"end_at_goal: expected True or False, got {end_at_goal!r}")
+        self.end_at_goal = end_at_goal
         if not (np.isfinite(sample_period) and sample_period > 0):
             raise ValueError(f"sample_period must be a positive number of s, got {sample_period}")
         self.sample_period = float(sample_period)
@@ -339,8 +346,11 @@ class Navigate(base.Task):
         return 1.0 if self.success(physics) else float(near * (0.5 + 0.5 * aligned)) * 0.99
 
     def get_termination(self, physics: Physics) -> float | None:
-        """0 on success, collision or divergence; None otherwise (time limit: dm_control's 1)."""
-        if physics.diverged or physics.collided() or self.success(physics):
+        """0 on success (if `end_at_goal`), collision or divergence; None otherwise (time limit:
+        dm_control's 1)."""
+        if physics.diverged or physics.collided():
+            return 0.0
+        if self.end_at_goal and self.success(physics):
             return 0.0
         return None
 

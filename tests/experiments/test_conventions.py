@@ -13,6 +13,10 @@ def test_validity_bounds_agree():
     np.testing.assert_array_equal(preprocess.valid(y), sonar.valid(y))
 
 
-def test_default_action_weights_are_footnote_2_for_metres_and_radians():
-    # |x| for translations (m), |x| / 2 with x in degrees for the rotation (rad here).
-    np.testing.assert_allclose(preprocess.DEFAULT_ACTION_WEIGHTS, (1.0, 1.0, 90.0 / np.pi))
+def test_default_action_weights_are_footnote_2_in_centimetres_and_degrees():
+    # Footnote 2 read with translations in cm: a 1 cm step weighs as much as a 2 degree turn,
+    # for actions in the suite's units (m, m, rad).
+    one_cm = preprocess.action_norm(np.array([[0.01, 0.0, 0.0], [0.0, 0.01, 0.0]]))
+    two_degrees = preprocess.action_norm(np.array([[0.0, 0.0, np.radians(2.0)]]))
+    np.testing.assert_allclose(one_cm, [1.0, 1.0])
+    np.testing.assert_allclose(two_degrees, [1.0])

@@ -76,9 +76,29 @@ def test_make_states_d0_is_identity_and_too_short_is_an_error():
 
 def test_state_from_history_repeats_oldest_at_start():
     h = [np.array([1.0, 2.0])]
-    assert pp.state_from_history(h, p=2).tolist() == [1, 2, 1, 2, 1, 2]
+    assert pp.state_from_history(h, p=2, d=0).tolist() == [1, 2, 1, 2, 1, 2]
     h.append(np.array([3.0, 4.0]))
-    assert pp.state_from_history(h, p=1).tolist() == [3, 4, 1, 2]
+    assert pp.state_from_history(h, p=1, d=0).tolist() == [3, 4, 1, 2]
+    # d = 1: at t = 1 the state is y(0), as it was in learning (y(t-d)).
+    assert pp.state_from_history(h, p=0, d=1).tolist() == [1, 2]
+    h.append(np.array([5.0, 6.0]))
+    assert pp.state_from_history(h, p=1, d=1).tolist() == [3, 4, 1, 2]
+    with pytest.raises(ValueError, match="d: expected"):
+        pp.state_from_history(h, p=0, d=-1)
+
+
+@given(
+    hnp.arrays(
+        np.float64, st.tuples(st.integers(4, 12), st.integers(1, 4)), elements=st.floats(0, 5)
+    ),
+    st.integers(0, 2),
+    st.integers(0, 1),
+)
+def test_application_state_is_the_learning_state(y, d, p):
+    # Whatever the run's length, x(t) at application equals make_states' x(t) for t >= d + p.
+    states, t = pp.make_states(y, d, p)
+    for k, tk in enumerate(t):
+        assert np.array_equal(pp.state_from_history(list(y[: tk + 1]), p, d), states[k])
 
 
 @given(
@@ -101,8 +121,9 @@ def test_make_states_rows_are_delayed_readings(y, d, p):
 
 
 def test_action_norms_footnote_2():
+    # Translations in cm, rotations as half their degrees: 10 cm, 20 cm, 1 degree.
     u = np.array([[0.1, -0.2, math.radians(1.0)]])
-    assert np.allclose(pp.action_norms(u), [[0.1, 0.2, 0.5]])  # 1 degree counts 1/2
+    assert np.allclose(pp.action_norms(u), [[10.0, 20.0, 0.5]])
 
 
 def test_relevant_actions_by_hand():
@@ -115,8 +136,8 @@ def test_relevant_actions_by_hand():
 
 
 def test_relevant_actions_weights_rotation_as_half_degrees():
-    # 0.1 m of translation and 0.2 degrees of rotation contribute equally.
-    u = np.array([[0.1, 0, 0], [0, 0, math.radians(0.2)]])
+    # 10 cm of translation and 20 degrees of rotation contribute equally.
+    u = np.array([[0.1, 0, 0], [0, 0, math.radians(20.0)]])
     assert np.allclose(pp.action_contributions(u), [0.5, 0, 0.5])
     assert pp.relevant_actions(u, delta=0.95) == [0, 2]
 
@@ -202,9 +223,24 @@ def test_select_sensors_bad_input():
 
 
 def test_select_sensors_combined_uses_every_goal():
+    # No sensor is valid in both goals: the start set falls back to those valid in most goals
+    # (here each of 0..3 in one of two), and every sample is resolved by the one set.
     a = rows({0, 2}, {0, 1})
     b = rows({2, 3}, {2, 3})
+    assert pp.start_set([a, b], range(4)) == [0, 1, 2, 3]
     assert pp.select_sensors_combined([a, b], None, min_valid=2) == [0, 1, 2, 3]
+
+
+def test_start_set_is_the_goal_as_it_reliably_looks():
+    # Sensor 1 is valid in every final state, 0 and 2 in two of three, 3 in one.
+    a = rows({0, 2}, {0, 1, 2})
+    b = rows({0, 2}, {0, 1, 3})
+    c = rows({0, 2}, {1, 2})
+    assert pp.start_set([a, b, c], range(4)) == [1]
+    assert pp.start_set([a, b, c], [0, 2, 3]) == [0, 2]  # 1 not allowed: the most common
+    # From {1}: sensors 0 and 2 are each valid in 5 unresolved samples (0 wins the tie), then 2
+    # resolves the 4 left. The union start {0, 1, 2, 3} would have taken sensor 3 as well.
+    assert pp.select_sensors_combined([a, b, c], None, min_valid=2) == [0, 1, 2]
 
 
 @settings(max_examples=60)
@@ -230,13 +266,14 @@ def test_select_sensors_resolves_every_sample_or_raises(V, min_valid):
 
 
 def test_remove_null_actions_by_hand():
-    u = np.array([[0.01, 0, 0], [0.1, 0, 0], [0, 0, 0.002]])  # 0.002 rad = 0.0573 in the norm
+    # In the norm: 0.4 mm = 0.04, 1 cm = 1, 0.002 rad = 0.0573; delta_R = 0.05 keeps the last two.
+    u = np.array([[0.0004, 0, 0], [0.01, 0, 0], [0, 0, 0.002]])
     assert pp.remove_null_actions(u, 0.05).tolist() == [False, True, True]
     assert pp.remove_null_actions(u, 0.05, components=[0]).tolist() == [False, True, False]
 
 
 def test_every_action_below_delta_r():
-    u = np.full((5, 3), 0.001)
+    u = np.full((5, 3), 0.0001)  # 0.1 mm and 0.0001 rad: 0.0129 in the norm
     with pytest.raises(pp.NullActionsError, match=r"all 5 actions .* lower delta_R"):
         pp.remove_null_actions(u, 0.05)
     with pytest.raises(ValueError, match="delta_R"):
@@ -287,9 +324,25 @@ def test_smoothing_keeps_the_summed_motion(u):
 
 
 def test_initial_rewards_by_hand():
-    y = np.array([[3.0], [2.0], [2.5], [1.0], [0.0]])
+    y = np.array([[3.0], [2.0], [2.5], [1.0], [0.5]])
     assert pp.initial_rewards(y).tolist() == [0.2, 0.7, 0.2, 0.7, 0.7]
     assert pp.initial_rewards(y, r_plus=1.0, r_minus=-1.0).tolist() == [-1, 1, -1, 1, 1]
+
+
+def test_initial_rewards_ignore_lost_echoes():
+    # Sensor 1 loses its echo (5.0) at t = 1 and 3: left in, it would decide the label alone
+    # (t = 1 would look farther, t = 2 closer). Over the sensors valid in y(T), y(t), y(t-1),
+    # sensor 0 alone decides wherever sensor 1 was lost in y(t) or y(t-1).
+    y = np.array([[3.0, 2.0], [2.0, 5.0], [2.5, 1.6], [1.0, 5.0], [0.5, 1.0]])
+    assert pp.initial_rewards(y).tolist() == [0.2, 0.7, 0.2, 0.7, 0.7]
+    # With the old, all-sensor distance sample 1 would be r- (||(1.5, 4.0)|| > ||(2.5, 1.0)||).
+    # No sensor valid in y(T), y(t) and y(t-1): nothing says the robot came closer.
+    lost = np.array([[1.0, 5.0], [0.8, 5.0], [0.5, 5.0], [5.0, 1.0]])
+    assert pp.initial_rewards(lost).tolist() == [0.2, 0.2, 0.2, 0.2]
+    # Blind zone: a reading under valid_lo counts as invalid too, and the bounds are arguments.
+    blind = np.array([[2.0], [1.0], [0.1]])
+    assert pp.initial_rewards(blind).tolist() == [0.2, 0.2, 0.2]
+    assert pp.initial_rewards(blind, lo=0.05).tolist() == [0.2, 0.7, 0.7]
 
 
 def test_initial_rewards_one_sample_and_nan():
