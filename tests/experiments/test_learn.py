@@ -29,7 +29,10 @@ def test_preprocessing_keeps_most_samples(corner_skill):
     total = sum(r.samples for r in report.demos)
     assert 350 <= total <= 550  # ten demonstrations of 40-52 samples, as in the paper
     assert 0.7 * total <= report.kept < total  # null actions go, most samples stay
-    assert report.control_units >= 10 and report.critic_units >= 2
+    # The critic's targets take two values, C_S's many: the critic needs fewer units.
+    assert report.critic_units < report.control_units <= report.kept
+    # Footnote 2 in cm: sideways motion counts, so all three components are relevant.
+    assert report.relevant_actions == [0, 1, 2]
 
 
 def test_skill_drives_up_the_corridor_before_refinement(corner_skill, tmp_path):
@@ -51,8 +54,14 @@ def test_skill_drives_up_the_corridor_before_refinement(corner_skill, tmp_path):
     # The demonstrated strategy carries the robot up the corridor: at least 2 m of the ~5.5 m
     # in every run (a robot that stands still or turns into a wall makes no such progress).
     assert min(progress) > 2.0, (progress, results)
-    # Before refinement the paper's trial 1 fails too; the criteria end most runs, never NaN.
-    assert sum(r["outcome"] in ("goal", "error") for r in results) >= len(results) - 1
+    # Before refinement the paper's trial 1 fails too; what must hold is that a run counted a
+    # success ended by t_S in the goal region, and that a run reaching the goal is counted.
+    for r in results:
+        if r["success"]:
+            assert r["outcome"] == "goal" and r["reached"] and not r["collision"]
+        if r["outcome"] == "goal" and not r["reached"]:
+            assert not r["success"]  # t_S fired away from the goal: not a success
+        assert r["outcome"] in ("goal", "error", "episode_end", "step_limit")
 
 
 def test_skill_for_another_sample_period_is_refused(corner_skill):

@@ -91,14 +91,19 @@ class Corridor(dm_env.Environment):
 
 
 def demonstrate(seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """A teacher drives from the start region to the goal: fast, then slow, a little unsteady."""
+    """A teacher drives from the start region to the goal: fast, then slow, a little unsteady.
+
+    Like the suite's teacher and the paper's operator it reacts one sample late (d = 1): u(t)
+    answers the position it saw at t - 1, which is what learning with d = 1 assumes.
+    """
     env = Corridor(seed)
     rng = np.random.default_rng(1000 + seed)
     ts = env.reset()
     readings, actions = [], []
+    seen = env.x  # at t = 0 the teacher has seen the start, nothing earlier
     while True:
         y = ts.observation["sonar"]
-        front = LENGTH - env.x
+        front = LENGTH - seen
         if front <= GOAL_FRONT + 0.05:
             u = np.zeros(3)
         else:
@@ -109,5 +114,6 @@ def demonstrate(seed: int) -> tuple[np.ndarray, np.ndarray]:
         actions.append(u)
         if not u.any() or len(actions) > 50:
             break
+        seen = env.x
         ts = env.step(u)
     return np.asarray(readings), np.asarray(actions)

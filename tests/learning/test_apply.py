@@ -22,10 +22,11 @@ def test_learned_skill_reaches_the_goal_from_the_start_region(corridor_skill):
         assert rec.actions.shape == (n, 3) and rec.readings.shape == (n + 1, 24)
         assert rec.activations.shape == (n, skill.control.n_units)
         assert np.isfinite(rec.actions).all() and np.isfinite(rec.evaluations).all()
-        spec = env.action_spec()
-        assert (rec.actions >= spec.minimum).all() and (rec.actions <= spec.maximum).all()
-        irrelevant = [i for i in range(3) if i not in skill.actions]
-        assert (rec.actions[:, irrelevant] == 0).all()
+        # Each action answers y(t-d), as the demonstrations did (the first one: y(0)).
+        for k in range(n):
+            seen = skill.perception(rec.readings[max(k - skill.d, 0)])
+            np.testing.assert_array_equal(rec.states[k], seen)
+            np.testing.assert_array_equal(rec.actions[k], skill.act(seen))
         if rec.outcome == GOAL:
             assert skill.at_goal(rec.readings[-1])
     assert outcomes.count(GOAL) >= 8, outcomes

@@ -10,7 +10,7 @@ import torch
 from conftest import FAST
 
 from learning import preprocess as pp
-from learning.pipeline import LearnConfig, RBFConfig, learn_skill
+from learning.pipeline import LearnConfig, RBFConfig, learn_skill, training_set
 
 
 @pytest.mark.parametrize(
@@ -44,16 +44,47 @@ def test_rbf_config_checks():
 def test_report_counts(corridor_skill, corridor_demos):
     skill, report = corridor_skill
     assert len(report.demos) == len(corridor_demos)
-    for d, (y, _) in zip(report.demos, corridor_demos, strict=True):
-        assert d.samples == y.shape[0] and d.states == y.shape[0] - 1
-        assert d.kept == d.states - d.null_dropped
-    assert report.kept == sum(d.kept for d in report.demos)
-    assert report.control_units == skill.control.n_units >= 1
-    assert report.critic_units == skill.critic.n_units >= 1
-    assert report.relevant_actions[0] == 0  # the corridor is driven along x
+    for d, (y, u) in zip(report.demos, corridor_demos, strict=True):
+        assert d.samples == y.shape[0] and d.states == y.shape[0] - 1  # d = 1, p = 0
+        # The corridor teacher's only null action is its final stop; it never undoes a move.
+        assert d.null_dropped == int((np.abs(u[1:]).sum(axis=1) == 0).sum()) == 1
+        assert d.kept == d.states - 1
+    assert report.control_units == skill.control.n_units
+    assert report.critic_units == skill.critic.n_units
+    assert report.relevant_actions == [0]  # driven along x; the sideways jitter is noise
     assert set(report.goal_dims) <= set(report.sensors) <= set(report.allowed)
     text = str(report)
     assert "C_S:" in text and "r_S:" in text and "demo 0" in text
+
+
+def test_training_set_by_hand():
+    # Sensor 2 never echoes; 0 and 1 are valid in the goal and resolve every sample (MIN_S 2).
+    near = np.array([3.0, 2.9, 2.8, 2.9, 2.7, 2.5])
+    y = np.stack([near, near + 1.0, np.full(6, 5.0)], axis=1)
+    u = np.array([[0.1, 0, 0], [0, 0, 0], [0.1, 0, 0], [-0.1, 0, 0], [0.2, 0, 0], [0, 0, 0]])
+    data = training_set([(y, u)], config=dataclasses.replace(FAST, min_valid=2))
+    # States x(t) = y(t-1), t = 1..5, with u(1..5): u(1) and u(5) are null actions; u(2), u(3)
+    # are a move undone, whose mean is a null action too; only u(4) = 0.2 m is left, paired
+    # with y(3), which is farther from y(T) than y(2) was: r- (0.2).
+    assert data.sensors == [0, 1] and data.start_sensors == [0, 1] and data.actions == [0]
+    np.testing.assert_array_equal(data.states, [[2.9, 3.9]])
+    np.testing.assert_array_equal(data.control_targets, [[0.2]])
+    np.testing.assert_array_equal(data.critic_targets, [0.2])
+    (rep,) = data.demos
+    assert (rep.states, rep.null_dropped, rep.smoothed_pairs, rep.kept) == (5, 4, 1, 1)
+    # No target of C_S is a null action, whatever the demonstration.
+    only_undone = u.copy()
+    only_undone[4] = 0.0
+    with pytest.raises(pp.NullActionsError, match="no sample is left"):
+        training_set([(y, only_undone)], config=dataclasses.replace(FAST, min_valid=2))
+
+
+def test_no_control_target_is_a_null_action(corridor_demos):
+    data = training_set(corridor_demos, config=FAST)
+    norms = pp.action_norm(data.control_targets, np.asarray(FAST.action_weights)[data.actions])
+    assert (norms > FAST.delta_R).all()
+    assert data.states.shape == (data.n_samples, len(data.sensors))
+    assert data.critic_targets.shape == (data.n_samples,)
 
 
 def test_learning_is_deterministic(corridor_demos):

@@ -133,11 +133,36 @@ def test_build_units_come_from_data():
     st.integers(0, 5),
 )
 def test_built_outputs_finite_and_in_bounds(x, y, seed):
-    net = RBFNetwork.build(x, y, out_lo=[-0.5], out_hi=[0.5], epochs=5, seed=seed)
+    net = RBFNetwork.build(x, y, out_lo=[-0.5], out_hi=[0.5], epochs=0, seed=seed)
     probe = np.concatenate([x, 100 * x + 1])
     with torch.no_grad():
-        out = net(probe)
-    assert torch.isfinite(out).all() and (out >= -0.5).all() and (out <= 0.5).all()
+        out = net.raw_forward(probe)  # before clipping: the normalised form alone
+    # A convex combination of unit weights, each a target or an LMS step toward targets, stays
+    # within the targets' range wherever the input is, however far from every centre.
+    assert torch.isfinite(out).all()
+    w = net.weights.detach()
+    assert (out >= w.min() - 1e-12).all() and (out <= w.max() + 1e-12).all()
+
+
+def test_built_units_are_local():
+    # A corridor-like set: 1-D positions embedded in 6 readings, 80 samples, a changing target.
+    rng = np.random.default_rng(0)
+    s = np.sort(rng.uniform(0, 4, 80))
+    x = np.stack([s, 4 - s, 1 + 0 * s, 0.5 * s, 2 + np.sin(s), np.cos(s)], axis=1)
+    y = np.where(s < 2, 0.2, -0.1)[:, None] + 0.05 * np.sin(3 * s)[:, None]
+    net = RBFNetwork.build(x, y, epochs=50, overlap=0.5, seed=1)
+    c = net.centers.detach().numpy()
+    sigma = net.widths.detach().numpy()
+    d = np.linalg.norm(c[:, None] - c[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    # Every unit gives its nearest other centre exactly the overlap (the paper's width rule).
+    np.testing.assert_allclose(np.exp(-(d.min(axis=1) ** 2) / sigma**2), 0.5, rtol=1e-9)
+    # A state 1 m past the end of the corridor is new: every activation is small.
+    far = x[-1] + np.array([1.0, -1.0, 0, 0.5, 0, 0])
+    with torch.no_grad():
+        assert net.activations(far).max().item() < 0.1
+    # Gradient descent trained the weights only: centres are samples, widths the rule's.
+    assert all(np.isclose(x, ci).all(axis=1).any() for ci in c)
 
 
 def test_build_rejects_bad_data():

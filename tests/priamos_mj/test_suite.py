@@ -185,6 +185,18 @@ def test_success_ends_with_discount_zero_and_full_reward(task) -> None:
 
 
 @pytest.mark.parametrize("task", TASKS)
+def test_end_at_goal_false_leaves_the_ending_to_the_skill(task) -> None:
+    env = suite.load(task, task_kwargs={"random": 2, "end_at_goal": False})
+    env.reset()
+    set_pose(env.physics, *env.physics.site_pose("goal_region"))
+    for _ in range(3):  # in the goal, sample after sample, and the episode goes on
+        timestep = env.step(np.zeros(3))
+        assert timestep.mid() and timestep.reward == 1.0 and suite.privileged(env)["success"]
+    with pytest.raises(ValueError, match="end_at_goal"):
+        suite.load(task, task_kwargs={"end_at_goal": "no"})
+
+
+@pytest.mark.parametrize("task", TASKS)
 def test_time_limit_ends_with_discount_one(task) -> None:
     env = suite.load(task, task_kwargs={"random": 3}, environment_kwargs={"time_limit": 3})
     assert env.reset().first()
