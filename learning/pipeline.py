@@ -56,7 +56,7 @@ class LearnConfig:
 
     min_valid: int = 4  # MIN_S
     # Null-action threshold on ||u|| (Section 4.3); the paper's symbol, hence the name.
-    delta_R: float = 0.05  # noqa: N815
+    delta_R: float = 0.05
     delta: float = 0.95  # share of sum ||u|| the relevant actions must reach (Section 4.1)
     r_plus: float = 0.7
     r_minus: float = 0.2

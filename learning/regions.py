@@ -73,6 +73,21 @@ class RegionList:
         self._labels.insert(0, label)
         return 0
 
+    def replace(
+        self, index: int, lo: Sequence[float] | np.ndarray, hi: Sequence[float] | np.ndarray
+    ) -> None:
+        """Change the bounds of region `index` (precedence order), keeping its label and place."""
+        if not 0 <= index < len(self):
+            raise IndexError(f"index: expected 0..{len(self) - 1}, got {index}")
+        lo_ = np.asarray(lo, dtype=np.float64).reshape(-1)
+        hi_ = np.asarray(hi, dtype=np.float64).reshape(-1)
+        if lo_.shape != (self.dim,) or hi_.shape != (self.dim,):
+            raise ValueError(f"lo, hi: expected {self.dim} bounds each")
+        if np.isnan(lo_).any() or np.isnan(hi_).any() or (lo_ > hi_).any():
+            raise ValueError("lo, hi: expected bounds without NaN and lo <= hi")
+        self._lo[index] = lo_
+        self._hi[index] = hi_
+
     def contains(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
         """Which regions contain x, as a boolean array in precedence order."""
         x_ = np.asarray(x, dtype=np.float64).reshape(-1)

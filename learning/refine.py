@@ -1,0 +1,498 @@
+"""Online skill refinement from a scalar evaluation (paper, Section 6), against any dm_env.
+
+What the paper says. A skill is applied; the user may abort it; after it ends the user answers a
+question or two and gives one evaluation r_n. The refinement then
+- extends C_S (and r_S, footnote 4) toward new situations: where every unit's activation is below
+  r_min, a unit is inserted at x with the width sigma = ||x - x_k|| / sqrt(-ln delta) (x_k the
+  nearest centre) and the action (reward) of the nearest unit, or one asked of the user;
+- adapts known actions with the learning rate eta = eta0 sgn(r_n - r), r the critic's
+  expectation, exponentially discounted back in time (the temporal credit assignment);
+- applies rules 1-3: after an abort the user labels the state (goal or error) and a region with
+  that label is inserted into t_S resp. e_S; otherwise the user says whether the criterion that
+  fired was right: right, C_S is adapted; wrong, the criterion is corrected (an unlabelled region
+  excludes the final state) and the evaluation may still adapt C_S; r_S is adapted whenever C_S is.
+Exploration is Gullapalli's stochastic real-valued unit: the executed action is drawn from
+N(C_S(x), s) on the relevant components, with s falling as the critic's expectation r_S(x) rises.
+
+What we do where the paper is silent (each a `RefineConfig` setting, documented there):
+- A wrong e_S ("the robot was fine here") grows the known hyperinterval of e_S to include the final
+  state (plus the margin e_S was built with) instead of inserting a cube around one state: a cube
+  the robot leaves one 0.2 m step later would fire e_S again at once. Error regions inserted by
+  rule 1 keep precedence over the grown interval.
+- C_S is adapted after an abort too (`adapt_after_abort`): every run ends with the user's
+  evaluation, the minimum feedback the paper assumes, and an abort before a collision is exactly
+  the worse-than-expected run that the sign rule exists for. Rules 1-3 alone would teach the
+  control function nothing from a collision.
+- The adaptation step on C_S is a gradient step on the output weights of the normalised network
+  toward (or away from) the executed action, clipped to the action bounds, so that no weight can
+  leave the range of actions the robot can execute.
+Nothing here imports MuJoCo: the user (which may know the true pose) is behind the `User` protocol.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import dm_env
+import numpy as np
+import torch
+
+from learning.apply import EPISODE_END, ERROR, GOAL, STEP_LIMIT
+from learning.rbf import RBFNetwork
+from learning.regions import ERROR as ERROR_LABEL
+from learning.regions import GOAL as GOAL_LABEL
+from learning.skill import Skill
+
+ABORTED = "aborted"  # the user stopped the run
+OUTCOMES = (GOAL, ERROR, ABORTED, EPISODE_END, STEP_LIMIT)
+
+
+def _finite(name: str, v: float, lo: float = -math.inf, hi: float = math.inf) -> None:
+    if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
+        raise ValueError(f"{name}: expected a finite number in [{lo}, {hi}], got {v!r}")
+
+
+@dataclass(frozen=True)
+class RefineConfig:
+    """Every setting of refinement, with the principle each default follows.
+
+    r_min: novelty threshold on C_S's (and r_S's) raw activations. Default = delta: a state is
+        new when it lies farther from every centre than that centre's own neighbour does (each
+        unit gives its nearest neighbour the activation delta after offline learning).
+    delta: overlap of a new unit with its nearest centre; the offline construction's 0.5.
+    eta0: the adaptation rate at the last step; 0.5 moves C_S halfway toward the executed action
+        there (a full step would copy one noisy action).
+    gamma: discount of the rate back in time; 0.95 halves it over 13.5 samples, about 2.7 m at the
+        demonstrations' 0.2 m steps: the length of the corner manoeuvre.
+    critic_rate: r_S's rate toward the evaluation, discounted with gamma as well.
+    explore_max, explore_min: spread s of the SRV unit per relevant component in action units
+        (m, m, rad); s = explore_min + (explore_max - explore_min) * (1 - r_hat), r_hat the
+        critic's expectation scaled to [0, 1]. 5 cm and 5 degrees: the teacher's smallest
+        deliberate key steps (6 cm, 5 degrees), so exploration tries corrections of that size.
+    explore, extend, adapt: switch exploration, insertion of units, adaptation on or off.
+    adapt_after_abort: adapt C_S and r_S after an abort too (see the module docstring).
+    ask_user_action: a new unit's action is asked of the user instead of cloned (reported apart).
+    max_resumes: how many wrong criteria one trial may correct and go on from.
+    max_steps: actions per trial at most (the user's patience is the real limit).
+    goal_half_width: half-width of a goal or error region inserted by rule 1, in metres of
+        reading: the t_S cube's (sensor resolution 0.05 + desired accuracy 0.1).
+    exclusion_half_width: half-width of an unlabelled region that corrects a wrong t_S: the
+        sensor resolution, the smallest difference in a reading that tells two states apart.
+    known_margin: how far past the final state a wrong e_S grows the known interval: e_S's margin.
+    seed: seeds the exploration.
+    """
+
+    r_min: float = 0.5
+    delta: float = 0.5
+    eta0: float = 0.5
+    gamma: float = 0.95
+    critic_rate: float = 0.5
+    explore_max: tuple[float, ...] = (0.05, 0.05, math.radians(5.0))
+    explore_min: tuple[float, ...] = (0.0, 0.0, 0.0)
+    explore: bool = True
+    extend: bool = True
+    adapt: bool = True
+    adapt_after_abort: bool = True
+    ask_user_action: bool = False
+    max_resumes: int = 5
+    max_steps: int = 200
+    goal_half_width: float = 0.15
+    exclusion_half_width: float = 0.05
+    known_margin: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _finite("r_min", self.r_min, 0.0, 1.0)
+        if not 0.0 < self.delta < 1.0:
+            raise ValueError(f"delta: expected 0 < delta < 1, got {self.delta!r}")
+        _finite("eta0", self.eta0, 0.0, 1.0)
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma: expected 0 < gamma <= 1, got {self.gamma!r}")
+        _finite("critic_rate", self.critic_rate, 0.0, 1.0)
+        for name in ("explore_max", "explore_min"):
+            v = getattr(self, name)
+            if not all(isinstance(s, int | float) and math.isfinite(s) and s >= 0 for s in v):
+                raise ValueError(f"{name}: expected finite spreads >= 0, got {v!r}")
+        if len(self.explore_max) != len(self.explore_min) or any(
+            a < b for a, b in zip(self.explore_max, self.explore_min, strict=True)
+        ):
+            raise ValueError(
+                f"explore_max, explore_min: expected equal lengths and max >= min, got "
+                f"{self.explore_max!r}, {self.explore_min!r}"
+            )
+        for name in ("max_resumes", "max_steps", "seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name}: expected an integer >= 0, got {v!r}")
+        for name in ("goal_half_width", "exclusion_half_width", "known_margin"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: expected a finite value > 0 (m), got {v!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# The user
+
+
+@runtime_checkable
+class User(Protocol):
+    """What refinement asks of the user, and when.
+
+    `begin(env)` at the start of a trial; `abort(step, action)` before each action is executed
+    (True stops the run); after an abort `abort_label()`: GOAL, ERROR or None (neither); after a
+    criterion fired `criterion_correct(criterion, action)` (the action C_S would take next) and,
+    if it was wrong, `resume(criterion)`; at the end `evaluate()` in [-1, 1], `reached()` and
+    `succeeded(outcome)`; `action_for(state)` only when a new unit's action is asked for.
+    """
+
+    def begin(self, env: dm_env.Environment) -> None: ...
+    def abort(self, step: int, action: np.ndarray) -> bool: ...
+    def abort_label(self) -> str | None: ...
+    def criterion_correct(self, criterion: str, action: np.ndarray) -> bool: ...
+    def resume(self, criterion: str) -> bool: ...
+    def evaluate(self) -> float: ...
+    def reached(self) -> bool: ...
+    def succeeded(self, outcome: str) -> bool: ...
+    def action_for(self, state: np.ndarray) -> np.ndarray | None: ...
+
+
+# --------------------------------------------------------------------------------------------
+# Pieces, each testable alone
+
+
+def adaptation_rates(
+    expected: Sequence[float] | np.ndarray, evaluation: float, eta0: float, gamma: float
+) -> np.ndarray:
+    """eta_t = eta0 * sgn(evaluation - expected[t]) * gamma ** (T - 1 - t), t = 0..T-1."""
+    r = np.asarray(expected, dtype=np.float64).reshape(-1)
+    if not np.isfinite(r).all() or not math.isfinite(float(evaluation)):
+        raise ValueError("expected, evaluation: expected finite values")
+    T = r.size
+    return eta0 * np.sign(float(evaluation) - r) * gamma ** (T - 1 - np.arange(T, dtype=float))
+
+
+def exploration_spread(
+    expected: float, config: RefineConfig, bounds: tuple[float, float], components: Sequence[int]
+) -> np.ndarray:
+    """SRV spread s per relevant component: largest when r_S expects the worst, zero with
+    exploration off."""
+    if not config.explore:
+        return np.zeros(len(components))
+    lo, hi = bounds
+    r_hat = float(np.clip((expected - lo) / (hi - lo), 0.0, 1.0)) if hi > lo else 1.0
+    s_max = np.asarray(config.explore_max, dtype=np.float64)[list(components)]
+    s_min = np.asarray(config.explore_min, dtype=np.float64)[list(components)]
+    return s_min + (s_max - s_min) * (1.0 - r_hat)
+
+
+def _nearest_output(net: RBFNetwork, x: np.ndarray) -> np.ndarray:
+    c = net.centers.detach().numpy()
+    k = int(np.argmin(((c - x) ** 2).sum(axis=1)))
+    return net.weights.detach().numpy()[k].copy()
+
+
+def extend_if_novel(
+    net: RBFNetwork, x: np.ndarray, r_min: float, delta: float, output: np.ndarray | None = None
+) -> bool:
+    """Insert a unit at x if every activation is below r_min (Section 6); True if inserted.
+
+    Its output is `output` if given, else the nearest unit's (cloning); its width gives the
+    nearest centre the activation delta.
+    """
+    if not bool(net.is_novel(x, r_min)[0]):
+        return False
+    out = _nearest_output(net, x) if output is None else np.asarray(output, dtype=np.float64)
+    out = np.clip(out, net.out_lo.numpy(), net.out_hi.numpy())
+    net.insert(x, out, delta)
+    return True
+
+
+@torch.no_grad()
+def adapt_network(
+    net: RBFNetwork, states: np.ndarray, targets: np.ndarray, rates: np.ndarray
+) -> None:
+    """Step t: w_i += rate_t * g_i(x_t) * (target_t - f(x_t)), g the normalised activations.
+
+    A positive rate moves f(x_t) toward target_t, a negative one away from it. Steps are taken
+    in time order; weights are clipped to the output bounds, so nothing can diverge.
+    """
+    states = np.asarray(states, dtype=np.float64).reshape(-1, net.n_inputs)
+    targets = np.asarray(targets, dtype=np.float64).reshape(states.shape[0], net.n_outputs)
+    rates = np.asarray(rates, dtype=np.float64).reshape(-1)
+    if not (np.isfinite(states).all() and np.isfinite(targets).all() and np.isfinite(rates).all()):
+        raise ValueError("states, targets, rates: expected finite values")
+    lo, hi = net.out_lo, net.out_hi
+    for x, y, eta in zip(states, targets, rates, strict=True):
+        if eta == 0.0:
+            continue
+        g = torch.softmax(net.log_activations(x), dim=1)[0]
+        err = torch.as_tensor(y, dtype=net.weights.dtype) - g @ net.weights
+        net.weights += float(eta) * g[:, None] * err[None, :]
+        net.weights.copy_(torch.maximum(torch.minimum(net.weights, hi), lo))
+
+
+def grow_known(skill: Skill, point: np.ndarray, margin: float) -> None:
+    """e_S fired where the robot was fine: grow e_S's known interval to include `point`.
+
+    The interval grown is the unlabelled region of lowest precedence (the one built from the
+    demonstrations); regions inserted later keep their precedence over it.
+    """
+    labels = skill.error.labels
+    known = [k for k, lab in enumerate(labels) if lab is None]
+    if not known:
+        skill.error.insert(point - margin, point + margin, None)
+        return
+    k = known[-1]
+    lo = np.minimum(skill.error.lo[k], point - margin)
+    hi = np.maximum(skill.error.hi[k], point + margin)
+    skill.error.replace(k, lo, hi)
+
+
+# --------------------------------------------------------------------------------------------
+# One trial
+
+
+@dataclass
+class TrialRecord:
+    """What the learner saw and did in one trial, and what the user said."""
+
+    readings: list[np.ndarray] = field(default_factory=list)  # y(0..T)
+    states: list[np.ndarray] = field(default_factory=list)  # x(t) for each action
+    actions: list[np.ndarray] = field(default_factory=list)  # executed, full size
+    greedy: list[np.ndarray] = field(default_factory=list)  # C_S(x(t)), full size
+    expected: list[float] = field(default_factory=list)  # r_S(x(t)) when acting
+    activation_max: list[float] = field(default_factory=list)  # max_i phi_i(x(t)) of C_S
+    events: list[dict[str, Any]] = field(default_factory=list)  # insertions, criteria, answers
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        n_x = self.states[0].size if self.states else 0
+        return {
+            "readings": np.asarray(self.readings),
+            "states": np.asarray(self.states).reshape(-1, n_x),
+            "actions": np.asarray(self.actions).reshape(len(self.actions), -1),
+            "greedy": np.asarray(self.greedy).reshape(len(self.greedy), -1),
+            "expected": np.asarray(self.expected, dtype=np.float64),
+            "activation_max": np.asarray(self.activation_max, dtype=np.float64),
+        }
+
+
+@dataclass
+class TrialResult:
+    """One trial: the insertions (the paper's table rows), how it ended, and its record."""
+
+    C_S: int
+    r_S: int
+    t_S: int
+    e_S: int
+    success: bool
+    reached: bool
+    evaluation: float
+    outcome: str
+    steps: int
+    resumes: int
+    record: TrialRecord
+
+    def row(self) -> dict[str, Any]:
+        """The JSON-safe summary (no record)."""
+        return {
+            "C_S": int(self.C_S),
+            "r_S": int(self.r_S),
+            "t_S": int(self.t_S),
+            "e_S": int(self.e_S),
+            "success": bool(self.success),
+            "reached": bool(self.reached),
+            "evaluation": float(self.evaluation),
+            "outcome": self.outcome,
+            "steps": int(self.steps),
+            "resumes": int(self.resumes),
+        }
+
+
+def _reading(ts: dm_env.TimeStep, skill: Skill, key: str) -> np.ndarray:
+    obs = ts.observation
+    if not isinstance(obs, dict) or key not in obs:
+        keys = list(obs) if isinstance(obs, dict) else type(obs).__name__
+        raise KeyError(f"observation: expected key {key!r}, found {keys}")
+    y = np.array(obs[key], dtype=np.float64).reshape(-1)
+    skill.perception(y)  # checks shape and finiteness
+    return y
+
+
+def _cube(center: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    return center - half, center + half
+
+
+def refine_trial(
+    skill: Skill,
+    env: dm_env.Environment,
+    user: User,
+    config: RefineConfig,
+    rng: np.random.Generator,
+    timestep: dm_env.TimeStep | None = None,
+    observation_key: str = "sonar",
+) -> TrialResult:
+    """One trial of Section 6 on `skill`, which is modified in place (see `refine`)."""
+    if not isinstance(config, RefineConfig):
+        raise TypeError(f"config: expected a RefineConfig, got {type(config).__name__}")
+    if not isinstance(user, User):
+        raise TypeError(f"user: expected a refine.User, got {type(user).__name__}")
+    spec = env.action_spec()
+    a_lo = np.broadcast_to(np.asarray(spec.minimum, np.float64), (skill.n_actions,))
+    a_hi = np.broadcast_to(np.asarray(spec.maximum, np.float64), (skill.n_actions,))
+    if len(config.explore_max) != skill.n_actions:
+        raise ValueError(
+            f"config.explore_max: expected {skill.n_actions} spreads, got {len(config.explore_max)}"
+        )
+    critic_bounds = (float(skill.critic.out_lo[0]), float(skill.critic.out_hi[0]))
+    ts = env.reset() if timestep is None else timestep
+    user.begin(env)
+    rec = TrialRecord()
+    rec.readings.append(_reading(ts, skill, observation_key))
+    counts = {"C_S": 0, "r_S": 0, "t_S": 0, "e_S": 0}
+    resumes = 0
+    outcome = ""
+    while True:
+        y = rec.readings[-1]
+        p = skill.perception(y)
+        x = skill.state(rec.readings)
+        fired = GOAL if skill.at_goal(y) else ERROR if skill.in_error(y) else None
+        greedy = skill.act(x)
+        if fired is not None:
+            right = user.criterion_correct(fired, greedy)
+            rec.events.append(
+                {"step": len(rec.actions), "kind": f"{fired}_fired", "correct": bool(right)}
+            )
+            if right or resumes >= config.max_resumes:
+                outcome = fired
+                if not right:
+                    _correct(skill, fired, p, config, counts, rec)
+                break
+            _correct(skill, fired, p, config, counts, rec)
+            if not user.resume(fired):
+                outcome = fired
+                break
+            resumes += 1
+            continue  # the same state, judged again by the corrected criterion
+        if ts.last():
+            outcome = EPISODE_END
+            break
+        if len(rec.actions) >= config.max_steps:
+            outcome = STEP_LIMIT
+            break
+        # Extension toward new situations, C_S and r_S each by its own activations.
+        if config.extend:
+            asked = user.action_for(x) if config.ask_user_action else None
+            out = None if asked is None else np.asarray(asked, np.float64)[skill.actions]
+            if extend_if_novel(skill.control, x, config.r_min, config.delta, out):
+                counts["C_S"] += 1
+                rec.events.append({"step": len(rec.actions), "kind": "unit_C_S"})
+                greedy = skill.act(x)
+            if extend_if_novel(skill.critic, x, config.r_min, config.delta):
+                counts["r_S"] += 1
+                rec.events.append({"step": len(rec.actions), "kind": "unit_r_S"})
+        expected = skill.evaluate(x)
+        s = exploration_spread(expected, config, critic_bounds, skill.actions)
+        u = greedy.copy()
+        if s.any():
+            u[skill.actions] = u[skill.actions] + rng.normal(0.0, 1.0, len(s)) * s
+        u = np.clip(np.clip(u, skill.action_lo, skill.action_hi), a_lo, a_hi)
+        if user.abort(len(rec.actions), u):
+            outcome = ABORTED
+            break
+        with torch.no_grad():
+            act_max = float(skill.control.activations(x).max())
+        rec.states.append(x)
+        rec.actions.append(u)
+        rec.greedy.append(greedy)
+        rec.expected.append(expected)
+        rec.activation_max.append(act_max)
+        ts = env.step(u.astype(np.dtype(spec.dtype)))
+        rec.readings.append(_reading(ts, skill, observation_key))
+
+    final = skill.perception(rec.readings[-1])
+    if outcome in (ABORTED, EPISODE_END, STEP_LIMIT):
+        # Rule 1: the user labels the state where the run was stopped.
+        label = user.abort_label()
+        rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
+        if label == GOAL_LABEL:
+            skill.goal.insert(*_cube(final, config.goal_half_width), GOAL_LABEL)
+            counts["t_S"] += 1
+        elif label == ERROR_LABEL:
+            skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)
+            counts["e_S"] += 1
+    evaluation = float(np.clip(user.evaluate(), -1.0, 1.0))
+    if not math.isfinite(evaluation):
+        raise ValueError("user.evaluate(): expected a finite evaluation in [-1, 1]")
+    rec.events.append({"step": len(rec.actions), "kind": "evaluation", "value": evaluation})
+    adapt = config.adapt and rec.actions and (outcome in (GOAL, ERROR) or config.adapt_after_abort)
+    if adapt:
+        arr = rec.arrays()
+        rates = adaptation_rates(arr["expected"], evaluation, config.eta0, config.gamma)
+        adapt_network(skill.control, arr["states"], arr["actions"][:, skill.actions], rates)
+        # Rule 3: r_S moves toward the evaluation at the same states.
+        T = len(rec.actions)
+        critic_rates = config.critic_rate * config.gamma ** (T - 1 - np.arange(T, dtype=float))
+        adapt_network(skill.critic, arr["states"], np.full((T, 1), evaluation), critic_rates)
+    return TrialResult(
+        C_S=counts["C_S"],
+        r_S=counts["r_S"],
+        t_S=counts["t_S"],
+        e_S=counts["e_S"],
+        success=bool(user.succeeded(outcome)),
+        reached=bool(user.reached()),
+        evaluation=evaluation,
+        outcome=outcome,
+        steps=len(rec.actions),
+        resumes=resumes,
+        record=rec,
+    )
+
+
+def _correct(
+    skill: Skill,
+    fired: str,
+    p: np.ndarray,
+    config: RefineConfig,
+    counts: dict[str, int],
+    rec: TrialRecord,
+) -> None:
+    """Rule 2, criterion wrong: exclude the state from t_S, or make it known to e_S."""
+    if fired == GOAL:
+        skill.goal.insert(*_cube(p, config.exclusion_half_width), None)
+        counts["t_S"] += 1
+    else:
+        grow_known(skill, p, config.known_margin)
+        counts["e_S"] += 1
+    rec.events.append({"step": len(rec.actions), "kind": f"{fired}_corrected"})
+
+
+# --------------------------------------------------------------------------------------------
+# Several trials
+
+
+def refine(
+    skill: Skill,
+    make_env: Callable[[int], dm_env.Environment],
+    user: User,
+    trials: int,
+    config: RefineConfig | None = None,
+) -> tuple[Skill, list[TrialResult]]:
+    """`trials` trials in sequence, trial k in `make_env(k)` (each from a new start).
+
+    Returns the refined skill (a copy: the input is never modified) and the per-trial results.
+    Deterministic for `config.seed` and deterministic environments.
+    """
+    cfg = RefineConfig() if config is None else config
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 0:
+        raise ValueError(f"trials: expected an integer >= 0, got {trials!r}")
+    refined = copy.deepcopy(skill)
+    rng = np.random.default_rng(cfg.seed)
+    results = []
+    for k in range(trials):
+        results.append(refine_trial(refined, make_env(k), user, cfg, rng))
+    refined.info = {**refined.info, "refined": {"config": asdict(cfg), "trials": trials}}
+    return refined, results
