@@ -24,8 +24,9 @@ What we do where the paper is silent (each a `RefineConfig` setting, documented 
   the worse-than-expected run that the sign rule exists for. Rules 1-3 alone would teach the
   control function nothing from a collision.
 - The adaptation step on C_S is a gradient step on the output weights of the normalised network
-  toward (or away from) the executed action, clipped to the action bounds, so that no weight can
-  leave the range of actions the robot can execute.
+  toward (or away from) the executed action, measured from the action C_S proposed during the run
+  (the SRV rule: what moves is the exploration that was tried, scaled by the sign of r_n - r),
+  clipped to the action bounds, so that no weight can leave the range the robot can execute.
 Nothing here imports MuJoCo: the user (which may know the true pose) is behind the `User` protocol.
 """
 
@@ -213,26 +214,43 @@ def extend_if_novel(
 
 @torch.no_grad()
 def adapt_network(
-    net: RBFNetwork, states: np.ndarray, targets: np.ndarray, rates: np.ndarray
+    net: RBFNetwork,
+    states: np.ndarray,
+    targets: np.ndarray,
+    rates: np.ndarray,
+    reference: np.ndarray | None = None,
 ) -> None:
-    """Step t: w_i += rate_t * g_i(x_t) * (target_t - f(x_t)), g the normalised activations.
+    """Step t: w_i += rate_t * g_i(x_t) * (target_t - ref_t), g the normalised activations.
 
-    A positive rate moves f(x_t) toward target_t, a negative one away from it. Steps are taken
-    in time order; weights are clipped to the output bounds, so nothing can diverge.
+    ref_t is `reference[t]` if given (for C_S: the action C_S proposed during the run, so that
+    target - ref is the exploration that was tried, as in Gullapalli's SRV rule), else the
+    network's current output f(x_t). A positive rate moves f(x_t) toward target_t, a negative one
+    away from it. With a fixed reference a step away cannot feed on itself (moving away from the
+    current output, repeated over the steps of a run that all fall on one unit, would grow
+    geometrically). No step carries a weight past the output bounds, so nothing can diverge.
     """
     states = np.asarray(states, dtype=np.float64).reshape(-1, net.n_inputs)
     targets = np.asarray(targets, dtype=np.float64).reshape(states.shape[0], net.n_outputs)
     rates = np.asarray(rates, dtype=np.float64).reshape(-1)
-    if not (np.isfinite(states).all() and np.isfinite(targets).all() and np.isfinite(rates).all()):
-        raise ValueError("states, targets, rates: expected finite values")
+    ref = None if reference is None else np.asarray(reference, dtype=np.float64)
+    if ref is not None:
+        ref = ref.reshape(targets.shape)
+    arrays = [states, targets, rates] + ([] if ref is None else [ref])
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise ValueError("states, targets, rates, reference: expected finite values")
     lo, hi = net.out_lo, net.out_hi
-    for x, y, eta in zip(states, targets, rates, strict=True):
+    for t, (x, y, eta) in enumerate(zip(states, targets, rates, strict=True)):
         if eta == 0.0:
             continue
         g = torch.softmax(net.log_activations(x), dim=1)[0]
-        err = torch.as_tensor(y, dtype=net.weights.dtype) - g @ net.weights
-        net.weights += float(eta) * g[:, None] * err[None, :]
-        net.weights.copy_(torch.maximum(torch.minimum(net.weights, hi), lo))
+        base = g @ net.weights if ref is None else torch.as_tensor(ref[t], dtype=net.weights.dtype)
+        err = torch.as_tensor(y, dtype=net.weights.dtype) - base
+        w = net.weights.detach().clone()
+        step = w + float(eta) * g[:, None] * err[None, :]
+        # A step may not carry a weight past the output bounds; a weight that offline training
+        # left outside them (a normalised fit may overshoot) is not pulled back, which would
+        # change the learned function where nobody asked.
+        net.weights.copy_(torch.clamp(step, torch.minimum(lo, w), torch.maximum(hi, w)))
 
 
 def grow_known(skill: Skill, point: np.ndarray, margin: float) -> None:
@@ -432,7 +450,10 @@ def refine_trial(
     if adapt:
         arr = rec.arrays()
         rates = adaptation_rates(arr["expected"], evaluation, config.eta0, config.gamma)
-        adapt_network(skill.control, arr["states"], arr["actions"][:, skill.actions], rates)
+        U = skill.actions
+        adapt_network(
+            skill.control, arr["states"], arr["actions"][:, U], rates, arr["greedy"][:, U]
+        )
         # Rule 3: r_S moves toward the evaluation at the same states.
         T = len(rec.actions)
         critic_rates = config.critic_rate * config.gamma ** (T - 1 - np.arange(T, dtype=float))
