@@ -1,59 +1,355 @@
-"""`priamos bench`: what one sonar read costs against the physics of one control period.
+"""`priamos bench`: what the suite, the sonar and the learner cost against the physics.
 
-Speed is reported as ratios measured in one run on one machine, never as absolute targets.
+Every figure is a ratio of two things timed in the same run, one right after the other, so that
+a busy machine slows both alike; each is the median over the repeats of the per-repeat ratio.
+Absolute times are reported too, labelled as this machine's: they say nothing about another.
+
+- `env_step_over_physics` (per task): one control step (set-points, physics, operator, sonar,
+  reward, termination) over the bare `mj_step` calls of one control period, run on a copy of the
+  same state of the same model. Target: at most 1.25.
+- `sonar_over_physics`: one `priamos_mj.sonar.read` over those bare physics. Target: at most 0.15.
+- `rbf_forward_batch_over_loop`: the corner skill's C_S on a batch of states, over one forward
+  per state.
+- `learn_over_physics`: `learning.pipeline.learn_skill` on the corner_t demonstrations over the
+  bare physics of all their control steps.
 """
 
 from __future__ import annotations
 
+import cProfile
+import importlib.metadata
+import json
+import os
+import platform
+import pstats
+import tempfile
 import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from priamos_mj import sonar, suite
 
+SCHEMA = "priamos-bench/1"
+MIN_REPEATS = 5
+TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}
+# Figures of the issue that need code that does not exist yet; named in the printed output only.
+NOT_YET = ("replicate_over_physics", "parallel_speedup")
+_WARMUP = 3
+_PROFILE_STEPS = 50
+_PROFILE_TOP = 8
+_VERSIONS = ("priamos", "mujoco", "dm-control", "numpy", "torch", "scipy")
 
-def _median_seconds(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+
+def check_repeats(repeats: int) -> int:
+    """`repeats` as an int, or ValueError: medians of fewer than MIN_REPEATS say little."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer):
+        raise ValueError(f"--repeats must be a whole number, got {repeats!r}")
+    if repeats < MIN_REPEATS:
+        raise ValueError(
+            f"--repeats must be at least {MIN_REPEATS} (medians of fewer say little), got {repeats}"
+        )
+    return int(repeats)
 
 
-def sonar_vs_physics(task: str = "corner_t", repeats: int = 30) -> dict[str, float]:
-    """Median seconds of one `sonar.read` and of one control period's sub-steps, and their ratio."""
-    env = suite.load(task, {"random": 0})
-    env.reset()
-    physics = env.physics
-    n_sub = round(env.control_timestep() / physics.timestep())
-    rng = np.random.RandomState(0)
-    physics.command_offset(np.array([0.1, 0.0, 0.0]), env.control_timestep())
-    t_sonar = _median_seconds(lambda: sonar.read(physics, rng), repeats)
-    t_physics = _median_seconds(lambda: physics.step(n_sub), repeats)
-    model, data = physics.model.ptr, physics.data.ptr
-    t_raw = _median_seconds(lambda: mujoco.mj_step(model, data, n_sub), repeats)
-    t_control = _median_seconds(lambda: env.step(np.zeros(3)), repeats)
+def _timed(fn: Callable[[], Any]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def _figure(numerator: Sequence[float], denominator: Sequence[float]) -> dict[str, float]:
+    """Median of the per-repeat ratios, and the medians of both times."""
+    a, b = np.asarray(numerator), np.asarray(denominator)
     return {
-        "sub_steps_per_control_step": float(n_sub),
-        "sonar_read_s": t_sonar,
-        "physics_period_s": t_physics,
-        "raw_mj_step_period_s": t_raw,
-        "control_step_s": t_control,
-        "sonar_to_physics_ratio": t_sonar / t_physics,
-        "sonar_to_raw_mj_step_ratio": t_sonar / t_raw,
+        "ratio": float(np.median(a / b)),
+        "numerator_s": float(np.median(a)),
+        "denominator_s": float(np.median(b)),
     }
 
 
-def main_bench(task: str, repeats: int) -> None:
-    """Print the benchmark."""
-    result = sonar_vs_physics(task, repeats)
-    n_sub = int(result["sub_steps_per_control_step"])
-    print(f"task {task}: {n_sub} physics sub-steps per control step")
-    print(f"  one sonar read (24 sensors):      {result['sonar_read_s'] * 1e3:8.3f} ms")
-    print(f"  physics sub-steps of one period:  {result['physics_period_s'] * 1e3:8.3f} ms")
-    print(f"  ... of which bare mj_step calls:  {result['raw_mj_step_period_s'] * 1e3:8.3f} ms")
-    print(f"  one whole control step:           {result['control_step_s'] * 1e3:8.3f} ms")
-    print(f"  sonar / physics ratio:            {result['sonar_to_physics_ratio']:8.3f}")
-    print(f"  sonar / bare mj_step ratio:       {result['sonar_to_raw_mj_step_ratio']:8.3f}")
+class _Stepper:
+    """A suite environment driven by seeded random actions, reset (untimed) when an episode
+    ends, with a scratch MjData for timing the bare physics from the same state."""
+
+    def __init__(self, task: str, seed: int = 0) -> None:
+        self.env = suite.load(task, {"random": seed})
+        self.rng = np.random.default_rng(seed)
+        spec = self.env.action_spec()
+        self.lo, self.hi = spec.minimum, spec.maximum
+        physics = self.env.physics
+        self.model, self.data = physics.model.ptr, physics.data.ptr
+        self.scratch = mujoco.MjData(self.model)
+        self.n_sub = round(self.env.control_timestep() / physics.timestep())
+        self.timestep = self.env.reset()
+
+    def action(self) -> np.ndarray:
+        if self.timestep.last():
+            self.timestep = self.env.reset()
+        return self.rng.uniform(self.lo, self.hi)
+
+    def step(self, action: np.ndarray) -> None:
+        self.timestep = self.env.step(action)
+
+    def copy_state(self) -> None:
+        mujoco.mj_copyData(self.scratch, self.model, self.data)
+
+    def bare_physics(self, n_periods: int = 1) -> None:
+        """The bare `mj_step` calls of `n_periods` control periods, on the scratch copy."""
+        mujoco.mj_step(self.model, self.scratch, self.n_sub * n_periods)
+
+
+def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
+    """One control step of `task` over the bare physics of one period from the same state."""
+    s = _Stepper(task)
+    steps, physics = [], []
+    for k in range(_WARMUP + repeats):
+        action = s.action()
+        s.copy_state()
+        t_step = _timed(lambda a=action: s.step(a))
+        # The period's last set-point drives the bare physics, so the robot moves there too.
+        s.scratch.ctrl[:] = s.data.ctrl
+        t_physics = _timed(s.bare_physics)
+        if k >= _WARMUP:
+            steps.append(t_step)
+            physics.append(t_physics)
+    return {**_figure(steps, physics), "sub_steps": s.n_sub}
+
+
+def sonar_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]:
+    """One sonar read over the bare physics of one period, at the poses of a random run."""
+    s = _Stepper(task)
+    rng = np.random.RandomState(1)
+    reads, physics = [], []
+    for k in range(_WARMUP + repeats):
+        s.step(s.action())
+        s.copy_state()
+        t_read = _timed(lambda: sonar.read(s.env.physics, rng))
+        t_physics = _timed(s.bare_physics)
+        if k >= _WARMUP:
+            reads.append(t_read)
+            physics.append(t_physics)
+    return _figure(reads, physics)
+
+
+def _record_corner_demos(count: int) -> list:
+    from priamos_mj.recording import record
+
+    with tempfile.TemporaryDirectory() as folder:
+        return list(record("corner_t", count, 0, Path(folder) / "corner_t.hdf5"))
+
+
+def learn_and_rbf(repeats: int, demonstrations: int = 10) -> dict[str, dict[str, float]]:
+    """`learn_over_physics` and `rbf_forward_batch_over_loop`, from corner_t demonstrations."""
+    import torch
+
+    from learning.pipeline import learn_skill
+    from priamos_mj.impairment import detect_impaired_sensors
+
+    episodes = _record_corner_demos(demonstrations)
+    pairs = [(e.sonar, e.actions) for e in episodes]
+    impaired = detect_impaired_sensors([e.sonar for e in episodes])
+    allowed = [i for i in range(sonar.NUM_SENSORS) if i not in impaired]
+    control_steps = sum(len(e.actions) - 1 for e in episodes)
+    s = _Stepper("corner_t")
+    s.copy_state()
+    start = mujoco.MjData(s.model)
+    mujoco.mj_copyData(start, s.model, s.scratch)
+
+    def physics() -> None:
+        mujoco.mj_copyData(s.scratch, s.model, start)
+        s.bare_physics(control_steps)
+
+    learned, physics_times, skill, kept = [], [], None, 0
+    for k in range(1 + repeats):  # the first learning is the warm-up
+        t0 = time.perf_counter()
+        skill, report = learn_skill(pairs, allowed=allowed)
+        t_learn = time.perf_counter() - t0
+        t_physics = _timed(physics)
+        kept = report.kept
+        if k >= 1:
+            learned.append(t_learn)
+            physics_times.append(t_physics)
+
+    # C_S on states like the ones it was trained on: its centres, moved a little.
+    net = skill.control
+    rng = np.random.default_rng(0)
+    centres = net.centers.detach().numpy()
+    x = centres[rng.integers(0, len(centres), kept)]
+    x = torch.as_tensor(x + rng.normal(0.0, 0.05, x.shape))
+    rows = list(x[:, None, :])
+    batch, loop = [], []
+    with torch.no_grad():
+        for k in range(_WARMUP + repeats):
+            t_batch = _timed(lambda: net(x))
+            t_loop = _timed(lambda: [net(row) for row in rows])
+            if k >= _WARMUP:
+                batch.append(t_batch)
+                loop.append(t_loop)
+    return {
+        "learn_over_physics": {
+            **_figure(learned, physics_times),
+            "demonstrations": len(episodes),
+            "control_steps": control_steps,
+        },
+        "rbf_forward_batch_over_loop": {
+            **_figure(batch, loop),
+            "units": net.n_units,
+            "inputs": net.n_inputs,
+            "batch": kept,
+        },
+    }
+
+
+def profile_control_step(task: str = "corner_t", steps: int = _PROFILE_STEPS) -> list[dict]:
+    """The top entries (by own time) of a cProfile of `steps` random control steps."""
+    s = _Stepper(task)
+    actions = [s.action() for _ in range(steps)]
+    profiler = cProfile.Profile()
+    for action in actions:
+        if s.timestep.last():
+            s.timestep = s.env.reset()
+        profiler.enable()
+        s.step(action)
+        profiler.disable()
+    stats = pstats.Stats(profiler)
+    rows = sorted(stats.stats.items(), key=lambda item: item[1][2], reverse=True)
+    top = []
+    for (filename, line, name), (_, calls, tottime, cumtime, _) in rows[:_PROFILE_TOP]:
+        where = f"{Path(filename).name}:{line}({name})" if line else name
+        top.append(
+            {
+                "function": where,
+                "calls_per_step": calls / steps,
+                "own_s_per_step": tottime / steps,
+                "cumulative_s_per_step": cumtime / steps,
+            }
+        )
+    return top
+
+
+def _versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for name in _VERSIONS:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def run_bench(
+    repeats: int = 10, tasks: Sequence[str] | None = None, demonstrations: int = 10
+) -> dict[str, Any]:
+    """Every figure, as the JSON-ready dict that `priamos bench --out` writes."""
+    repeats = check_repeats(repeats)
+    tasks = list(suite.ALL_TASKS if tasks is None else tasks)
+    for task in tasks:
+        if task not in suite.ALL_TASKS:
+            raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
+    if demonstrations < 1:
+        raise ValueError(f"demonstrations must be >= 1, got {demonstrations}")
+    env_steps = {task: env_step_over_physics(task, repeats) for task in tasks}
+    figures: dict[str, Any] = {
+        "env_step_over_physics": env_steps,
+        "sonar_over_physics": sonar_over_physics(repeats),
+        **learn_and_rbf(repeats, demonstrations),
+    }
+    ratios = {
+        "env_step_over_physics": {task: f["ratio"] for task, f in env_steps.items()},
+        **{
+            name: figure["ratio"]
+            for name, figure in figures.items()
+            if name != "env_step_over_physics"
+        },
+    }
+    return {
+        "schema": SCHEMA,
+        "repeats": repeats,
+        "warmup": _WARMUP,
+        "ratios": ratios,
+        "targets": dict(TARGETS),
+        "seconds_this_machine": figures,
+        "profile_corner_t_control_step": profile_control_step(),
+        "versions": _versions(),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
+    }
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:9.3f} ms" if seconds < 1.0 else f"{seconds:9.3f} s "
+
+
+def format_report(result: dict[str, Any]) -> str:
+    """The benchmark as a table of ratios, then this machine's times, versions and profile."""
+    seconds = result["seconds_this_machine"]
+    header = f"{'figure':<28} {'task':<9} {'ratio':>8} {'target':>8}   "
+    header += f"{'numerator':>12} / {'denominator':<12} (this machine)"
+    lines = [
+        f"priamos bench: medians of {result['repeats']} repeats after a warm-up; each ratio is "
+        "of two things timed in the same run",
+        header,
+        "-" * len(header),
+    ]
+
+    def row(name: str, task: str, figure: dict[str, float]) -> None:
+        target = TARGETS.get(name)
+        mark = "" if target is None else (" ok" if figure["ratio"] <= target else " over")
+        target_text = "-" if target is None else f"<={target:g}"
+        lines.append(
+            f"{name:<28} {task:<9} {figure['ratio']:8.3f} {target_text:>8}{mark:<4}"
+            f"{_ms(figure['numerator_s'])} / {_ms(figure['denominator_s'])}"
+        )
+
+    for task, figure in seconds["env_step_over_physics"].items():
+        row("env_step_over_physics", task, figure)
+    row("sonar_over_physics", "corner_t", seconds["sonar_over_physics"])
+    rbf = seconds["rbf_forward_batch_over_loop"]
+    row("rbf_forward_batch_over_loop", "corner_t", rbf)
+    learn = seconds["learn_over_physics"]
+    row("learn_over_physics", "corner_t", learn)
+    lines.append(f"not measured yet (the replication does not exist): {', '.join(NOT_YET)}")
+    some_task = next(iter(seconds["env_step_over_physics"].values()))
+    lines += [
+        "",
+        f"physics: {some_task['sub_steps']} bare mj_step calls per control period; C_S of "
+        f"{rbf['units']} units on {rbf['inputs']} inputs, batch of {rbf['batch']}; learning from "
+        f"{learn['demonstrations']} demonstrations of {learn['control_steps']} control steps",
+        "versions: " + ", ".join(f"{k} {v}" for k, v in result["versions"].items()),
+        f"machine: {result['machine']['platform']}, {result['machine']['cpus']} CPUs",
+        "",
+        f"where one control step of corner_t goes (cProfile over {_PROFILE_STEPS} random steps, "
+        "per step, top by own time):",
+        f"  {'own':>9} {'cumulative':>10} {'calls':>7}  function",
+    ]
+    for entry in result["profile_corner_t_control_step"]:
+        own, cumulative = entry["own_s_per_step"] * 1e6, entry["cumulative_s_per_step"] * 1e6
+        calls, function = entry["calls_per_step"], entry["function"]
+        lines.append(f"  {own:7.1f}us {cumulative:8.1f}us {calls:7.1f}  {function}")
+    return "\n".join(lines)
+
+
+def check_out(out: str | Path | None) -> Path | None:
+    """The JSON output path, refused at once if it names a folder."""
+    if out is None:
+        return None
+    path = Path(out)
+    if path.is_dir():
+        raise ValueError(f"--out must name a file, got the folder {path}")
+    return path
+
+
+def main_bench(repeats: int, out: str | Path | None = None, tasks: Sequence[str] | None = None):
+    """Run the benchmark, print the table, and write the JSON to `out` if given."""
+    repeats = check_repeats(repeats)
+    path = check_out(out)
+    result = run_bench(repeats, tasks)
+    print(format_report(result))
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=2) + "\n")
+        print(f"wrote {path}")
+    return result

@@ -87,9 +87,17 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--seed", type=int, default=100, help="seed of the first run")
     apply.add_argument("--max-steps", type=int, default=200)
 
-    bench = commands.add_parser("bench", help="cost of the sonar against the physics")
-    bench.add_argument("--task", default="corner_t", choices=ALL_TASKS)
-    bench.add_argument("--repeats", type=int, default=30)
+    bench = commands.add_parser(
+        "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
+    )
+    bench.add_argument("--repeats", type=int, default=10, help="repeats per figure (at least 5)")
+    bench.add_argument("--out", default=None, help="JSON file to write the figures to")
+    bench.add_argument(
+        "--task",
+        action="append",
+        choices=ALL_TASKS,
+        help="time env_step_over_physics only on this task (repeatable; default: every task)",
+    )
     return parser
 
 
@@ -179,7 +187,7 @@ def run(argv: list[str] | None = None) -> int:
     if args.command == "bench":
         from experiments.bench import main_bench
 
-        main_bench(args.task, args.repeats)
+        main_bench(args.repeats, args.out, args.task)
         return 0
     raise AssertionError(args.command)
 

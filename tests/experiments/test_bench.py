@@ -1,11 +1,84 @@
-"""The benchmark reports ratios measured in one run (no timing assertions)."""
+"""The benchmark reports ratios measured in one run: schema and sanity, no timing assertions."""
 
-from experiments.bench import sonar_vs_physics
+import json
+import math
+
+import pytest
+
+from experiments import bench, cli
 
 
-def test_bench_reports_positive_times_and_consistent_ratios():
-    result = sonar_vs_physics("corner_t", repeats=3)
-    assert result["sub_steps_per_control_step"] == 200
-    for key in ("sonar_read_s", "physics_period_s", "raw_mj_step_period_s", "control_step_s"):
-        assert result[key] > 0
-    assert result["sonar_to_physics_ratio"] == result["sonar_read_s"] / result["physics_period_s"]
+@pytest.fixture(scope="module")
+def result():
+    # Few repeats, one task, two demonstrations: the schema is the same, the run short.
+    return bench.run_bench(repeats=bench.MIN_REPEATS, tasks=["corner_t"], demonstrations=2)
+
+
+def test_every_ratio_is_a_finite_positive_number(result):
+    ratios = result["ratios"]
+    assert set(ratios) == {
+        "env_step_over_physics",
+        "sonar_over_physics",
+        "rbf_forward_batch_over_loop",
+        "learn_over_physics",
+    }
+    assert set(ratios["env_step_over_physics"]) == {"corner_t"}
+    values = [*ratios["env_step_over_physics"].values()]
+    values += [v for k, v in ratios.items() if k != "env_step_over_physics"]
+    for value in values:
+        assert isinstance(value, float) and math.isfinite(value) and value > 0
+
+
+def test_schema_names_repeats_versions_times_and_the_profile(result):
+    assert result["schema"] == bench.SCHEMA
+    assert result["repeats"] == bench.MIN_REPEATS
+    assert set(result["targets"]) == {"env_step_over_physics", "sonar_over_physics"}
+    for name in ("python", "mujoco", "numpy", "torch"):
+        assert result["versions"][name]
+    seconds = result["seconds_this_machine"]
+    figures = [seconds["env_step_over_physics"]["corner_t"]]
+    figures += [seconds[k] for k in ("sonar_over_physics", "learn_over_physics")]
+    figures += [seconds["rbf_forward_batch_over_loop"]]
+    for figure in figures:
+        assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
+    assert seconds["env_step_over_physics"]["corner_t"]["sub_steps"] == 200
+    assert seconds["learn_over_physics"]["demonstrations"] == 2
+    assert result["profile_corner_t_control_step"]
+    for entry in result["profile_corner_t_control_step"]:
+        assert entry["function"] and entry["calls_per_step"] > 0
+    # Figures that need code not written yet are left out, not filled with placeholders.
+    assert not set(bench.NOT_YET) & set(ratios_and_seconds(result))
+    json.dumps(result)  # what --out writes
+
+
+def ratios_and_seconds(result):
+    return {*result["ratios"], *result["seconds_this_machine"]}
+
+
+def test_report_is_a_table_that_names_the_missing_figures(result):
+    text = bench.format_report(result)
+    assert "env_step_over_physics" in text and "corner_t" in text
+    assert "not measured yet" in text and "replicate_over_physics" in text
+    assert "where one control step of corner_t goes" in text
+
+
+@pytest.mark.parametrize("repeats", [0, 4])
+def test_fewer_than_five_repeats_are_refused_before_any_work(repeats, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["bench", "--repeats", str(repeats)])
+    assert exit_info.value.code == 1
+    assert "--repeats must be at least 5" in capsys.readouterr().err
+
+
+def test_out_naming_a_folder_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["bench", "--out", str(tmp_path)])
+    assert "--out must name a file" in capsys.readouterr().err
+
+
+def test_out_gets_the_json_and_stdout_the_table(result, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(bench, "run_bench", lambda repeats, tasks: result)
+    out = tmp_path / "new" / "bench.json"
+    assert cli.run(["bench", "--repeats", "5", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == json.loads(json.dumps(result))
+    assert "env_step_over_physics" in capsys.readouterr().out
