@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 from typing import Any
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 ROBOT_BODY = "priamos"
@@ -61,3 +64,70 @@ def require_finite(name: str, values: Any, size: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+# The rollout sets the state and these inputs on every sub-step; anything else it resets.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+CONTROL_SPEC = (
+    mujoco.mjtState.mjSTATE_CTRL
+    | mujoco.mjtState.mjSTATE_MOCAP_POS
+    | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+)
+CONTACT_SENSOR = "robot_contact"
+_runners = threading.local()
+
+
+def rollout_runner() -> mujoco.rollout.Rollout:
+    """A rollout runner on the calling thread, one per thread (no thread pool)."""
+    runner = getattr(_runners, "runner", None)
+    if runner is None:
+        runner = _runners.runner = mujoco.rollout.Rollout(nthread=0)
+    return runner
+
+
+def add_contact_sensor(spec: mujoco.MjSpec) -> None:
+    """Add a sensor that counts the robot's contacts at every sub-step.
+
+    The rollout of a period returns only sensor data per sub-step, not the contact list; this
+    sensor (evaluated with the positions, after collision detection) finds exactly the contacts
+    `Physics._robot_in_contact` looks for: any contact of a geom of the robot's body.
+    """
+    sensor = spec.add_sensor(
+        name=CONTACT_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname=ROBOT_BODY,
+    )
+    sensor.intprm[:3] = [1, 0, 1]  # data "found" (how many contacts match), no reduction, 1 slot
+
+
+@dataclasses.dataclass(frozen=True)
+class StepLayout:
+    """What `Physics.step` looks up once per model."""
+
+    model: mujoco.MjModel
+    actuators: np.ndarray
+    dofs: np.ndarray
+    robot: int
+    contact_sensor: int  # index into sensordata, -1 if the model has no such sensor
+    state_size: int
+    control_size: int
+    qvel_columns: np.ndarray  # the robot's dofs within a rollout state row
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> StepLayout:
+        dofs = joint_dof_addresses(model)
+        sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, CONTACT_SENSOR)
+        before_qvel = mujoco.mj_stateSize(
+            model, mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
+        )
+        return cls(
+            model=model,
+            actuators=actuator_ids(model),
+            dofs=dofs,
+            robot=name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY),
+            contact_sensor=int(model.sensor_adr[sensor]) if sensor >= 0 else -1,
+            state_size=mujoco.mj_stateSize(model, STATE_SPEC),
+            control_size=mujoco.mj_stateSize(model, CONTROL_SPEC),
+            qvel_columns=before_qvel + dofs,
+        )

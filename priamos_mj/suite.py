@@ -9,6 +9,7 @@ from typing import Any
 import mujoco as mj
 import numpy as np
 from dm_control import mujoco
+from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 from dm_control.utils import containers, rewards
@@ -17,12 +18,14 @@ from dm_env import specs
 from priamos_mj import base as omnibase
 from priamos_mj import sonar as sonar_model
 from priamos_mj._physics import (
-    ROBOT_BODY,
-    actuator_ids,
-    joint_dof_addresses,
+    CONTROL_SPEC,
+    STATE_SPEC,
+    StepLayout,
+    add_contact_sensor,
     joint_qpos_addresses,
     name_id,
     require_finite,
+    rollout_runner,
 )
 from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, operator_geoms
@@ -106,6 +109,15 @@ class Physics(mujoco.Physics):
     substep_callback: Callable[[], None] | None = None
     substep_callback_every: int = 10
 
+    @classmethod
+    def from_xml_string(cls, xml_string: str, assets: dict | None = None) -> Physics:
+        """Compile a scene, adding the robot's contact sensor (see `add_contact_sensor`)."""
+        files = dict(assets or {})
+        include = {name: files.pop(name) for name in list(files) if name.endswith(".xml")}
+        spec = mj.MjSpec.from_string(xml_string, include=include, assets=files or None)
+        add_contact_sensor(spec)
+        return cls.from_model(wrapper.MjModel(spec.compile()))
+
     def pose(self) -> np.ndarray:
         """The robot's (x, y, yaw)."""
         return np.array(get_pose(self))
@@ -129,44 +141,109 @@ class Physics(mujoco.Physics):
 
         A diverging simulation does not raise: it is rolled back to the last good state and
         `diverged` is set, so that the task can end the episode cleanly. This is the hot loop
-        of the suite, so each sub-step does only the set-point, `mj_step` and two cheap checks.
+        of the suite: the period's set-points are computed at once and the sub-steps run in
+        one `mujoco.rollout` call, which also returns every sub-step's state (for the speed
+        check) and the robot's contact sensor (for collisions within the period). With a
+        sub-step callback, or a model without the contact sensor, they run one by one.
         """
         if self.diverged:
             return
         model, data = self.model.ptr, self.data.ptr
-        actuators, dofs, robot = self._ids()
+        ids = self._ids()
         saved = self.get_state()
         bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
-        setpoints = None
-        if self._command is not None:
+        if self._command is None:
+            setpoints = np.tile(data.ctrl[ids.actuators], (nstep, 1))
+        else:
             times = data.time + model.opt.timestep * np.arange(1, nstep + 1)
             setpoints = self._command.setpoint(times)
+        outcome = None
+        if self.substep_callback is None and ids.contact_sensor >= 0:
+            outcome = self._rollout(setpoints, ids)
+        touched, too_fast = outcome or self._substeps(setpoints, ids)
+        if too_fast or data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
+            self.set_state(saved)
+            self.forward()
+            self.diverged = True
+            return
+        mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
+        self._touched = touched
+
+    def _rollout(self, setpoints: np.ndarray, ids: StepLayout) -> tuple[bool, bool] | None:
+        """Run the sub-steps in one call: (robot touched anything, robot too fast).
+
+        None, with the state as it was, where the rollout would not do what `_substeps` does:
+        it resets applied forces and equality activations it is not given, and it stops at
+        the first MuJoCo warning where stepping on would continue from MuJoCo's reset; and
+        None where the period diverged, so that `_substeps` rolls back from the same step.
+        """
+        model, data = self.model.ptr, self.data.ptr
+        if data.qfrc_applied.any() or data.xfrc_applied.any():
+            return None
+        if model.neq and not np.array_equal(data.eq_active, model.eq_active0):
+            return None
+        nstep = len(setpoints)
+        # The operator's mocap pose is passed as a constant control column (the rollout would
+        # otherwise reset it to the model's).
+        control = np.empty((1, nstep, ids.control_size))
+        mj.mj_getState(model, data, control[0, 0], CONTROL_SPEC)
+        control[0, 1:] = control[0, 0]
+        control[0][:, ids.actuators] = setpoints
+        initial = np.empty((1, ids.state_size))
+        mj.mj_getState(model, data, initial[0], STATE_SPEC)
+        warmstart = data.qacc_warmstart.reshape(1, -1).copy()
+        warnings = data.warning.number.copy()  # the rollout clears the counters
+        state = np.empty((1, nstep, ids.state_size))
+        sensordata = np.empty((1, nstep, model.nsensordata))
+        rollout_runner().rollout(
+            [model],
+            [data],
+            initial,
+            control,
+            control_spec=CONTROL_SPEC,
+            skip_checks=True,
+            nstep=nstep,
+            initial_warmstart=warmstart,
+            state=state,
+            sensordata=sensordata,
+        )
+        diverging = data.warning.number.any()
+        data.warning.number[:] = warnings
+        # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.
+        if diverging or np.abs(state[0][:, ids.qvel_columns]).max() > _DIVERGED_SPEED:
+            # Rare: back to the period's start, and the sub-step loop finds the step where it
+            # went wrong, so that the state rolled back to is the same as ever.
+            mj.mj_setState(model, data, initial[0], STATE_SPEC)
+            mj.mj_setState(model, data, control[0, 0], CONTROL_SPEC)
+            data.qacc_warmstart[:] = warmstart[0]
+            return None
+        return bool(sensordata[0, :, ids.contact_sensor].any()), False
+
+    def _substeps(self, setpoints: np.ndarray, ids: StepLayout) -> tuple[bool, bool]:
+        """Run the sub-steps one by one, with the callback; stops early when too fast."""
+        model, data = self.model.ptr, self.data.ptr
         touched = False
-        for k in range(nstep):
-            if setpoints is not None:
-                data.ctrl[actuators] = setpoints[k]
+        bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
+        for k, setpoint in enumerate(setpoints):
+            data.ctrl[ids.actuators] = setpoint
             mj.mj_step(model, data)
             if self.substep_callback is not None and k % self.substep_callback_every == 0:
                 self.substep_callback()
             if data.ncon and not touched:
-                touched = bool(np.any(model.geom_bodyid[data.contact.geom[: data.ncon]] == robot))
-            # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.
-            too_fast = np.abs(data.qvel[dofs]).max() > _DIVERGED_SPEED
-            if too_fast or data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
-                self.set_state(saved)
-                self.forward()
-                self.diverged = True
-                return
-        mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
-        self._touched = touched
+                touched = bool(
+                    np.any(model.geom_bodyid[data.contact.geom[: data.ncon]] == ids.robot)
+                )
+            if np.abs(data.qvel[ids.dofs]).max() > _DIVERGED_SPEED:
+                return touched, True
+            if data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
+                return touched, False
+        return touched, False
 
-    def _ids(self) -> tuple[np.ndarray, np.ndarray, int]:
-        """(actuator ids, dof addresses, robot body id), looked up once per model."""
+    def _ids(self) -> StepLayout:
+        """Ids and sizes the step needs, looked up once per model."""
         ids = getattr(self, "_ids_cache", None)
-        if ids is None:
-            model = self.model.ptr
-            robot = name_id(model, mj.mjtObj.mjOBJ_BODY, ROBOT_BODY)
-            ids = self._ids_cache = (actuator_ids(model), joint_dof_addresses(model), robot)
+        if ids is None or ids.model is not self.model.ptr:
+            ids = self._ids_cache = StepLayout.of(self.model.ptr)
         return ids
 
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
@@ -211,7 +288,7 @@ class Physics(mujoco.Physics):
         if ncon == 0:
             return False
         bodies = self.model.geom_bodyid[self.data.contact.geom[:ncon]]
-        return bool(np.any(bodies == self._ids()[2]))
+        return bool(np.any(bodies == self._ids().robot))
 
 
 class Navigate(base.Task):
