@@ -22,6 +22,8 @@ the physics sub-steps.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import weakref
 from typing import Any
 
 import mujoco
@@ -111,32 +113,30 @@ def read(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> Scan:
     """Like `read`, and also says which geom each sensor's echo came from."""
     model, data = raw(physics)
-    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
-    site_ids = [name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES]
+    layout = _layout(model)
     n = config.rays_per_sensor
-    # One ray looks along the axis (linspace would put it at the cone's edge).
-    half = config.beam_half_angle_deg if n > 1 else 0.0
-    fan = np.deg2rad(np.linspace(-half, half, n))
+    cos_fan, sin_fan = _fan(config)
     cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
 
     # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
-    origins = data.site_xpos[site_ids]
-    axes = data.site_xmat[site_ids].reshape(-1, 3, 3)[:, :, 2]
+    origins = data.site_xpos[layout.sites]
+    axes = data.site_xmat[layout.sites].reshape(-1, 3, 3)[:, :, 2]
     sides = np.cross([0.0, 0.0, 1.0], axes)
     sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
-    rays = np.cos(fan)[None, :, None] * axes[:, None] + np.sin(fan)[None, :, None] * sides[:, None]
+    rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
     geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
     dist = np.empty((NUM_SENSORS, n))
     normal = np.empty((NUM_SENSORS, n * 3))
+    flat_rays = rays.reshape(NUM_SENSORS, -1)
     for k in range(NUM_SENSORS):  # mj_multiRay casts from one origin
         mujoco.mj_multiRay(
             model,
             data,
             origins[k],
-            rays[k].reshape(-1),
+            flat_rays[k],
             None,
             1,
-            body,
+            layout.body,
             geom_id[k],
             dist[k],
             normal[k],
@@ -151,16 +151,17 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         # A twice-reflected echo travels at least as far as the first leg, so only rays whose
         # first hit is nearer than the sensor's best direct echo can change its reading.
         best_direct = echo.min(axis=1, keepdims=True)
-        for k, r in np.argwhere(hit & ~direct & (dist < best_direct)):
-            echo[k, r] = _corner_echo(
+        ks, rs = np.nonzero(hit & ~direct & (dist < best_direct))
+        if len(ks):
+            echo[ks, rs] = _corner_echoes(
                 model,
                 data,
-                body,
-                origins[k],
-                axes[k],
-                rays[k, r],
-                dist[k, r],
-                normal[k, 3 * r : 3 * r + 3],
+                layout.body,
+                origins[ks],
+                axes[ks],
+                rays[ks, rs],
+                dist[ks, rs],
+                normal.reshape(NUM_SENSORS, n, 3)[ks, rs],
                 config,
             )
     first = echo.argmin(axis=1)
@@ -178,53 +179,100 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     return Scan(readings=readings, echo_geoms=echo_geoms)
 
 
-def _corner_echo(
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Ids `scan` needs, looked up once per model."""
+
+    body: int
+    sites: np.ndarray
+
+
+_LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
+
+
+def _layout(model: mujoco.MjModel) -> _Layout:
+    layout = _LAYOUTS.get(model)
+    if layout is None:
+        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+        sites = np.array([name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES])
+        layout = _LAYOUTS[model] = _Layout(body=body, sites=sites)
+    return layout
+
+
+@functools.lru_cache(maxsize=32)
+def _fan(config: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Cosines and sines of the ray angles within one sensor's cone."""
+    n = config.rays_per_sensor
+    # One ray looks along the axis (linspace would put it at the cone's edge).
+    half = config.beam_half_angle_deg if n > 1 else 0.0
+    fan = np.deg2rad(np.linspace(-half, half, n))
+    cos_fan, sin_fan = np.cos(fan), np.sin(fan)
+    cos_fan.flags.writeable = sin_fan.flags.writeable = False
+    return cos_fan, sin_fan
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products, computed as `a[i] @ b[i]` is (so results match it bit for bit)."""
+    return np.vecdot(a, b)
+
+
+def _norm(a: np.ndarray) -> np.ndarray:
+    """Row-wise Euclidean norms, as `np.linalg.norm(a[i])` computes them."""
+    return np.sqrt(np.vecdot(a, a))
+
+
+def _corner_echoes(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     body: int,
     origin: np.ndarray,
     axis: np.ndarray,
     ray: np.ndarray,
-    dist: float,
+    dist: np.ndarray,
     normal: np.ndarray,
     config: SonarConfig,
-) -> float:
-    """Range of the echo that returns after two specular reflections, or inf if none does.
+) -> np.ndarray:
+    """Ranges of the echoes that return after two specular reflections (inf where none does),
+    for M candidate rays at once: origin, axis, ray, normal (M, 3), dist (M,).
 
     The pulse is a spherical wave: after reflecting off both walls it seems to come from the
     transducer's image in the two walls, and it is heard when the ray that reaches the
     transducer from that image left it within the beam (for a right-angled corner: when the
     corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
-    the transducer is heard as well.
+    the transducer is heard as well. Only the second legs' ray casts run one by one (they
+    start from different points, which `mj_multiRay` cannot take); the rest is array work.
     """
-    hit1 = origin + dist * ray
-    out1 = ray - 2.0 * (ray @ normal) * normal
-    normal2 = np.empty(3)
+    d = dist[:, None]
+    hit1 = origin + d * ray
+    out1 = ray - (2.0 * _dot(ray, normal))[:, None] * normal
+    starts = hit1 + 1e-6 * out1
+    dist2 = np.empty(len(dist))
+    normal2 = np.zeros_like(out1)
     geom = np.empty(1, dtype=np.int32)
-    dist2 = mujoco.mj_ray(model, data, hit1 + 1e-6 * out1, out1, None, 1, body, geom, normal2)
+    for m in range(len(dist)):
+        dist2[m] = mujoco.mj_ray(model, data, starts[m], out1[m], None, 1, body, geom, normal2[m])
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
-    if dist2 < 0 or out1 @ normal2 >= 0 or dist + dist2 >= 2.0 * config.max_range:
-        return np.inf
-    hit2 = hit1 + dist2 * out1
-    out2 = out1 - 2.0 * (out1 @ normal2) * normal2
+    heard = (dist2 >= 0) & (_dot(out1, normal2) < 0) & (dist + dist2 < 2.0 * config.max_range)
+    hit2 = hit1 + dist2[:, None] * out1
+    out2 = out1 - (2.0 * _dot(out1, normal2))[:, None] * normal2
     back = origin - hit2
-    along = float(back @ out2)
-    if along <= 0:
-        return np.inf
-    miss = np.linalg.norm(back - along * out2)
-    if miss <= config.corner_tolerance:
-        return 0.5 * (dist + dist2 + float(np.linalg.norm(back)))
+    along = _dot(back, out2)
+    heard &= along > 0
+    miss = _norm(back - along[:, None] * out2)
+    traced = heard & (miss <= config.corner_tolerance)
+    echoes = np.full(len(dist), np.inf)
+    echoes[traced] = 0.5 * (dist + dist2 + _norm(back))[traced]
     # Image source: reflect the transducer in the first wall, then in the second.
-    image = origin - 2.0 * ((origin - hit1) @ normal) * normal
-    image = image - 2.0 * ((image - hit2) @ normal2) * normal2
-    path = float(np.linalg.norm(origin - image))
-    if path <= 0.0:
-        return np.inf
-    arriving = (origin - image) / path
+    image = origin - (2.0 * _dot(origin - hit1, normal))[:, None] * normal
+    image = image - (2.0 * _dot(image - hit2, normal2))[:, None] * normal2
+    path = _norm(origin - image)
+    imaged = heard & ~traced & (path > 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        arriving = (origin - image) / path[:, None]
     # Undo the two reflections (in reverse order) to find the direction it was emitted in.
-    emitted = arriving - 2.0 * (arriving @ normal2) * normal2
-    emitted = emitted - 2.0 * (emitted @ normal) * normal
+    emitted = arriving - (2.0 * _dot(arriving, normal2))[:, None] * normal2
+    emitted = emitted - (2.0 * _dot(emitted, normal))[:, None] * normal
     cos_beam = np.cos(np.deg2rad(config.beam_half_angle_deg))
-    if emitted @ axis < cos_beam - 1e-9:
-        return np.inf
-    return 0.5 * path
+    imaged &= ~(_dot(emitted, axis) < cos_beam - 1e-9)
+    echoes[imaged] = 0.5 * path[imaged]
+    return echoes

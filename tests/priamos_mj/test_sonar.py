@@ -322,3 +322,71 @@ def test_sonar_sees_the_operator_in_the_sensors_facing_it(side) -> None:
     np.testing.assert_array_equal(sonar.read(physics), MAX_RANGE)
     follow(physics, OperatorConfig(enabled=False))
     np.testing.assert_array_equal(sonar.read(physics), MAX_RANGE)
+
+
+# -- the batched corner echoes against one ray at a time ------------------------------------
+
+
+def reference_corner_echo(model, data, body, origin, axis, ray, dist, normal, config) -> float:
+    """One candidate ray's twice-reflected echo, traced on its own (the plain formulation)."""
+    hit1 = origin + dist * ray
+    out1 = ray - 2.0 * (ray @ normal) * normal
+    normal2 = np.empty(3)
+    geom = np.empty(1, dtype=np.int32)
+    dist2 = mujoco.mj_ray(model, data, hit1 + 1e-6 * out1, out1, None, 1, body, geom, normal2)
+    if dist2 < 0 or out1 @ normal2 >= 0 or dist + dist2 >= 2.0 * config.max_range:
+        return np.inf
+    hit2 = hit1 + dist2 * out1
+    out2 = out1 - 2.0 * (out1 @ normal2) * normal2
+    back = origin - hit2
+    along = float(back @ out2)
+    if along <= 0:
+        return np.inf
+    if np.linalg.norm(back - along * out2) <= config.corner_tolerance:
+        return 0.5 * (dist + dist2 + float(np.linalg.norm(back)))
+    image = origin - 2.0 * ((origin - hit1) @ normal) * normal
+    image = image - 2.0 * ((image - hit2) @ normal2) * normal2
+    path = float(np.linalg.norm(origin - image))
+    if path <= 0.0:
+        return np.inf
+    arriving = (origin - image) / path
+    emitted = arriving - 2.0 * (arriving @ normal2) * normal2
+    emitted = emitted - 2.0 * (emitted @ normal) * normal
+    if emitted @ axis < np.cos(np.deg2rad(config.beam_half_angle_deg)) - 1e-9:
+        return np.inf
+    return 0.5 * path
+
+
+def reference_corner_echoes(model, data, body, origin, axis, ray, dist, normal, config):
+    return np.array(
+        [
+            reference_corner_echo(
+                model, data, body, origin[m], axis[m], ray[m], dist[m], normal[m], config
+            )
+            for m in range(len(dist))
+        ]
+    )
+
+
+@pytest.mark.parametrize("task", ["corner_t", "corner_l", "docking"])
+def test_batched_corner_echoes_are_bit_identical_to_one_ray_at_a_time(task, monkeypatch) -> None:
+    from priamos_mj import suite
+
+    env = suite.load(task, {"random": 0, "operator": OperatorConfig()})
+    physics = env.physics
+    rng = np.random.default_rng(5)
+    corner_heard = 0
+    for _ in range(60):
+        x, y = rng.uniform(-3.0, 3.0, 2)
+        set_pose(physics, x, y, rng.uniform(-np.pi, np.pi))
+        follow(physics, OperatorConfig())
+        batched = sonar.scan(physics, np.random.RandomState(1))
+        without = sonar.scan(physics, None, SonarConfig(noise_std=0.0, corner_echoes=False))
+        with monkeypatch.context() as patch:
+            patch.setattr(sonar, "_corner_echoes", reference_corner_echoes)
+            reference = sonar.scan(physics, np.random.RandomState(1))
+        np.testing.assert_array_equal(batched.readings, reference.readings)
+        np.testing.assert_array_equal(batched.echo_geoms, reference.echo_geoms)
+        noiseless = sonar.read(physics, None, NOISELESS)
+        corner_heard += int(np.sum(noiseless < without.readings))
+    assert corner_heard > 0, "no corner echo was heard: the comparison tested nothing"
