@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import weakref
 from typing import Any
 
 import mujoco
@@ -39,21 +40,41 @@ def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
     return idx
 
 
+def _cached(kind: str, model: mujoco.MjModel, lookup: Any) -> np.ndarray:
+    """`lookup(model)` once per model (read-only): these run several times per control step."""
+    per_model = _LOOKUPS.setdefault(kind, weakref.WeakKeyDictionary())
+    found = per_model.get(model)
+    if found is None:
+        found = np.asarray(lookup(model))
+        found.flags.writeable = False
+        per_model[model] = found
+    return found
+
+
+_LOOKUPS: dict[str, weakref.WeakKeyDictionary] = {}
+
+
 def joint_qpos_addresses(model: mujoco.MjModel) -> np.ndarray:
     """qpos addresses of joint_x, joint_y, joint_th (in that order)."""
-    ids = [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-    return model.jnt_qposadr[ids]
+    return _cached("qpos", model, lambda m: m.jnt_qposadr[_joint_ids(m)])
 
 
 def joint_dof_addresses(model: mujoco.MjModel) -> np.ndarray:
     """dof addresses of joint_x, joint_y, joint_th (in that order)."""
-    ids = [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-    return model.jnt_dofadr[ids]
+    return _cached("dof", model, lambda m: m.jnt_dofadr[_joint_ids(m)])
 
 
 def actuator_ids(model: mujoco.MjModel) -> np.ndarray:
     """Actuator ids of act_x, act_y, act_th (in that order)."""
-    return np.array([name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in ACTUATORS])
+    return _cached(
+        "actuator",
+        model,
+        lambda m: [name_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in ACTUATORS],
+    )
+
+
+def _joint_ids(model: mujoco.MjModel) -> list[int]:
+    return [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
 
 
 def require_finite(name: str, values: Any, size: int) -> np.ndarray:
