@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import threading
+import weakref
 from typing import Any
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 ROBOT_BODY = "priamos"
@@ -36,21 +40,41 @@ def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
     return idx
 
 
+def _cached(kind: str, model: mujoco.MjModel, lookup: Any) -> np.ndarray:
+    """`lookup(model)` once per model (read-only): these run several times per control step."""
+    per_model = _LOOKUPS.setdefault(kind, weakref.WeakKeyDictionary())
+    found = per_model.get(model)
+    if found is None:
+        found = np.asarray(lookup(model))
+        found.flags.writeable = False
+        per_model[model] = found
+    return found
+
+
+_LOOKUPS: dict[str, weakref.WeakKeyDictionary] = {}
+
+
 def joint_qpos_addresses(model: mujoco.MjModel) -> np.ndarray:
     """qpos addresses of joint_x, joint_y, joint_th (in that order)."""
-    ids = [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-    return model.jnt_qposadr[ids]
+    return _cached("qpos", model, lambda m: m.jnt_qposadr[_joint_ids(m)])
 
 
 def joint_dof_addresses(model: mujoco.MjModel) -> np.ndarray:
     """dof addresses of joint_x, joint_y, joint_th (in that order)."""
-    ids = [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-    return model.jnt_dofadr[ids]
+    return _cached("dof", model, lambda m: m.jnt_dofadr[_joint_ids(m)])
 
 
 def actuator_ids(model: mujoco.MjModel) -> np.ndarray:
     """Actuator ids of act_x, act_y, act_th (in that order)."""
-    return np.array([name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in ACTUATORS])
+    return _cached(
+        "actuator",
+        model,
+        lambda m: [name_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in ACTUATORS],
+    )
+
+
+def _joint_ids(model: mujoco.MjModel) -> list[int]:
+    return [name_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
 
 
 def require_finite(name: str, values: Any, size: int) -> np.ndarray:
@@ -61,3 +85,70 @@ def require_finite(name: str, values: Any, size: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+# The rollout sets the state and these inputs on every sub-step; anything else it resets.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+CONTROL_SPEC = (
+    mujoco.mjtState.mjSTATE_CTRL
+    | mujoco.mjtState.mjSTATE_MOCAP_POS
+    | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+)
+CONTACT_SENSOR = "robot_contact"
+_runners = threading.local()
+
+
+def rollout_runner() -> mujoco.rollout.Rollout:
+    """A rollout runner on the calling thread, one per thread (no thread pool)."""
+    runner = getattr(_runners, "runner", None)
+    if runner is None:
+        runner = _runners.runner = mujoco.rollout.Rollout(nthread=0)
+    return runner
+
+
+def add_contact_sensor(spec: mujoco.MjSpec) -> None:
+    """Add a sensor that counts the robot's contacts at every sub-step.
+
+    The rollout of a period returns only sensor data per sub-step, not the contact list; this
+    sensor (evaluated with the positions, after collision detection) finds exactly the contacts
+    `Physics._robot_in_contact` looks for: any contact of a geom of the robot's body.
+    """
+    sensor = spec.add_sensor(
+        name=CONTACT_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname=ROBOT_BODY,
+    )
+    sensor.intprm[:3] = [1, 0, 1]  # data "found" (how many contacts match), no reduction, 1 slot
+
+
+@dataclasses.dataclass(frozen=True)
+class StepLayout:
+    """What `Physics.step` looks up once per model."""
+
+    model: mujoco.MjModel
+    actuators: np.ndarray
+    dofs: np.ndarray
+    robot: int
+    contact_sensor: int  # index into sensordata, -1 if the model has no such sensor
+    state_size: int
+    control_size: int
+    qvel_columns: np.ndarray  # the robot's dofs within a rollout state row
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> StepLayout:
+        dofs = joint_dof_addresses(model)
+        sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, CONTACT_SENSOR)
+        before_qvel = mujoco.mj_stateSize(
+            model, mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
+        )
+        return cls(
+            model=model,
+            actuators=actuator_ids(model),
+            dofs=dofs,
+            robot=name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY),
+            contact_sensor=int(model.sensor_adr[sensor]) if sensor >= 0 else -1,
+            state_size=mujoco.mj_stateSize(model, STATE_SPEC),
+            control_size=mujoco.mj_stateSize(model, CONTROL_SPEC),
+            qvel_columns=before_qvel + dofs,
+        )
