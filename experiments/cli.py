@@ -12,6 +12,7 @@ _EPILOG = """examples:
   priamos demo show demos/corner_t.hdf5
   priamos learn demos/corner_t.hdf5 --out skills/corner.safetensors
   priamos apply skills/corner.safetensors --task corner_t --episodes 20
+  priamos refine skills/corner.safetensors --task corner_l --trials 4 --out skills/l.safetensors
   priamos bench
 """
 
@@ -86,6 +87,10 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--episodes", type=int, default=10)
     apply.add_argument("--seed", type=int, default=100, help="seed of the first run")
     apply.add_argument("--max-steps", type=int, default=200)
+
+    from experiments import refine as refine_command
+
+    refine_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -184,6 +189,10 @@ def run(argv: list[str] | None = None) -> int:
         seeds = range(args.seed, args.seed + args.episodes)
         print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
         return 0
+    if args.command == "refine":
+        from experiments import refine as refine_command
+
+        return refine_command.run(args)
     if args.command == "bench":
         from experiments.bench import main_bench
 

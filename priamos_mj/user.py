@@ -187,3 +187,77 @@ class SimulatedUser:
             for k, v in saved.items():
                 setattr(physics, k, v)
         return bool(hit)
+
+
+class TerminalUser(SimulatedUser):
+    """A person as the user: the run as a text trace, the questions asked at the terminal.
+
+    The same protocol and code path as the simulated user; only the answers come from the
+    person (`ask`, `input` by default, so that tests can script them). Ctrl-C during a run
+    aborts it, as the stop button would. The true pose is shown because the person sees the
+    robot; nothing of it reaches the learner.
+    """
+
+    def __init__(self, ask=input, say=print) -> None:
+        super().__init__(UserConfig(look_ahead=False))
+        self._ask, self._say = ask, say
+        self._interrupted = False
+
+    def _yes(self, question: str) -> bool:
+        while True:
+            answer = self._ask(f"{question} [y/n] ").strip().lower()
+            if answer in ("y", "yes", "n", "no"):
+                return answer.startswith("y")
+            self._say("please answer y or n")
+
+    def begin(self, env: Any) -> None:
+        super().begin(env)
+        self._say("new run: press Ctrl-C to stop the robot")
+
+    def abort(self, step: int, action: np.ndarray) -> bool:
+        self._steps = step
+        x, y, yaw = self._privileged()["pose"]
+        self._say(
+            f"  step {step:3d}: robot at ({x:+.2f}, {y:+.2f}) m, heading {math.degrees(yaw):+.0f} "
+            f"deg, {self._distance():.2f} m from the goal; next action {np.round(action, 3)}"
+        )
+        if self._interrupted:
+            self._interrupted = False
+            self.reason = "person"
+            return True
+        return False
+
+    def interrupt(self) -> None:
+        """Called from a Ctrl-C handler: the next `abort` stops the run."""
+        self._interrupted = True
+
+    def abort_label(self) -> str | None:
+        answer = ""
+        while answer not in ("g", "e", "n"):
+            answer = (
+                self._ask(
+                    "you stopped the robot: is this a [g]oal state, an [e]rror "
+                    "state, or [n]either? "
+                )
+                .strip()
+                .lower()[:1]
+            )
+        return {"g": GOAL, "e": ERROR, "n": None}[answer]
+
+    def criterion_correct(self, criterion: str, action: np.ndarray) -> bool:
+        what = "it reached the goal" if criterion == GOAL else "something is wrong"
+        return self._yes(f"the skill stopped: it thinks {what}. Is that right?")
+
+    def resume(self, criterion: str) -> bool:
+        return self._yes("go on from here?")
+
+    def evaluate(self) -> float:
+        while True:
+            try:
+                value = float(self._ask("how well did it do, from -1 (bad) to 1 (perfect)? "))
+            except ValueError:
+                self._say("please give a number between -1 and 1")
+                continue
+            if math.isfinite(value) and -1.0 <= value <= 1.0:
+                return value
+            self._say("please give a number between -1 and 1")

@@ -102,3 +102,50 @@ def test_learn_command_writes_a_skill_and_refuses_bad_files(corner_demos, tmp_pa
     assert failed.value.code == 1
     assert str(bad) in capsys.readouterr().err
     assert not (tmp_path / "other.safetensors").exists()
+
+
+def test_refine_command_writes_the_refined_skill_and_the_report(corner_skill, tmp_path, capsys):
+    import json
+
+    skill, _ = corner_skill
+    path = tmp_path / "corner.safetensors"
+    skill.save(path)
+    original = path.read_bytes()
+    out, report = tmp_path / "refined.safetensors", tmp_path / "report.json"
+    argv = ["refine", str(path), "--task", "corner_l", "--trials", "2", "--seed", "3"]
+    argv += ["--out", str(out), "--report", str(report)]
+    with pytest.raises(SystemExit) as ok:
+        cli.main(argv)
+    assert ok.value.code == 0
+    printed = capsys.readouterr().out
+    assert "trial 1" in printed and "C_S" in printed and "success" in printed
+    data = json.loads(report.read_text())
+    assert data["task"] == "corner_l" and data["seed"] == 3 and len(data["trials"]) == 2
+    refined = Skill.load(out)
+    for row in data["trials"]:
+        assert {"C_S", "r_S", "t_S", "e_S", "success", "reached", "evaluation", "outcome"} <= set(
+            row
+        )
+        assert isinstance(row["C_S"], int) and isinstance(row["success"], bool)
+    added = sum(row["C_S"] for row in data["trials"])
+    assert refined.control.n_units == skill.control.n_units + added
+    assert path.read_bytes() == original  # the input is never touched
+    with pytest.raises(SystemExit) as again:
+        cli.main(argv)
+    assert again.value.code == 1 and "--overwrite" in capsys.readouterr().err
+
+
+def test_interactive_user_answers_through_the_same_code_path(corner_skill):
+    from experiments.refine import refine_in_suite
+    from learning.refine import STEP_LIMIT, RefineConfig
+    from priamos_mj.user import TerminalUser
+
+    skill, _ = corner_skill
+    answers = iter(["maybe", "n", "two", "0.5"])  # a wrong answer is asked again
+    said = []
+    user = TerminalUser(ask=lambda q: (said.append(q), next(answers))[1], say=said.append)
+    config = RefineConfig(max_steps=3, explore=False)
+    _, (result,) = refine_in_suite(skill, "corner_t", 1, 0, user, config)
+    assert result.outcome == STEP_LIMIT and result.steps == 3 and result.evaluation == 0.5
+    assert any("[g]oal state" in s for s in said) and any("-1 (bad)" in s for s in said)
+    assert sum("step" in s for s in said) == 3  # the text trace, one line per step
