@@ -54,11 +54,23 @@ def _parser() -> argparse.ArgumentParser:
     record.add_argument("--no-operator", action="store_true", help="record without an operator")
     show = demo_commands.add_parser("show", help="summarise a demonstration file")
     show.add_argument("path", help="HDF5 demonstration file")
-    teleop = demo_commands.add_parser("teleop", help="drive the robot by keyboard and record")
+    teleop = demo_commands.add_parser(
+        "teleop",
+        help="drive the robot by keyboard in a window and record (needs a display)",
+        description="Drive the robot by keyboard in MuJoCo's viewer; the window lists the keys. "
+        "A run is recorded from its first movement key; Enter keeps it, Escape ends.",
+    )
     teleop.add_argument("--task", required=True, choices=ALL_TASKS)
-    teleop.add_argument("--seed", type=int, default=0)
+    teleop.add_argument("--seed", type=int, default=0, help="seed of the start poses")
     teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
-    teleop.add_argument("--overwrite", action="store_true")
+    teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    teleop.add_argument(
+        "--view",
+        choices=["follow", "top"],
+        default="follow",
+        help="first view: a camera following the robot, or the scene's top camera "
+        "(the period key switches)",
+    )
 
     learn = commands.add_parser("learn", help="learn a skill from demonstration files")
     learn.add_argument("demos", nargs="+", help="HDF5 demonstration files of one skill")
@@ -130,7 +142,11 @@ def _demo(args: argparse.Namespace) -> int:
         from priamos_mj.teleop import run_viewer
 
         return run_viewer(
-            args.task, args.seed, args.out or f"demos/{args.task}.hdf5", overwrite=args.overwrite
+            args.task,
+            args.seed,
+            args.out or f"demos/{args.task}.hdf5",
+            overwrite=args.overwrite,
+            view=args.view,
         )
     raise AssertionError(args.demo_command)
 

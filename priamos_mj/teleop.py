@@ -1,24 +1,29 @@
 """Keyboard driving for a real person: bang-bang keys, recorded at the sample period.
 
-Keys (GLFW key codes, as MuJoCo's viewer reports them). MuJoCo's viewer already uses Space
-(pause), Backspace and Delete (reset), Page Up/Down (keyframes), the letters (visual flags)
-and the digits (geom groups), so the driving keys keep clear of them:
+Keys (GLFW key codes, as MuJoCo's viewer reports them). MuJoCo's viewer already uses Space,
+Backspace (reset), Tab (its panels), Page Up, [ and ], F1 to F7, the letters and digits (visual
+flags and geom groups) and most punctuation (comma shows actuator activations), so the driving
+keys keep clear of them:
   Up / Down, keypad 8 / 2        forward / backward by the current step
   Left / Right, keypad 4 / 6     sideways left / right
-  comma / period, keypad 7 / 9   turn left / right
+  Home / End, keypad 7 / 9       turn left / right
   keypad 5 or 0                  wait one sample (an explicit null action)
   = / -, keypad + / -            larger / smaller steps (three sizes)
   Enter                          end the run and keep it
-  keypad * or Insert             end the run and discard it
+  Delete or keypad *             end the run and discard it
+  . (period)                     switch the view: following the robot / the scene's top camera
   Escape                         stop driving
-Each sample period executes the last movement key pressed during it (none: a null action).
+A run is recorded from its first movement key on: waiting before it (the person getting
+ready) leaves no samples. From then on each sample period executes the last movement key
+pressed during it, or a null action if none was.
 `TeleopSession` holds all of that logic and is tested headlessly with scripted key presses;
-`run_viewer` only connects it to MuJoCo's interactive viewer.
+`run_viewer` connects it to the window of `priamos_mj.viewer`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import signal
 import time
 from pathlib import Path
 
@@ -28,11 +33,13 @@ from priamos_mj import demos
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.recording import EpisodeBuffer, demonstration_env
 from priamos_mj.sonar import sensor_layout
+from priamos_mj.viewer import OverlayText, open_viewer
 
 # GLFW key codes.
-KEY_ESCAPE, KEY_ENTER, KEY_KP_ENTER, KEY_INSERT = 256, 257, 335, 260
+KEY_ESCAPE, KEY_ENTER, KEY_KP_ENTER, KEY_DELETE = 256, 257, 335, 261
 KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP = 262, 263, 264, 265
-KEY_COMMA, KEY_PERIOD, KEY_MINUS, KEY_EQUAL = 44, 46, 45, 61
+KEY_HOME, KEY_END = 268, 269
+KEY_MINUS, KEY_EQUAL = 45, 61
 KEY_KP_0, KEY_KP_2, KEY_KP_4, KEY_KP_5, KEY_KP_6 = 320, 322, 324, 325, 326
 KEY_KP_7, KEY_KP_8, KEY_KP_9 = 327, 328, 329
 KEY_KP_MULTIPLY, KEY_KP_SUBTRACT, KEY_KP_ADD = 332, 333, 334
@@ -47,9 +54,9 @@ MOVES = {
     KEY_KP_4: (0, 1, 0),
     KEY_RIGHT: (0, -1, 0),
     KEY_KP_6: (0, -1, 0),
-    KEY_COMMA: (0, 0, 1),
+    KEY_HOME: (0, 0, 1),
     KEY_KP_7: (0, 0, 1),
-    KEY_PERIOD: (0, 0, -1),
+    KEY_END: (0, 0, -1),
     KEY_KP_9: (0, 0, -1),
     KEY_KP_5: (0, 0, 0),
     KEY_KP_0: (0, 0, 0),
@@ -57,7 +64,21 @@ MOVES = {
 FASTER = (KEY_EQUAL, KEY_KP_ADD)
 SLOWER = (KEY_MINUS, KEY_KP_SUBTRACT)
 KEEP = (KEY_ENTER, KEY_KP_ENTER)
-DISCARD = (KEY_KP_MULTIPLY, KEY_INSERT)
+DISCARD = (KEY_DELETE, KEY_KP_MULTIPLY)
+
+# The keys as the window lists them (the keypad's are in the module docstring and the README).
+KEY_HELP = (
+    ("Up / Down", "forward / backward"),
+    ("Left / Right", "sideways"),
+    ("Home / End", "turn left / right"),
+    ("keypad 5", "wait one sample"),
+    ("= / -", "larger / smaller steps"),
+    ("Enter", "keep the run, start the next"),
+    ("Delete", "discard the run"),
+    (". (period)", "switch view"),
+    ("Tab, Shift+Tab", "MuJoCo's panels"),
+    ("Escape", "stop and save"),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +108,19 @@ class KeyConfig:
             )
 
 
+def describe_action(action: np.ndarray) -> str:
+    """An executed offset (Dx, Dy, Dalpha) in words: "forward 0.10 m", "turn left 10 deg"."""
+    dx, dy, da = (float(v) for v in action)
+    parts = []
+    if dx:
+        parts.append(f"{'forward' if dx > 0 else 'backward'} {abs(dx):.2f} m")
+    if dy:
+        parts.append(f"{'left' if dy > 0 else 'right'} {abs(dy):.2f} m")
+    if da:
+        parts.append(f"turn {'left' if da > 0 else 'right'} {abs(np.rad2deg(da)):.0f} deg")
+    return ", ".join(parts) or "wait (null action)"
+
+
 class TeleopSession:
     """The state of a keyboard demonstration: keys in, samples and kept episodes out."""
 
@@ -102,12 +136,15 @@ class TeleopSession:
     ) -> None:
         keys = keys or KeyConfig()
         self.task, self.seed, self.keys = task, seed, keys
+        self.out = Path(out)
         self.operator = operator or OperatorConfig()
         self.speed = keys.initial_speed
         self.runs = 0
         self.kept: list[demos.Episode] = []
         self.discarded = 0
         self.stopped = False
+        self.last_action: np.ndarray | None = None
+        self.message = ""
         self._pending: tuple[int, int, int] | None = None
         self._end: str | None = None
         self.env = demonstration_env(task, seed, self.operator)
@@ -127,7 +164,18 @@ class TeleopSession:
     def _new_run(self) -> EpisodeBuffer:
         # Later runs start from the next poses of the environment's seeded random stream.
         self.runs += 1
+        self.last_action = None
         return EpisodeBuffer(self.env, self.env.reset())
+
+    @property
+    def recording(self) -> bool:
+        """Whether the current run has started (its first movement key was executed)."""
+        return bool(self.buffer.actions)
+
+    @property
+    def samples(self) -> int:
+        """Samples of the current run so far (its scans, the start one included)."""
+        return len(self.buffer.sonar) if self.recording else 0
 
     def handle_key(self, keycode: int) -> None:
         """React to one key press (called from the viewer's key callback)."""
@@ -152,53 +200,129 @@ class TeleopSession:
         r = np.deg2rad(self.keys.rotation_steps_deg[self.speed])
         return np.asarray(self._pending, dtype=float) * np.array([t, t, r])
 
-    def tick(self) -> None:
-        """One sample period: end the run if asked, else execute the pending key."""
+    def due(self) -> bool:
+        """Whether `tick` has anything to do before the run has started: a key to act on."""
+        return self.recording or self._end is not None or bool(np.any(self.action()))
+
+    def tick(self) -> bool:
+        """One sample period: end the run if asked, else execute the pending key.
+
+        Before the run's first movement key nothing is executed or recorded (an explicit
+        wait key is ignored there too). Returns whether a sample was recorded.
+        """
         if self._end is not None:
             self._finish(keep=self._end == "keep")
-            return
-        timestep = self.buffer.step(self.action())
+            return False
+        action = self.action()
         self._pending = None
+        if not self.recording and not np.any(action):
+            return False
+        timestep = self.buffer.step(action)
+        self.last_action = self.buffer.actions[-1]
+        self.message = ""
         if timestep.last():
             # A run the task ended (goal or collision) is kept only if it reached the goal.
-            self._finish(keep=bool(self.buffer.episode().success))
+            success = bool(self.buffer.episode().success)
+            self._finish(
+                success, "goal reached" if success else "ended by the task, not at the goal"
+            )
+        return True
 
-    def _finish(self, keep: bool) -> None:
-        if keep and not self.buffer.actions:
-            # A run without a single sample of driving teaches nothing; keep driving instead.
-            print("nothing to keep yet: drive first, then press Enter")
-            self._end = None
-            return
-        episode = self.buffer.episode()
-        if keep:
-            self.writer.add(episode)
-            self.kept.append(episode)
-        else:
-            self.discarded += 1
+    def _finish(self, keep: bool, reason: str = "") -> None:
         self._end = None
         self._pending = None
+        if keep and not self.recording:
+            # A run without a single sample of driving teaches nothing; keep driving instead.
+            self.message = "nothing to keep yet: drive first, then press Enter"
+        elif keep:
+            episode = self.buffer.episode()
+            self.writer.add(episode)
+            self.kept.append(episode)
+            self.message = f"run {self.runs} kept ({episode.num_samples} samples)"
+        else:
+            self.discarded += 1
+            self.message = f"run {self.runs} discarded"
+        if reason:
+            self.message = f"{reason}: {self.message}"
+        print(self.message)
+        if keep and not self.recording:
+            return
         self.buffer = self._new_run()
 
+    def overlay(self, view: str = "follow") -> list[OverlayText]:
+        """What the window shows: the keys, and the state of the session."""
+        step = (
+            f"{self.keys.translation_steps[self.speed]:.2f} m, "
+            f"{self.keys.rotation_steps_deg[self.speed]:.0f} deg "
+            f"(size {self.speed + 1} of {len(self.keys.translation_steps)})"
+        )
+        if self.recording:
+            state = f"RECORDING run {self.runs}: {self.samples} samples"
+        else:
+            state = f"run {self.runs}: not recording, starts at the first movement key"
+        last = describe_action(self.last_action) if self.last_action is not None else "none yet"
+        status = (
+            ("task", self.task),
+            ("recording", state),
+            ("step size", step),
+            ("last action", last),
+            ("kept runs", f"{len(self.kept)} in {self.out.name} ({self.discarded} discarded)"),
+            ("view", view),
+        )
+        if self.message:
+            status = (*status, ("", self.message))
+        keys = OverlayText("top left", *_columns(KEY_HELP))
+        return [keys, OverlayText("bottom left", *_columns(status))]
 
-def run_viewer(task: str, seed: int, out: str | Path, *, overwrite: bool = False) -> int:
-    """Drive `task` in MuJoCo's interactive viewer (needs a display); returns an exit status."""
-    import mujoco.viewer
 
+def _columns(rows: tuple[tuple[str, str], ...]) -> tuple[str, str]:
+    return "\n".join(r[0] for r in rows), "\n".join(r[1] for r in rows)
+
+
+def run_viewer(
+    task: str,
+    seed: int,
+    out: str | Path,
+    *,
+    overwrite: bool = False,
+    view: str = "follow",
+) -> int:
+    """Drive `task` in a viewer window (needs a display); returns an exit status.
+
+    Escape or closing the window ends the session (0); Ctrl-C or SIGTERM too (130). Kept runs
+    are on disk as soon as they are kept, so an interrupted session loses only the current run.
+    """
     session = TeleopSession(task, seed, out, overwrite=overwrite)
     print(__doc__)
     period = session.env.control_timestep()
     physics = session.env.physics  # one environment for the session: runs share its physics
-    with mujoco.viewer.launch_passive(
-        physics.model.ptr, physics.data.ptr, key_callback=session.handle_key
-    ) as viewer:
-        # Show the motion within each period, not only where it ends (20 frames per second).
-        physics.substep_callback = viewer.sync
-        physics.substep_callback_every = max(1, round(0.05 / physics.timestep()))
-        while viewer.is_running() and not session.stopped:
-            started = time.monotonic()
-            session.tick()
-            viewer.sync()
-            time.sleep(max(0.0, period - (time.monotonic() - started)))
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    status = 0
+    try:
+        with open_viewer(session.env, key_callback=session.handle_key, view=view) as viewer:
+            # Show the motion within each period, not only where it ends (20 frames per second).
+            physics.substep_callback = viewer.sync
+            physics.substep_callback_every = max(1, round(0.05 / physics.timestep()))
+            next_tick = time.monotonic()
+            while viewer.is_running() and not session.stopped:
+                # Until the run's first movement key, look for keys at the frame rate; from
+                # then on, one sample per period.
+                if time.monotonic() >= next_tick and session.due():
+                    next_tick = time.monotonic() + period
+                    session.tick()
+                viewer.set_readings(session.buffer.sonar[-1])
+                viewer.set_overlay(session.overlay(viewer.view))
+                viewer.sync()
+                time.sleep(0.05)
+    except KeyboardInterrupt:
+        status = 130
+    finally:
         physics.substep_callback = None
-    print(f"kept {len(session.kept)} runs, discarded {session.discarded}; file: {out}")
-    return 0
+        signal.signal(signal.SIGTERM, previous)
+    what = "interrupted: " if status else ""
+    print(f"{what}kept {len(session.kept)} runs, discarded {session.discarded}; file: {out}")
+    return status
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
