@@ -22,6 +22,7 @@ import ctypes
 import ctypes.util
 import dataclasses
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -176,9 +177,11 @@ def open_viewer(
             key_callback(keycode)
 
     model, data = raw(physics)
+    before = set(threading.enumerate())
     handle = mujoco.viewer.launch_passive(
         model, data, key_callback=on_key, show_left_ui=False, show_right_ui=False
     )
+    window_threads = [t for t in threading.enumerate() if t not in before]
     viewer.handle = handle
     try:
         _grow_window(min_window)
@@ -186,6 +189,9 @@ def open_viewer(
         yield viewer
     finally:
         handle.close()
+        # Let the window's thread finish with GLFW before the interpreter may exit.
+        for thread in window_threads:
+            thread.join(timeout=5.0)
 
 
 def _grow_window(size: tuple[int, int], timeout: float = 2.0) -> bool:

@@ -158,3 +158,31 @@ def test_a_person_drives_and_records_in_the_window(display, tmp_path):
     assert yaw1 - yaw0 == pytest.approx(turn, abs=0.02)
     travelled = np.hypot(x1 - x0, y1 - y0)
     assert travelled == pytest.approx(4 * step, abs=0.03)
+
+
+def test_sigterm_ends_the_session_with_one_line_and_status_130(display, tmp_path):
+    out = tmp_path / "keys.hdf5"
+    env = {**os.environ, "DISPLAY": display}
+    env.pop("MUJOCO_GL", None)
+    command = ["demo", "teleop", "--task", "corner_t", "--out", str(out)]
+    app = subprocess.Popen(
+        [sys.executable, "-m", "experiments.cli", *command],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        window = _xdotool(display, "search", "--sync", "--name", "MuJoCo").split()[0]
+        _xdotool(display, "key", "--window", window, "Up")  # a run under way
+        time.sleep(2.0)
+        app.terminate()
+        output, _ = app.communicate(timeout=30)
+    finally:
+        if app.poll() is None:
+            app.kill()
+            app.wait()
+    assert app.returncode == 130, output
+    assert "Traceback" not in output
+    assert output.strip().splitlines()[-1].startswith("interrupted: kept 0 runs")
+    assert not out.exists()  # nothing was kept, so no file
