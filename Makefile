@@ -1,11 +1,11 @@
-# Two entry points for a fresh machine: `make run` (install + main job), `make test` (install + tests).
+# Two entry points for a fresh machine: `make run` (install + the replication), `make test` (install + tests).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install run test test-slow lint clean
+.PHONY: install run scenes test test-slow lint clean
 
 $(STAMP): pyproject.toml requirements/constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,9 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 install: $(STAMP)
 
 run: $(STAMP)
+	$(BIN)/priamos replicate --out outputs/replication
+
+scenes: $(STAMP)
 	$(BIN)/priamos scenes --out outputs/scenes
 
 lint: $(STAMP)

@@ -101,8 +101,10 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--max-steps", type=int, default=200)
 
     from experiments import refine as refine_command
+    from experiments import replicate as replicate_command
 
     refine_command.add_parser(commands)
+    replicate_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -205,6 +207,10 @@ def run(argv: list[str] | None = None) -> int:
         seeds = range(args.seed, args.seed + args.episodes)
         print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
         return 0
+    if args.command == "replicate":
+        from experiments import replicate as replicate_command
+
+        return replicate_command.run(args)
     if args.command == "refine":
         from experiments import refine as refine_command
 

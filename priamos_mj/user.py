@@ -78,6 +78,9 @@ class SimulatedUser:
         self.env: Any = None
         self.reason: str | None = None
         self._reached = False
+        # The true pose before each action and at the end: for recordings and pictures only.
+        self.poses: list[np.ndarray] = []
+        self._stopped = False
 
     # -- the protocol ------------------------------------------------------------------------
     def begin(self, env: Any) -> None:
@@ -88,9 +91,25 @@ class SimulatedUser:
         limit = env._time_limit if math.isfinite(getattr(env, "_time_limit", math.inf)) else 200
         self._patience = self.config.patience or max(1, int(limit / env.control_timestep()) - 1)
         self._steps = 0
+        self.poses = [self._privileged()["pose"]]
+        self._stopped = False
+        self._asked = False
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
+        self._note_pose(step)
+        self._stopped = self._should_abort(step, action)
+        return self._stopped
+
+    def _note_pose(self, step: int) -> None:
+        self._asked = True
+        pose = self._privileged()["pose"]
+        if step < len(self.poses):
+            self.poses[step] = pose
+        else:
+            self.poses.append(pose)
+
+    def _should_abort(self, step: int, action: np.ndarray) -> bool:
         self._reached |= self._in_goal()
         if self._in_goal():
             self.reason = "at_goal"
@@ -122,6 +141,8 @@ class SimulatedUser:
         return True
 
     def evaluate(self) -> float:
+        if not self._stopped and self._asked:  # a criterion ended the run after an action
+            self._note_pose(len(self.poses))
         value = self._evaluation()
         if self.config.noise > 0:
             value += float(self._rng.normal(0.0, self.config.noise))
@@ -216,6 +237,8 @@ class TerminalUser(SimulatedUser):
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
+        self._note_pose(step)
+        self._stopped = False
         x, y, yaw = self._privileged()["pose"]
         self._say(
             f"  step {step:3d}: robot at ({x:+.2f}, {y:+.2f}) m, heading {math.degrees(yaw):+.0f} "
@@ -224,8 +247,8 @@ class TerminalUser(SimulatedUser):
         if self._interrupted:
             self._interrupted = False
             self.reason = "person"
-            return True
-        return False
+            self._stopped = True
+        return self._stopped
 
     def interrupt(self) -> None:
         """Called from a Ctrl-C handler: the next `abort` stops the run."""

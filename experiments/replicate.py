@@ -1,0 +1,532 @@
+"""`priamos replicate`: the paper's Tables 1-3, seed by seed, beside the paper's numbers.
+
+Per seed, from scratch (`replicate_seed`, one pure, seeded function that the process pool and the
+tests call alike): record the demonstrations with the human-like teacher (10 in the T corner, 2
+for docking; operator present), detect the operator's sensors, learn (MIN_S = 4, delta_R = 0.05),
+then refine over 4 trials, each from another start, with the simulated user: Table 1 the corner
+skill in corner_t, Table 2 the same unrefined skill in the unknown corner_l, Table 3 the docking
+skill in docking. After the trials the refined skill is applied from fresh starts with
+exploration off: what a user gets. Nothing is tuned to the paper's numbers; they are only shown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.apply import apply_skill
+from learning.pipeline import LearnConfig
+from learning.refine import RefineConfig, TrialResult, refine_trial
+from learning.skill import Skill
+
+# The paper's numbers (DESIGN.md), per trial 1-4.
+PAPER: dict[str, dict[str, list[int]]] = {
+    "1": {"C_S": [9, 4, 1, 0], "r_S": [9, 4, 1, 0], "t_S": [1, 0, 0, 0], "success": [0, 1, 1, 1]},
+    "2": {
+        "C_S": [12, 4, 0, 0],
+        "r_S": [12, 4, 0, 0],
+        "t_S": [1, 1, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+    "3": {
+        "C_S": [11, 3, 0, 0],
+        "r_S": [13, 4, 0, 0],
+        "t_S": [1, 0, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+}
+TABLES = {  # table: (skill learned in, refined in, what the paper calls it)
+    "1": ("corner_t", "corner_t", "corner skill in the T corner (training)"),
+    "2": ("corner_t", "corner_l", "corner skill in the unknown L corner"),
+    "3": ("docking", "docking", "docking"),
+}
+DEMONSTRATIONS = {"corner_t": 10, "docking": 2}
+COUNTS = ("C_S", "r_S", "t_S", "e_S")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplicateConfig:
+    """Every setting of one replication run (per seed the same)."""
+
+    tables: tuple[str, ...] = ("1", "2", "3")
+    trials: int = 4
+    after_starts: int = 20
+    learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
+    refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
+    rerun: bool = True
+
+    def __post_init__(self) -> None:
+        bad = [t for t in self.tables if t not in TABLES]
+        if bad or not self.tables:
+            raise ValueError(f"tables: expected some of {sorted(TABLES)}, got {list(self.tables)}")
+        for name in ("trials", "after_starts"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"--{name.replace('_', '-')}: expected an integer >= 1, got {v}")
+
+
+def trial_seed(seed: int, k: int) -> int:
+    """Environment seed of trial k (0-based) of a seed; fresh starts use k >= 100."""
+    return 10_000 * int(seed) + int(k)
+
+
+# --------------------------------------------------------------------------------------------
+# One seed
+
+
+def _learn(task: str, seed: int, folder: Path, config: LearnConfig) -> tuple[Skill, dict, list]:
+    from experiments.learn import learn_from_files
+    from priamos_mj import demos
+    from priamos_mj.recording import record
+
+    path = folder / f"{task}.hdf5"
+    list(record(task, DEMONSTRATIONS[task], seed, path))
+    skill, report, _, _ = learn_from_files([path], "auto", config)
+    demo_paths = [e.poses[:, :2] for e in demos.load(path).episodes]
+    initial = {
+        "demonstrations": len(report.demos),
+        "samples_per_demonstration": [d.samples for d in report.demos],
+        "samples_kept": report.kept,
+        "allowed": report.allowed,
+        "sensors": report.sensors,
+        "U": report.relevant_actions,
+        "K": report.contributions,
+        "C_S_units": report.control_units,
+        "r_S_units": report.critic_units,
+    }
+    return skill, initial, demo_paths
+
+
+def _after(skill: Skill, task: str, seed: int, starts: int) -> dict[str, Any]:
+    """The refined skill from fresh starts, exploration off, no refinement."""
+    from priamos_mj import suite
+
+    success = reached = 0
+    for j in range(starts):
+        env = suite.load(task, {"random": trial_seed(seed, 100 + j), "end_at_goal": False})
+        seen = []
+
+        def watch(step: int, y: np.ndarray, env=env, seen=seen) -> bool:
+            seen.append(bool(suite.privileged(env)["success"]))
+            return False
+
+        record = apply_skill(skill, env, max_steps=200, stop=watch)
+        info = suite.privileged(env)
+        ok = record.outcome == "goal" and info["success"] and not info["collision"]
+        success += bool(ok)
+        reached += bool(info["success"] or any(seen))
+    return {"starts": starts, "success": success, "reached": reached, "rate": success / starts}
+
+
+def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, poses) -> None:
+    from priamos_mj.rerun_log import log_trial
+
+    rec = result.record.arrays()
+    path = out / "rerun" / table / str(seed) / f"trial_{k + 1}.rrd"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    log_trial(
+        path,
+        task,
+        np.asarray(poses),
+        rec["readings"],
+        activation_max=rec["activation_max"],
+        expected=rec["expected"],
+        evaluation=result.evaluation,
+        events=result.record.events,
+        title=f"Table {table}, seed {seed}, trial {k + 1}",
+    )
+
+
+def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = None) -> dict:
+    """One seed of the replication, from scratch; deterministic for (seed, config).
+
+    Returns a JSON-safe dict: per table the initial skill, the trials' rows and the fresh-start
+    evaluation, plus the paths (demonstrated, trials 1 and last) for the pictures. With `out`
+    and `config.rerun`, writes one rerun recording per trial under `out/rerun/`.
+    """
+    import torch
+
+    from priamos_mj import suite
+    from priamos_mj.user import SimulatedUser
+
+    torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
+    skills: dict[str, tuple[Skill, dict, list]] = {}
+    result: dict[str, Any] = {"seed": int(seed), "tables": {}}
+    with tempfile.TemporaryDirectory(prefix="priamos-replicate-") as tmp:
+        for table in config.tables:
+            learned_in, task, _ = TABLES[table]
+            if learned_in not in skills:
+                skills[learned_in] = _learn(learned_in, seed, Path(tmp), config.learn)
+            skill, initial, demo_paths = skills[learned_in]
+            user = SimulatedUser()
+            rcfg = dataclasses.replace(config.refine, seed=int(seed))
+            # `learning.refine.refine`'s loop, trial by trial, to keep the user's pose trace.
+            refined = copy.deepcopy(skill)
+            rng = np.random.default_rng(rcfg.seed)
+            trials: list[TrialResult] = []
+            poses: list[np.ndarray] = []
+            for k in range(config.trials):
+                env = suite.load(task, {"random": trial_seed(seed, k), "end_at_goal": False})
+                res = refine_trial(refined, env, user, rcfg, rng)
+                trials.append(res)
+                poses.append(np.asarray(user.poses))
+                if out is not None and config.rerun:
+                    _record_trial(Path(out), table, seed, k, task, res, user.poses)
+            result["tables"][table] = {
+                "task": task,
+                "initial": initial,
+                "trials": [t.row() for t in trials],
+                "after": _after(refined, task, seed, config.after_starts),
+                "paths": {
+                    "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],
+                    "1": poses[0][:, :2].tolist(),
+                    str(config.trials): poses[-1][:, :2].tolist(),
+                },
+            }
+    return result
+
+
+# --------------------------------------------------------------------------------------------
+# Statistics over seeds
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
+    """Mean and a Student-t interval of the mean (the mean itself when all values agree)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=np.float64)
+    m = float(v.mean())
+    if v.size < 2 or float(v.std()) == 0.0:
+        return {"mean": m, "lo": m, "hi": m}
+    half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return {"mean": m, "lo": m - half, "hi": m + half}
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> dict[str, float]:
+    """Success rate with the Wilson score interval (95% by default)."""
+    if n == 0:
+        return {"rate": float("nan"), "lo": 0.0, "hi": 1.0}
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return {"rate": p, "lo": max(0.0, centre - half), "hi": min(1.0, centre + half)}
+
+
+def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
+    """Per trial: mean and 95% interval of each count, success and reached with Wilson."""
+    rows = [r["tables"][table] for r in runs]
+    out: dict[str, Any] = {"seeds": len(rows)}
+    for name in COUNTS:
+        per_trial = [mean_interval([row["trials"][k][name] for row in rows]) for k in range(trials)]
+        out[name] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
+    for name in ("success", "reached"):
+        per_trial = [
+            wilson(sum(row["trials"][k][name] for row in rows), len(rows)) for k in range(trials)
+        ]
+        out[name] = {key: [t[key] for t in per_trial] for key in ("rate", "lo", "hi")}
+    after = sum(row["after"]["success"] for row in rows)
+    starts = sum(row["after"]["starts"] for row in rows)
+    out["after"] = wilson(after, starts)
+    out["after"]["per_seed"] = [row["after"]["success"] for row in rows]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Reports
+
+
+def _fmt(m: float, lo: float, hi: float) -> str:
+    return f"{m:.1f} [{lo:.1f}, {hi:.1f}]"
+
+
+def table_markdown(table: str, summary: dict, trials: int) -> str:
+    """The table as the paper prints it, ours beside the paper's, and what the numbers say."""
+    _, task, what = TABLES[table]
+    paper = PAPER[table]
+    head = "| function | " + " | ".join(f"trial {k + 1}" for k in range(trials)) + " |"
+    lines = [f"### Table {table}: {what} (`{task}`, {summary['seeds']} seeds)", "", head]
+    lines.append("|---|" + "---|" * trials)
+    for name in COUNTS:
+        s = summary[name]
+        cells = []
+        for k in range(trials):
+            ours = _fmt(s["mean"][k], s["lo"][k], s["hi"][k])
+            theirs = paper[name][k] if name in paper and k < 4 else "-"
+            cells.append(f"{ours} (paper {theirs})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for name in ("success", "reached"):
+        s = summary[name]
+        cells = []
+        for k in range(trials):
+            ours = f"{s['rate'][k]:.2f} [{s['lo'][k]:.2f}, {s['hi'][k]:.2f}]"
+            theirs = paper["success"][k] if name == "success" and k < 4 else "-"
+            cells.append(f"{ours} (paper {theirs})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    a = summary["after"]
+    lines += [
+        "",
+        f"After the trials, from fresh starts with exploration off: success "
+        f"{a['rate']:.2f} [{a['lo']:.2f}, {a['hi']:.2f}] (per seed: {a['per_seed']}).",
+        "",
+    ]
+    lines.append(_verdict(table, summary, trials))
+    return "\n".join(lines) + "\n"
+
+
+def _verdict(table: str, s: dict, trials: int) -> str:
+    """Sentences on where ours agrees with the paper and where not, from the numbers."""
+    paper = PAPER[table]
+    said = []
+    first, later = s["success"]["rate"][0], s["success"]["rate"][1:]
+    if first > 0.2:
+        said.append(
+            f"Trial 1 succeeds in {first:.0%} of the seeds where the paper's failed: our "
+            "unrefined skill's t_S often fires in the goal already (the simulated teacher's "
+            "demonstrations end more alike than a person's)."
+        )
+    else:
+        said.append(f"Trial 1 fails as in the paper (success {first:.0%}).")
+    if later and min(later) >= 0.7:
+        said.append("From trial 2 on the skill succeeds in most seeds, as in the paper.")
+    else:
+        said.append(
+            f"From trial 2 on success stays at {', '.join(f'{v:.0%}' for v in later)}, far "
+            "below the paper's 1, 1, 1: four scalar evaluations do not repair what the first "
+            "run got wrong (see the e_S row and the outcomes in results.json)."
+        )
+    c = s["C_S"]["mean"]
+    if c[0] > 0 and c[-1] <= 0.25 * c[0]:
+        said.append(
+            f"Insertions into C_S fall from {c[0]:.1f} to {c[-1]:.1f}, the paper's shape "
+            f"({paper['C_S'][0]} to {paper['C_S'][-1]})."
+        )
+    else:
+        said.append(
+            f"Insertions into C_S go {', '.join(f'{v:.1f}' for v in c)} (paper "
+            f"{', '.join(map(str, paper['C_S']))}): new situations keep appearing, "
+            "because exploration and each new start lead the robot into states no "
+            "demonstration showed."
+        )
+    return " ".join(said)
+
+
+def versions() -> dict[str, str]:
+    from importlib.metadata import version
+
+    out = {"python": platform.python_version()}
+    for name in ("mujoco", "dm-control", "torch", "numpy", "priamos"):
+        try:
+            out[name] = version(name)
+        except Exception:  # a missing distribution is reported, not fatal
+            out[name] = "unknown"
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Many seeds
+
+
+def _atomic_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _worker_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def run_seeds(
+    seeds: Sequence[int], config: ReplicateConfig, out: Path, workers: int, progress=None
+) -> tuple[list[dict], list[int]]:
+    """Run the seeds not yet in `out/runs/`; returns (all runs in seed order, seeds resumed)."""
+    runs_dir = out / "runs"
+    done: dict[int, dict] = {}
+    fingerprint = _fingerprint(config)
+    for seed in seeds:
+        path = runs_dir / f"seed_{seed}.json"
+        if path.exists():
+            try:
+                data = json.loads(path.read_text())
+            except json.JSONDecodeError:
+                continue  # a torn file from a kill: redo the seed
+            if data.get("config") == fingerprint:
+                done[seed] = data["run"]
+    resumed = sorted(done)
+    todo = [s for s in seeds if s not in done]
+    if progress is not None:
+        progress.update(len(resumed) * len(config.tables) * config.trials)
+
+    def keep(seed: int, run: dict) -> None:
+        done[seed] = run
+        _atomic_json(runs_dir / f"seed_{seed}.json", {"config": fingerprint, "run": run})
+        if progress is not None:
+            progress.update(len(config.tables) * config.trials)
+
+    if workers <= 1:
+        for seed in todo:
+            keep(seed, replicate_seed(seed, config, out))
+    elif todo:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init) as pool:
+            pending = {pool.submit(replicate_seed, s, config, out): s for s in todo}
+            try:
+                while pending:
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        keep(pending.pop(f), f.result())
+            except BaseException:
+                for f in pending:
+                    f.cancel()
+                raise
+    return [done[s] for s in seeds], resumed
+
+
+def _fingerprint(config: ReplicateConfig) -> dict:
+    d = dataclasses.asdict(config)
+    d.pop("rerun")
+    return json.loads(json.dumps(d))
+
+
+def write_outputs(
+    out: Path, runs: list[dict], config: ReplicateConfig, seeds: Sequence[int]
+) -> dict:
+    """results.json, tables.md and the pictures, from the runs."""
+    results: dict[str, Any] = {
+        "config": {**_fingerprint(config), "seeds": list(seeds)},
+        "versions": versions(),
+    }
+    md = ["# Replication of Tables 1-3", ""]
+    for table in config.tables:
+        summary = summarize(runs, table, config.trials)
+        results[table] = {
+            "paper": PAPER[table],
+            "runs": [
+                {"seed": r["seed"], **{k: v for k, v in r["tables"][table].items() if k != "paths"}}
+                for r in runs
+            ],
+            "summary": summary,
+        }
+        md.append(table_markdown(table, summary, config.trials))
+    _atomic_json(out / "results.json", results)
+    (out / "tables.md").write_text("\n".join(md))
+    _pictures(out, runs, config)
+    return results
+
+
+def _pictures(out: Path, runs: list[dict], config: ReplicateConfig) -> None:
+    try:
+        from experiments.plots import plot_paths, plot_table
+    except ImportError:  # pictures need matplotlib (a dependency); say so, keep the numbers
+        print("pictures skipped: experiments.plots unavailable", file=sys.stderr)
+        return
+    results = json.loads((out / "results.json").read_text())
+    for table in config.tables:
+        plot_table(table, results[table]["summary"], PAPER[table], out / f"table_{table}.png")
+        paths = runs[0]["tables"][table]["paths"]
+        trial_paths = {k: [np.asarray(paths[k])] for k in ("1", str(config.trials)) if k in paths}
+        demo = [np.asarray(p) for p in paths["demonstrated"]]
+        plot_paths(TABLES[table][1], demo, trial_paths, out / f"paths_{table}.png")
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+
+
+def _seed_list(args: argparse.Namespace) -> list[int]:
+    if args.seed_list is not None:
+        try:
+            seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
+        except ValueError:
+            raise ValueError(
+                f"--seed-list: expected comma-separated integers like 0,1,2, got {args.seed_list!r}"
+            ) from None
+        if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+            raise ValueError(
+                f"--seed-list: expected distinct integers >= 0, got {args.seed_list!r}"
+            )
+        return seeds
+    if args.seeds < 1:
+        raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    return list(range(args.seeds))
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    p = commands.add_parser(
+        "replicate",
+        help="replicate the paper's Tables 1-3 over many seeds (the main job)",
+        description="Per seed: record demonstrations, learn, refine over the trials with the "
+        "simulated user, evaluate from fresh starts; then tables beside the paper's, plots and "
+        "rerun recordings. A rerun with the same --out resumes: finished seeds are kept.",
+    )
+    p.add_argument("--out", default="outputs/replication", help="output folder")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    group.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 0,1,5")
+    p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3")
+    p.add_argument("--trials", type=int, default=4, help="refinement trials per table (paper: 4)")
+    p.add_argument(
+        "--after-starts", type=int, default=20, help="fresh starts to evaluate the refined skill"
+    )
+    p.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
+    )
+    p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    seeds = _seed_list(args)
+    tables = tuple(t.strip() for t in args.tables.split(",") if t.strip())
+    if args.workers < 1:
+        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    config = ReplicateConfig(
+        tables=tables, trials=args.trials, after_starts=args.after_starts, rerun=not args.no_rerun
+    )
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is a file; expected a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    total = len(seeds) * len(tables) * config.trials
+    print(f"replicating tables {', '.join(tables)} over {len(seeds)} seeds into {out}")
+    progress = tqdm(total=total, desc="seeds x tables x trials", unit="trial")
+    try:
+        runs, resumed = run_seeds(seeds, config, out, min(args.workers, len(seeds)), progress)
+    except KeyboardInterrupt:
+        progress.close()
+        kept = len(list((out / "runs").glob("seed_*.json"))) if (out / "runs").exists() else 0
+        print(
+            f"interrupted: {kept} finished seed(s) kept in {out / 'runs'}; the same command "
+            "resumes",
+            file=sys.stderr,
+        )
+        return 130
+    progress.close()
+    if resumed:
+        print(f"resumed: seeds {resumed} were already finished in {out / 'runs'}, not redone")
+    write_outputs(out, runs, config, seeds)
+    print((out / "tables.md").read_text())
+    print(f"wrote {out / 'results.json'}, {out / 'tables.md'} and the pictures")
+    return 0
