@@ -54,6 +54,9 @@ class UserConfig:
     leave_margin: float = 1.0  # m farther from the goal than at the start
     look_ahead: bool = True
     noise: float = 0.0
+    # Answer `action_for` (an action for a new situation) with this task's teacher, driving as an
+    # expert would (no hesitation, no wrong key, no reaction time). None: the user never drives.
+    teacher: str | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -63,10 +66,18 @@ class UserConfig:
             or self.patience < 1
         ):
             raise ValueError(f"patience: expected None or an integer >= 1, got {self.patience!r}")
+        if not _known_teacher(self.teacher):
+            raise ValueError(f"teacher: expected None or a task name, got {self.teacher!r}")
         for name in ("leave_margin", "noise"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: expected a finite value >= 0, got {v!r}")
+
+
+def _known_teacher(name: str | None) -> bool:
+    from priamos_mj.teacher import TEACHERS
+
+    return name is None or name in TEACHERS
 
 
 class SimulatedUser:
@@ -94,6 +105,18 @@ class SimulatedUser:
         self.poses = [self._privileged()["pose"]]
         self._stopped = False
         self._asked = False
+        self._teacher = None
+        if self.config.teacher is not None:
+            from priamos_mj.teacher import TEACHERS, ScriptedTeacher
+
+            expert = dataclasses.replace(
+                TEACHERS[self.config.teacher],
+                hesitation_probability=0.0,
+                wrong_move_probability=0.0,
+                reaction_time=0,
+            )
+            self._teacher = ScriptedTeacher(expert, np.random.default_rng(self.config.seed))
+            self._teacher.reset(env)
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
@@ -155,7 +178,9 @@ class SimulatedUser:
         return outcome == GOAL and self._in_goal() and not self._collided()
 
     def action_for(self, state: np.ndarray) -> np.ndarray | None:
-        return None  # it judges; it never drives
+        if self._teacher is None:
+            return None  # it judges; it never drives
+        return self._teacher.act(self.env, self.env.action_spec().maximum)
 
     # -- what it sees ------------------------------------------------------------------------
     def _privileged(self) -> dict[str, Any]:
