@@ -115,10 +115,16 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-explore", action="store_true", help="execute C_S's action as it is")
     p.add_argument("--r-min", type=float, default=RefineConfig.r_min, help="novelty threshold")
+    p.add_argument(
+        "--user-actions",
+        action="store_true",
+        help="a new unit takes the user's action (the simulated user: an expert teacher's) "
+        "instead of the nearest unit's",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from priamos_mj.user import SimulatedUser, TerminalUser
+    from priamos_mj.user import SimulatedUser, TerminalUser, UserConfig
 
     if args.trials < 1:
         raise ValueError(f"--trials: expected an integer >= 1, got {args.trials}")
@@ -129,8 +135,16 @@ def run(args: argparse.Namespace) -> int:
         if path is not None and path.exists() and not args.overwrite:
             raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
     skill = Skill.load(args.skill)
-    config = RefineConfig(seed=args.seed, explore=not args.no_explore, r_min=args.r_min)
-    user = TerminalUser() if args.interactive else SimulatedUser()
+    config = RefineConfig(
+        seed=args.seed,
+        explore=not args.no_explore,
+        r_min=args.r_min,
+        ask_user_action=args.user_actions,
+    )
+    if args.interactive:
+        user = TerminalUser()
+    else:
+        user = SimulatedUser(UserConfig(teacher=args.task if args.user_actions else None))
     print(f"refining a skill learned for {skill.info.get('task', '?')} in {args.task}")
     if args.interactive:
         import signal

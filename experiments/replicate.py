@@ -66,6 +66,9 @@ class ReplicateConfig:
     after_starts: int = 20
     learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
     refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
+    # New units take an action asked of the (simulated) user instead of the nearest unit's:
+    # the paper's option beside cloning, reported apart.
+    user_actions: bool = False
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -160,7 +163,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
     import torch
 
     from priamos_mj import suite
-    from priamos_mj.user import SimulatedUser
+    from priamos_mj.user import SimulatedUser, UserConfig
 
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
     skills: dict[str, tuple[Skill, dict, list]] = {}
@@ -171,8 +174,10 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
             if learned_in not in skills:
                 skills[learned_in] = _learn(learned_in, seed, Path(tmp), config.learn)
             skill, initial, demo_paths = skills[learned_in]
-            user = SimulatedUser()
-            rcfg = dataclasses.replace(config.refine, seed=int(seed))
+            user = SimulatedUser(UserConfig(teacher=task if config.user_actions else None))
+            rcfg = dataclasses.replace(
+                config.refine, seed=int(seed), ask_user_action=config.user_actions
+            )
             # `learning.refine.refine`'s loop, trial by trial, to keep the user's pose trace.
             refined = copy.deepcopy(skill)
             rng = np.random.default_rng(rcfg.seed)
@@ -493,6 +498,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
     )
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
+    p.add_argument(
+        "--user-actions",
+        action="store_true",
+        help="new units take the simulated user's action instead of the nearest unit's "
+        "(the paper's other option; report it apart, e.g. with its own --out)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -503,7 +514,11 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     config = ReplicateConfig(
-        tables=tables, trials=args.trials, after_starts=args.after_starts, rerun=not args.no_rerun
+        tables=tables,
+        trials=args.trials,
+        after_starts=args.after_starts,
+        user_actions=args.user_actions,
+        rerun=not args.no_rerun,
     )
     out = Path(args.out)
     if out.exists() and not out.is_dir():
