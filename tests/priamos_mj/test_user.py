@@ -64,3 +64,18 @@ def test_evaluation_orders_what_happened():
     assert values["start"] == pytest.approx(-1.0, abs=0.05) and values["success"] <= 1.0
     with pytest.raises(ValueError, match="patience"):
         UserConfig(patience=0)
+
+
+def test_it_drives_only_when_asked_to():
+    env = env_at()
+    user = SimulatedUser()
+    user.begin(env)
+    assert user.action_for(np.zeros(5)) is None
+    expert = SimulatedUser(UserConfig(teacher="corner_t"))
+    expert.begin(env)
+    action = expert.action_for(np.zeros(5))
+    bounds = env.action_spec().maximum
+    assert action.shape == (3,) and (np.abs(action) <= bounds + 1e-12).all()
+    assert action[0] > 0  # at the start of the corridor the expert drives up it
+    with pytest.raises(ValueError, match="teacher"):
+        UserConfig(teacher="moon")
