@@ -237,6 +237,7 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
     for name in COUNTS:
         per_trial = [mean_interval([row["trials"][k][name] for row in rows]) for k in range(trials)]
         out[name] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
+        out[name]["lo"] = [max(0.0, v) for v in out[name]["lo"]]  # a count is never negative
     for name in ("success", "reached"):
         per_trial = [
             wilson(sum(row["trials"][k][name] for row in rows), len(rows)) for k in range(trials)
@@ -246,6 +247,11 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
     starts = sum(row["after"]["starts"] for row in rows)
     out["after"] = wilson(after, starts)
     out["after"]["per_seed"] = [row["after"]["success"] for row in rows]
+    outcomes: dict[str, int] = {}
+    for row in rows:
+        for t in row["trials"]:
+            outcomes[t["outcome"]] = outcomes.get(t["outcome"], 0) + 1
+    out["outcomes"] = dict(sorted(outcomes.items()))
     return out
 
 
@@ -296,11 +302,11 @@ def _verdict(table: str, s: dict, trials: int) -> str:
     paper = PAPER[table]
     said = []
     first, later = s["success"]["rate"][0], s["success"]["rate"][1:]
+    reached = s["reached"]["rate"]
     if first > 0.2:
         said.append(
-            f"Trial 1 succeeds in {first:.0%} of the seeds where the paper's failed: our "
-            "unrefined skill's t_S often fires in the goal already (the simulated teacher's "
-            "demonstrations end more alike than a person's)."
+            f"Trial 1 succeeds in {first:.0%} of the seeds where the paper's failed: the "
+            "unrefined skill's own t_S already stops it in the goal region there."
         )
     else:
         said.append(f"Trial 1 fails as in the paper (success {first:.0%}).")
@@ -308,9 +314,23 @@ def _verdict(table: str, s: dict, trials: int) -> str:
         said.append("From trial 2 on the skill succeeds in most seeds, as in the paper.")
     else:
         said.append(
-            f"From trial 2 on success stays at {', '.join(f'{v:.0%}' for v in later)}, far "
-            "below the paper's 1, 1, 1: four scalar evaluations do not repair what the first "
-            "run got wrong (see the e_S row and the outcomes in results.json)."
+            f"From trial 2 on success is {', '.join(f'{v:.0%}' for v in later)}, far below the "
+            f"paper's {', '.join(map(str, paper['success'][1:]))}; the robot reached the goal "
+            f"region in {', '.join(f'{v:.0%}' for v in reached)} of the trials, so "
+            + (
+                "what fails is mostly the motion, not only t_S."
+                if max(reached) < 0.5
+                else "t_S, not the motion, is what fails most."
+            )
+        )
+    oc = s.get("outcomes", {})
+    if oc:
+        total = sum(oc.values())
+        said.append(
+            "Trials ended by: "
+            + ", ".join(f"{k} {v} of {total}" for k, v in oc.items())
+            + " (goal: t_S fired and the user confirmed it; error: e_S fired, the user confirmed "
+            "a collision ahead or the robot leaving; aborted: the user stopped the robot)."
         )
     c = s["C_S"]["mean"]
     if c[0] > 0 and c[-1] <= 0.25 * c[0]:
@@ -318,12 +338,17 @@ def _verdict(table: str, s: dict, trials: int) -> str:
             f"Insertions into C_S fall from {c[0]:.1f} to {c[-1]:.1f}, the paper's shape "
             f"({paper['C_S'][0]} to {paper['C_S'][-1]})."
         )
+    elif c[-1] < c[0]:
+        said.append(
+            f"Insertions into C_S fall from {c[0]:.1f} to {c[-1]:.1f} but not to the paper's "
+            f"{paper['C_S'][-1]}: each new start and the exploration still lead into states "
+            "no demonstration or earlier trial showed."
+        )
     else:
         said.append(
-            f"Insertions into C_S go {', '.join(f'{v:.1f}' for v in c)} (paper "
-            f"{', '.join(map(str, paper['C_S']))}): new situations keep appearing, "
-            "because exploration and each new start lead the robot into states no "
-            "demonstration showed."
+            f"Insertions into C_S do not fall ({', '.join(f'{v:.1f}' for v in c)}; paper "
+            f"{', '.join(map(str, paper['C_S']))}): each new start and the exploration lead "
+            "into states no demonstration or earlier trial showed."
         )
     return " ".join(said)
 
