@@ -31,8 +31,10 @@ The evaluation, in [-1, 1]:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import os
 from typing import Any
 
 import mujoco
@@ -244,10 +246,36 @@ class TerminalUser(SimulatedUser):
     robot; nothing of it reaches the learner.
     """
 
-    def __init__(self, ask=input, say=print) -> None:
+    KEY_ABORT = 256  # Escape (GLFW code): stop the robot from the window
+
+    def __init__(self, ask=input, say=print, watch: bool | None = None) -> None:
         super().__init__(UserConfig(look_ahead=False))
         self._ask, self._say = ask, say
         self._interrupted = False
+        # Watch the run in MuJoCo's viewer where a display exists (None: detect it).
+        has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        self.watch = has_display if watch is None else bool(watch)
+        self._window: contextlib.ExitStack | None = None
+        self._viewer: Any = None
+
+    def on_key(self, keycode: int) -> None:
+        """The window's key callback: Escape stops the robot, like Ctrl-C at the terminal."""
+        if keycode == self.KEY_ABORT:
+            self.interrupt()
+
+    def _open_window(self, env: Any) -> None:
+        from priamos_mj.viewer import OverlayText, open_viewer
+
+        self._window = contextlib.ExitStack()
+        self._viewer = self._window.enter_context(open_viewer(env, key_callback=self.on_key))
+        self._viewer.set_overlay([OverlayText("top left", "Escape", "stop the robot")])
+        env.physics.substep_callback = self._viewer.sync
+
+    def _close_window(self) -> None:
+        if self._window is not None:
+            self.env.physics.substep_callback = None
+            self._window.close()
+        self._window = self._viewer = None
 
     def _yes(self, question: str) -> bool:
         while True:
@@ -258,7 +286,10 @@ class TerminalUser(SimulatedUser):
 
     def begin(self, env: Any) -> None:
         super().begin(env)
-        self._say("new run: press Ctrl-C to stop the robot")
+        if self.watch:
+            self._open_window(env)
+        where = "Escape in the window or Ctrl-C here" if self.watch else "Ctrl-C"
+        self._say(f"new run: press {where} to stop the robot")
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
@@ -269,6 +300,8 @@ class TerminalUser(SimulatedUser):
             f"  step {step:3d}: robot at ({x:+.2f}, {y:+.2f}) m, heading {math.degrees(yaw):+.0f} "
             f"deg, {self._distance():.2f} m from the goal; next action {np.round(action, 3)}"
         )
+        if self._viewer is not None:
+            self._viewer.sync()
         if self._interrupted:
             self._interrupted = False
             self.reason = "person"
@@ -300,6 +333,7 @@ class TerminalUser(SimulatedUser):
         return self._yes("go on from here?")
 
     def evaluate(self) -> float:
+        self._close_window()
         while True:
             try:
                 value = float(self._ask("how well did it do, from -1 (bad) to 1 (perfect)? "))

@@ -143,9 +143,14 @@ def test_interactive_user_answers_through_the_same_code_path(corner_skill):
     skill, _ = corner_skill
     answers = iter(["maybe", "n", "two", "0.5"])  # a wrong answer is asked again
     said = []
-    user = TerminalUser(ask=lambda q: (said.append(q), next(answers))[1], say=said.append)
+    user = TerminalUser(
+        ask=lambda q: (said.append(q), next(answers))[1], say=said.append, watch=False
+    )
     config = RefineConfig(max_steps=3, explore=False)
     _, (result,) = refine_in_suite(skill, "corner_t", 1, 0, user, config)
     assert result.outcome == STEP_LIMIT and result.steps == 3 and result.evaluation == 0.5
     assert any("[g]oal state" in s for s in said) and any("-1 (bad)" in s for s in said)
     assert sum("step" in s for s in said) == 3  # the text trace, one line per step
+    # Escape in the window stops the robot as Ctrl-C does: the next question is an abort.
+    user.on_key(TerminalUser.KEY_ABORT)
+    assert user.abort(0, np.zeros(3)) and user.reason == "person"
