@@ -1,0 +1,362 @@
+"""One trial of a skill as a rerun recording: the robot in its scene, its sonar, and the learner.
+
+A table of counts (units inserted, success) says what refinement did, not where or why. A
+recording of each trial lets a reader watch it: the robot's pose and path in the scene seen from
+above, every sonar beam coloured by whether its echo was valid (the learner sees only the valid
+ones), and beside it the learner's side of the same run on the same timeline: the largest
+activation of C_S (low where the situation is new, which is where units get inserted), the critic's
+expectation r_S, the user's evaluation at the end, and each inserted unit or region as an event.
+
+Layout of a recording (application id "priamos"):
+
+    world/walls            static   wall outlines (`priamos_mj.scene_geometry`)
+    world/start_region     static   the start region's outline
+    world/goal             static   the goal region's outline
+    world/robot            per step Transform3D of the pose (x, y, yaw)
+    world/robot/hull       static   the hull's outline, with a heading mark
+    world/robot/sonar      per step one beam per sensor, green valid, grey lost
+    world/robot/sonar/echoes        the valid echoes as points
+    world/operator         per step the operator's position, where given
+    world/path             per step the path so far
+    learner/activation_max per action   Scalars
+    learner/expected       per action   Scalars (r_S)
+    learner/evaluation     last step    Scalars (the user's verdict)
+    learner/inserted       at its step  TextLog per inserted unit or region, with its kind
+    learner/events         at its step  TextLog per other event (criteria, abort, evaluation)
+
+Timelines: `step` (sequence, the sample index 0..T) and `sim_time` (step * sample_period s).
+The file is written to a temporary name in the target folder and renamed when complete, so an
+error leaves no partial recording behind. rerun is imported inside the functions: the package
+works without it until a recording is asked for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from priamos_mj import scene_geometry
+from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, sensor_layout, valid
+
+APPLICATION_ID = "priamos"
+STEP_TIMELINE = "step"
+TIME_TIMELINE = "sim_time"
+INSERTION_KINDS = ("unit_C_S", "unit_r_S", "goal_corrected", "error_corrected")
+
+_VALID_COLOUR = (40, 180, 70)
+_LOST_COLOUR = (150, 150, 150)
+_WALL_COLOUR = (120, 100, 80)
+_GOAL_COLOUR = (220, 60, 40)
+_START_COLOUR = (60, 160, 60)
+_ROBOT_COLOUR = (40, 70, 160)
+_PATH_COLOUR = (40, 70, 160)
+_OPERATOR_COLOUR = (200, 120, 20)
+_FLOOR_Z = 0.01  # lines just above the floor, so that a 3D view does not hide them in it
+
+
+def _require(name: str, condition: bool, expected: str, found: Any) -> None:
+    if not condition:
+        raise ValueError(f"{name}: expected {expected}, got {found}")
+
+
+def _as_array(name: str, values: Any, shape: tuple[int, ...], expected: str) -> np.ndarray:
+    """`values` as float64 of `shape` (-1: any length), finite, or a ValueError naming it."""
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {expected}, got {type(values).__name__}") from None
+    ok = arr.ndim == len(shape) and all(
+        s in (-1, n) for s, n in zip(shape, arr.shape, strict=False)
+    )
+    _require(name, ok, expected, f"shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"{name}: expected finite values, got {arr[first]} at index {first}")
+    return arr
+
+
+def is_insertion(event: Mapping[str, Any]) -> bool:
+    """Whether an event inserted a unit (C_S, r_S) or a region (t_S, e_S).
+
+    An abort inserts a region only when the user labelled the state (goal or error).
+    """
+    kind = event["kind"]
+    return kind in INSERTION_KINDS or (kind == "abort" and event.get("label") is not None)
+
+
+def _event_text(event: Mapping[str, Any]) -> str:
+    extra = ", ".join(f"{k}={v}" for k, v in event.items() if k not in ("step", "kind"))
+    return f"{event['kind']} ({extra})" if extra else str(event["kind"])
+
+
+def _check_events(events: Iterable[Mapping[str, Any]], last_step: int) -> list[Mapping[str, Any]]:
+    checked = []
+    for i, event in enumerate(events):
+        name = f"events[{i}]"
+        _require(name, isinstance(event, Mapping), "a dict", type(event).__name__)
+        _require(name, "step" in event and "kind" in event, "keys 'step' and 'kind'", event)
+        step, kind = event["step"], event["kind"]
+        ok = isinstance(step, int | np.integer) and not isinstance(step, bool)
+        _require(
+            f"{name}['step']", ok and 0 <= step <= last_step, f"an int in 0..{last_step}", step
+        )
+        _require(f"{name}['kind']", isinstance(kind, str) and kind != "", "a kind string", kind)
+        checked.append(event)
+    return checked
+
+
+def _beams(positions: np.ndarray, directions: np.ndarray, reading: np.ndarray) -> np.ndarray:
+    """(24, 2, 3) beam segments in the robot's frame: sensor to the measured range."""
+    ranges = np.minimum(reading, MAX_RANGE)[:, None]
+    return np.stack([positions, positions + ranges * directions], axis=1)
+
+
+def _strip(xy: np.ndarray, z: float = _FLOOR_Z) -> np.ndarray:
+    return np.column_stack([xy, np.full(len(xy), z)])
+
+
+def blueprint(poses: np.ndarray, walls: np.ndarray) -> Any:
+    """The layout a recording opens on: the scene from above, the learner's plots beside it."""
+    import rerun.blueprint as rrb
+
+    corners = np.concatenate([walls.reshape(-1, 2), poses[:, :2]])
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    centre = (lo + hi) / 2
+    # High enough that the whole scene fits a 60 degree field of view with some margin.
+    height = 1.2 * float(np.max(hi - lo)) / (2 * math.tan(math.radians(30))) + 1.0
+    top = rrb.Spatial3DView(
+        origin="world",
+        name="top view",
+        eye_controls=rrb.EyeControls3D(
+            kind=rrb.Eye3DKind.Orbital,
+            position=[centre[0], centre[1] - 0.01, height],
+            look_target=[centre[0], centre[1], 0.0],
+            eye_up=[0.0, 0.0, 1.0],
+        ),
+    )
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(
+            origin="learner",
+            name="learner",
+            contents=[
+                "learner/activation_max",
+                "learner/expected",
+                "learner/evaluation",
+            ],
+        ),
+        rrb.TextLogView(origin="learner", name="inserted and events"),
+        row_shares=[2, 1],
+    )
+    return rrb.Blueprint(rrb.Horizontal(top, plots, column_shares=[3, 2]), collapse_panels=True)
+
+
+def log_trial(
+    path: str | os.PathLike,
+    task: str,
+    poses: np.ndarray,
+    readings: np.ndarray,
+    *,
+    sample_period: float = 1.0,
+    activation_max: np.ndarray | None = None,
+    expected: np.ndarray | None = None,
+    evaluation: float | None = None,
+    events: Iterable[Mapping[str, Any]] = (),
+    title: str = "",
+    operator: np.ndarray | None = None,
+) -> Path:
+    """Write one trial of `task` to the rerun recording `path` and return its path.
+
+    poses: (T+1, 3) world x, y (m) and yaw (rad) at each sample; readings: (T+1, 24) sonar
+    readings (m, MAX_RANGE = no echo) at the same samples; activation_max and expected: (T,)
+    C_S's largest activation and r_S when each action was chosen; evaluation: the user's
+    verdict, logged at the last step; events: dicts with "step" (0..T) and "kind" (e.g.
+    "unit_C_S", "goal_fired", "abort"), other keys shown with them; operator: (T+1, 2) the
+    operator's world x, y where one walked beside the robot. Bad input raises a ValueError
+    naming it, before any file is made.
+    """
+    from priamos_mj import suite
+
+    _require("task", task in suite.ALL_TASKS, f"one of {list(suite.ALL_TASKS)}", repr(task))
+    poses = _as_array("poses", poses, (-1, 3), "shape (T+1, 3): x, y, yaw per sample")
+    _require("poses", len(poses) >= 1, "at least one sample", "shape (0, 3)")
+    n = len(poses)
+    T = n - 1
+    readings = _as_array("readings", readings, (n, NUM_SENSORS), f"shape ({n}, {NUM_SENSORS})")
+    _require("readings", bool(np.all(readings >= 0)), "readings >= 0 m", readings.min())
+    ok = isinstance(sample_period, int | float) and math.isfinite(sample_period)
+    _require("sample_period", ok and sample_period > 0, "a positive number of s", sample_period)
+    learner: dict[str, np.ndarray] = {}
+    for name, values in (("activation_max", activation_max), ("expected", expected)):
+        if values is not None:
+            learner[name] = _as_array(name, values, (T,), f"shape ({T},): one per action")
+    if evaluation is not None:
+        ok = isinstance(evaluation, int | float | np.floating) and math.isfinite(evaluation)
+        _require("evaluation", ok, "a finite number", evaluation)
+    if operator is not None:
+        operator = _as_array("operator", operator, (n, 2), f"shape ({n}, 2): x, y per sample")
+    events = _check_events(events, T)
+
+    physics = suite.load(task).physics
+    walls = scene_geometry.wall_outlines(physics)
+    goal = scene_geometry.region_outline(physics, "goal_region")
+    start = scene_geometry.region_outline(physics, "start_region")
+    hull = scene_geometry.hull_outline(physics)
+    positions, directions = sensor_layout(physics)
+    sensor_z = float(positions[0, 2])
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        _write(
+            tmp,
+            task=task,
+            title=title or f"{task}: {path.stem}",
+            poses=poses,
+            readings=readings,
+            sample_period=float(sample_period),
+            learner=learner,
+            evaluation=evaluation,
+            events=events,
+            operator=operator,
+            geometry=(walls, goal, start, hull, positions, directions, sensor_z),
+        )
+        tmp.chmod(0o666 & ~_umask())  # mkstemp makes it private; a recording is for sharing
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _write(
+    tmp: Path,
+    *,
+    task: str,
+    title: str,
+    poses: np.ndarray,
+    readings: np.ndarray,
+    sample_period: float,
+    learner: dict[str, np.ndarray],
+    evaluation: float | None,
+    events: list[Mapping[str, Any]],
+    operator: np.ndarray | None,
+    geometry: tuple,
+) -> None:
+    import rerun as rr
+
+    walls, goal, start, hull, positions, directions, sensor_z = geometry
+    rec = rr.RecordingStream(APPLICATION_ID)
+    rec.save(tmp, default_blueprint=blueprint(poses, walls))
+    try:
+        # The trial's own clocks only: a wall-clock timeline would differ between two runs of
+        # the same seed and means nothing to a reader.
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        rec.send_recording_name(title)
+        rec.log(
+            "world/walls",
+            rr.LineStrips3D(
+                [_strip(scene_geometry.closed(w)) for w in walls],
+                colors=_WALL_COLOUR,
+                radii=0.03,
+            ),
+            static=True,
+        )
+        for entity, outline, colour in (
+            ("world/goal", goal, _GOAL_COLOUR),
+            ("world/start_region", start, _START_COLOUR),
+        ):
+            rec.log(
+                entity,
+                rr.LineStrips3D(
+                    [_strip(scene_geometry.closed(outline))], colors=colour, radii=0.02
+                ),
+                static=True,
+            )
+        heading = np.array([[0.0, 0.0], [float(hull[:, 0].max()), 0.0]])
+        rec.log(
+            "world/robot/hull",
+            rr.LineStrips3D(
+                [_strip(scene_geometry.closed(hull), sensor_z), _strip(heading, sensor_z)],
+                colors=_ROBOT_COLOUR,
+                radii=0.02,
+            ),
+            static=True,
+        )
+
+        # A single point of a line series would not show: the verdict is drawn as a point.
+        rec.log(
+            "learner/activation_max", rr.SeriesLines(names="max activation of C_S"), static=True
+        )
+        rec.log("learner/expected", rr.SeriesLines(names="r_S (expected)"), static=True)
+        rec.log(
+            "learner/evaluation",
+            rr.SeriesPoints(names="evaluation", colors=_GOAL_COLOUR, marker_sizes=6.0),
+            static=True,
+        )
+
+        is_valid = valid(readings)
+        by_step: dict[int, list[Mapping[str, Any]]] = {}
+        for event in events:
+            by_step.setdefault(int(event["step"]), []).append(event)
+        T = len(poses) - 1
+        for k, (x, y, yaw) in enumerate(poses):
+            rec.set_time(STEP_TIMELINE, sequence=k)
+            rec.set_time(TIME_TIMELINE, duration=k * sample_period)
+            rec.log(
+                "world/robot",
+                rr.Transform3D(
+                    translation=[x, y, 0.0],
+                    rotation=rr.RotationAxisAngle(axis=[0.0, 0.0, 1.0], radians=float(yaw)),
+                ),
+            )
+            beams = _beams(positions, directions, readings[k])
+            colours = np.where(is_valid[k][:, None], _VALID_COLOUR, _LOST_COLOUR)
+            rec.log(
+                "world/robot/sonar",
+                rr.LineStrips3D(beams, colors=colours, radii=np.where(is_valid[k], 0.015, 0.005)),
+            )
+            rec.log(
+                "world/robot/sonar/echoes",
+                rr.Points3D(beams[is_valid[k], 1], colors=_VALID_COLOUR, radii=0.05),
+            )
+            rec.log(
+                "world/path",
+                rr.LineStrips3D([_strip(poses[: k + 1, :2])], colors=_PATH_COLOUR, radii=0.02),
+            )
+            if operator is not None:
+                rec.log(
+                    "world/operator",
+                    rr.Points3D([[*operator[k], 0.9]], colors=_OPERATOR_COLOUR, radii=0.2),
+                )
+            if k < T:
+                for name, values in learner.items():
+                    rec.log(f"learner/{name}", rr.Scalars(float(values[k])))
+            if k == T and evaluation is not None:
+                rec.log("learner/evaluation", rr.Scalars(float(evaluation)))
+            for event in by_step.get(k, []):
+                if is_insertion(event):
+                    rec.log("learner/inserted", rr.TextLog(_event_text(event), level="INFO"))
+                else:
+                    rec.log("learner/events", rr.TextLog(_event_text(event), level="DEBUG"))
+    finally:
+        rec.flush()
+        rec.disconnect()
