@@ -1,0 +1,209 @@
+"""`priamos review DIR`: open the replication's rerun recordings in rerun's viewer.
+
+`priamos replicate` writes one recording per refinement trial to
+`DIR/rerun/<table>/<seed>/trial_<k>.rrd` (see `priamos_mj.rerun_log` for what each holds). A
+reader who wants to see why a trial failed opens them here: by default every trial of the lowest
+seed found (all tables), so that trials 1 to 4 can be compared side by side in the viewer's
+recording list; `--table`, `--seed` and `--trial` narrow the choice.
+
+The viewer is the `rerun` executable that ships with rerun-sdk, the same version that wrote the
+files (a recording is only readable by nearby viewer versions). Without a display it says so and
+prints the command to run where there is one; `--web` serves rerun's web viewer instead and
+prints the address to open in a browser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+TABLES = ("1", "2", "3")
+LAYOUT = "rerun/<table>/<seed>/trial_<k>.rrd"
+WEB_PORT = 9090  # rerun's defaults: the web viewer's HTTP port and its gRPC data port
+GRPC_PORT = 9876
+_TRIAL = re.compile(r"trial_(\d+)\.rrd")
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    """Register `priamos review` with the top-level subcommands."""
+    p = commands.add_parser(
+        "review",
+        help="open the rerun recordings of a replication in rerun's viewer",
+        description=f"Open the recordings DIR/{LAYOUT} written by `priamos replicate` in "
+        "rerun's viewer: all trials of the lowest seed by default. Without a display, print the "
+        "command to run where there is one; with --web, serve the web viewer instead.",
+    )
+    p.add_argument("dir", metavar="DIR", help="the --out folder of `priamos replicate`")
+    p.add_argument("--table", choices=TABLES, default=None, help="only this table's trials")
+    p.add_argument("--seed", type=int, default=None, help="this seed (default: the lowest found)")
+    p.add_argument("--trial", type=int, default=None, help="only this trial (1..4)")
+    p.add_argument("--web", action="store_true", help="serve rerun's web viewer, print its URL")
+
+
+def _recordings(directory: Path) -> list[tuple[str, int, int, Path]]:
+    """Every (table, seed, trial, path) under `directory`/rerun, in that order."""
+    found = []
+    for table in TABLES:
+        table_dir = directory / "rerun" / table
+        if not table_dir.is_dir():
+            continue
+        for seed_dir in table_dir.iterdir():
+            if not (seed_dir.is_dir() and re.fullmatch(r"\d+", seed_dir.name)):
+                continue
+            for file in seed_dir.iterdir():
+                match = _TRIAL.fullmatch(file.name)
+                if match and file.is_file():
+                    found.append((table, int(seed_dir.name), int(match.group(1)), file))
+    return sorted(found)
+
+
+def find_recordings(
+    directory: str | os.PathLike,
+    table: str | None = None,
+    seed: int | None = None,
+    trial: int | None = None,
+) -> list[Path]:
+    """The recordings to open, sorted by table, seed and trial.
+
+    All that match `table` and `trial`, of `seed` or else of the lowest seed among them. A
+    missing folder, or nothing that matches, raises FileNotFoundError naming the path and the
+    layout expected.
+    """
+    directory = Path(directory)
+    if table is not None and str(table) not in TABLES:
+        raise ValueError(f"--table: expected one of {', '.join(TABLES)}, got {table!r}")
+    if trial is not None and trial < 1:
+        raise ValueError(f"--trial: expected an integer >= 1, got {trial}")
+    if not directory.is_dir():
+        raise FileNotFoundError(
+            f"{directory}: no such folder; expected the --out folder of `priamos replicate`, "
+            f"holding {LAYOUT}"
+        )
+    everything = _recordings(directory)
+    if not everything:
+        raise FileNotFoundError(
+            f"{directory / 'rerun'}: no recordings; expected {directory}/{LAYOUT} "
+            "(was the replication run with --no-rerun?)"
+        )
+    matching = [
+        r
+        for r in everything
+        if (table is None or r[0] == str(table)) and (trial is None or r[2] == trial)
+    ]
+    seeds = sorted({r[1] for r in matching})
+    chosen = seed if seed is not None else (seeds[0] if seeds else None)
+    selected = [r[3] for r in matching if r[1] == chosen]
+    if not selected:
+        wanted = ", ".join(
+            f"{name} {value}"
+            for name, value in (("table", table), ("seed", seed), ("trial", trial))
+            if value is not None
+        )
+        have = _summary(everything)
+        raise FileNotFoundError(f"{directory / 'rerun'}: no recording of {wanted}; found {have}")
+    return selected
+
+
+def _summary(recordings: Sequence[tuple[str, int, int, Path]]) -> str:
+    """What there is, e.g. "table 1: seed 0 (trials 1-4), seed 2 (trials 1-4); table 3: ..."."""
+    trials: dict[str, dict[int, list[int]]] = {}
+    for table, seed, trial, _ in recordings:
+        trials.setdefault(table, {}).setdefault(seed, []).append(trial)
+
+    def span(ks: list[int]) -> str:
+        return f"trial {ks[0]}" if len(ks) == 1 else f"trials {min(ks)}-{max(ks)}"
+
+    return "; ".join(
+        f"table {table}: " + ", ".join(f"seed {s} ({span(ks)})" for s, ks in seeds.items())
+        for table, seeds in trials.items()
+    )
+
+
+def has_display(environ: Mapping[str, str] | None = None) -> bool:
+    """Whether a native window can open: always on macOS and Windows, else DISPLAY or
+    WAYLAND_DISPLAY set."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    env = os.environ if environ is None else environ
+    return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
+
+
+def rerun_executable() -> str:
+    """The `rerun` executable beside this Python (the venv's), else the one on PATH."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    found = shutil.which("rerun")
+    if found is None:
+        raise FileNotFoundError(
+            f"no `rerun` executable beside {sys.executable} or on PATH; it ships with "
+            "rerun-sdk (`pip install 'rerun-sdk~=0.41.0'`)"
+        )
+    return found
+
+
+def viewer_command(files: Sequence[Path], web: bool = False) -> list[str]:
+    """The command line that opens `files` in rerun's native viewer, or serves the web viewer."""
+    command = [rerun_executable()]
+    if web:
+        command += [
+            "--web-viewer",
+            "--web-viewer-port",
+            str(WEB_PORT),
+            "--port",
+            str(GRPC_PORT),
+        ]
+    return command + [str(Path(f).resolve()) for f in files]
+
+
+def web_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
+    """The address at which `rerun --web-viewer` shows its recordings."""
+    return f"http://localhost:{web_port}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{grpc_port}%2Fproxy"
+
+
+def _launch(command: list[str]) -> int:
+    """Run the viewer until it is closed (or Ctrl-C); its exit status."""
+    process = subprocess.Popen(command)
+    try:
+        return process.wait()
+    except KeyboardInterrupt:
+        process.terminate()
+        try:
+            process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+        raise
+
+
+def _describe(files: Sequence[Path], directory: Path) -> str:
+    names = [str(Path(f).relative_to(directory / "rerun")) for f in files]
+    return f"{len(files)} recording{'s' if len(files) != 1 else ''}: {', '.join(names)}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Open the chosen recordings; 0 also when there is no display (the command is printed)."""
+    directory = Path(args.dir)
+    files = find_recordings(directory, args.table, args.seed, args.trial)
+    command = viewer_command(files, web=args.web)
+    print(f"priamos review: {_describe(files, directory)}")
+    if not args.web and not has_display():
+        print(
+            "priamos review: no display here (DISPLAY and WAYLAND_DISPLAY are unset); "
+            "run this where there is one, or add --web to serve a browser:"
+        )
+        print(f"  {shlex.join(command)}")
+        return 0
+    if args.web:
+        print(f"priamos review: serving rerun's web viewer at {web_url()} (Ctrl-C stops)")
+    try:
+        return _launch(command)
+    except KeyboardInterrupt:
+        print("priamos review: stopped; the recordings are unchanged")
+        return 130

@@ -1,0 +1,190 @@
+"""`priamos review`: which recordings it opens, what it says without a display, its errors."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments import review
+
+# (table, seed, trials) of the tree the selection tests run on.
+TREE = [("1", 0, 4), ("1", 2, 4), ("2", 0, 4), ("3", 1, 4), ("3", 10, 2)]
+
+
+@pytest.fixture
+def tree(tmp_path) -> Path:
+    for table, seed, trials in TREE:
+        folder = tmp_path / "rerun" / table / str(seed)
+        folder.mkdir(parents=True)
+        for k in range(1, trials + 1):
+            (folder / f"trial_{k}.rrd").touch()
+    # Not recordings: a temporary file of a write in progress, notes, a folder that is no seed.
+    (tmp_path / "rerun" / "1" / "0" / ".trial_5.rrd.x1.tmp").touch()
+    (tmp_path / "rerun" / "1" / "0" / "notes.txt").touch()
+    (tmp_path / "rerun" / "1" / "old").mkdir()
+    (tmp_path / "rerun" / "1" / "old" / "trial_1.rrd").touch()
+    return tmp_path
+
+
+def parse(*argv: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="priamos")
+    review.add_parser(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["review", *argv])
+
+
+def names(files, root: Path) -> list[str]:
+    return [str(f.relative_to(root / "rerun")) for f in files]
+
+
+def test_default_is_every_trial_of_the_lowest_seed(tree):
+    files = review.find_recordings(tree)
+    assert names(files, tree) == [f"{t}/0/trial_{k}.rrd" for t in ("1", "2") for k in range(1, 5)]
+
+
+@pytest.mark.parametrize(
+    ("options", "expected"),
+    [
+        ({"table": "3"}, [f"3/1/trial_{k}.rrd" for k in range(1, 5)]),
+        ({"seed": 2}, [f"1/2/trial_{k}.rrd" for k in range(1, 5)]),
+        ({"trial": 1}, ["1/0/trial_1.rrd", "2/0/trial_1.rrd"]),
+        ({"table": "3", "seed": 10, "trial": 2}, ["3/10/trial_2.rrd"]),
+        # Seeds sort as numbers: 10 comes after 1.
+        ({"table": "3", "trial": 2}, ["3/1/trial_2.rrd"]),
+    ],
+)
+def test_options_narrow_the_choice(tree, options, expected):
+    assert names(review.find_recordings(tree, **options), tree) == expected
+
+
+def test_the_parser_passes_the_options(tree):
+    args = parse(str(tree), "--table", "2", "--trial", "3")
+    assert names(review.find_recordings(args.dir, args.table, args.seed, args.trial), tree) == [
+        "2/0/trial_3.rrd"
+    ]
+    with pytest.raises(SystemExit):
+        parse(str(tree), "--table", "4")
+
+
+def test_missing_folder_names_it(tmp_path):
+    missing = tmp_path / "nowhere"
+    with pytest.raises(FileNotFoundError, match=r"nowhere.*priamos replicate"):
+        review.find_recordings(missing)
+
+
+def test_folder_without_recordings_says_what_was_expected(tmp_path):
+    (tmp_path / "results.json").write_text("{}")
+    with pytest.raises(FileNotFoundError) as error:
+        review.find_recordings(tmp_path)
+    assert str(tmp_path / "rerun") in str(error.value)
+    assert "trial_<k>.rrd" in str(error.value)
+
+
+def test_no_such_seed_or_trial_names_what_exists(tree):
+    with pytest.raises(
+        FileNotFoundError, match=r"seed 5; found table 1: seed 0 \(trials 1-4\), seed 2"
+    ):
+        review.find_recordings(tree, seed=5)
+    with pytest.raises(
+        FileNotFoundError,
+        match=r"table 3, seed 10, trial 4; .*table 3: seed 1 \(trials 1-4\), seed 10 \(tri",
+    ):
+        review.find_recordings(tree, table="3", seed=10, trial=4)
+    with pytest.raises(ValueError, match="--trial"):
+        review.find_recordings(tree, trial=0)
+
+
+def test_has_display():
+    if sys.platform in ("darwin", "win32"):
+        pytest.skip("always a display there")
+    assert not review.has_display({})
+    assert not review.has_display({"DISPLAY": ""})
+    assert review.has_display({"DISPLAY": ":0"})
+    assert review.has_display({"WAYLAND_DISPLAY": "wayland-0"})
+
+
+@pytest.fixture
+def launched(monkeypatch) -> list[list[str]]:
+    """The commands review would have run (nothing is started)."""
+    commands: list[list[str]] = []
+
+    def fake(command):
+        commands.append(command)
+        return 0
+
+    monkeypatch.setattr(review, "_launch", fake)
+    return commands
+
+
+def test_without_a_display_it_prints_the_command(tree, monkeypatch, capsys, launched):
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert review.run(parse(str(tree), "--table", "1")) == 0
+    assert launched == []
+    lines = capsys.readouterr().out.splitlines()
+    said = [line for line in lines if "no display" in line]
+    assert len(said) == 1
+    command = shlex.split(lines[lines.index(said[0]) + 1])
+    assert Path(command[0]).name == "rerun" and Path(command[0]).is_file()
+    assert command[1:] == [str((tree / f"rerun/1/0/trial_{k}.rrd").resolve()) for k in range(1, 5)]
+
+
+def test_with_a_display_it_opens_the_viewer(tree, monkeypatch, launched):
+    monkeypatch.setenv("DISPLAY", ":99")
+    assert review.run(parse(str(tree), "--seed", "2", "--trial", "4")) == 0
+    assert launched == [
+        [review.rerun_executable(), str((tree / "rerun/1/2/trial_4.rrd").resolve())]
+    ]
+
+
+def test_web_serves_and_prints_the_address(tree, monkeypatch, capsys, launched):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert review.run(parse(str(tree), "--web", "--trial", "1")) == 0
+    (command,) = launched
+    assert "--web-viewer" in command
+    assert command[-2:] == [str((tree / f"rerun/{t}/0/trial_1.rrd").resolve()) for t in "12"]
+    out = capsys.readouterr().out
+    assert "http://localhost:9090/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy" in out
+
+
+def test_ctrl_c_is_one_line_and_130(tree, monkeypatch, capsys):
+    monkeypatch.setenv("DISPLAY", ":99")
+
+    def interrupted(command):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(review, "_launch", interrupted)
+    assert review.run(parse(str(tree))) == 130
+    assert capsys.readouterr().out.splitlines()[-1].startswith("priamos review: stopped")
+
+
+def test_launch_waits_for_the_program():
+    assert review._launch([sys.executable, "-c", "raise SystemExit(3)"]) == 3
+
+
+def test_real_recordings_reach_the_viewer_readable(tmp_path, monkeypatch, capsys):
+    from priamos_mj import rerun_log
+
+    poses = np.column_stack([np.zeros(3), np.linspace(1.2, 1.6, 3), np.full(3, np.pi / 2)])
+    readings = np.full((3, 24), 5.0)
+    for k in (1, 2):
+        rerun_log.log_trial(
+            tmp_path / "rerun" / "2" / "3" / f"trial_{k}.rrd", "corner_l", poses, readings
+        )
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert review.run(parse(str(tmp_path))) == 0
+    command = shlex.split(capsys.readouterr().out.splitlines()[-1])
+    assert [Path(f).name for f in command[1:]] == ["trial_1.rrd", "trial_2.rrd"]
+    verified = subprocess.run(
+        [command[0], "rrd", "verify", *command[1:]], capture_output=True, text=True, timeout=60
+    )
+    assert verified.returncode == 0, verified.stderr
