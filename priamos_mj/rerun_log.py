@@ -113,10 +113,12 @@ def _check_events(events: Iterable[Mapping[str, Any]], last_step: int) -> list[M
     return checked
 
 
-def _beams(positions: np.ndarray, directions: np.ndarray, reading: np.ndarray) -> np.ndarray:
-    """(24, 2, 3) beam segments in the robot's frame: sensor to the measured range."""
-    ranges = np.minimum(reading, MAX_RANGE)[:, None]
-    return np.stack([positions, positions + ranges * directions], axis=1)
+def _beams(positions: np.ndarray, directions: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    """(n, 24, 2, 3) beam segments in the robot's frame, sensor to the measured range, for
+    readings (n, 24)."""
+    ranges = np.minimum(readings, MAX_RANGE)[:, :, None]
+    ends = positions[None] + ranges * directions[None]
+    return np.stack([np.broadcast_to(positions, ends.shape), ends], axis=2)
 
 
 def _strip(xy: np.ndarray, z: float = _FLOOR_Z) -> np.ndarray:
@@ -137,7 +139,7 @@ def blueprint(poses: np.ndarray, walls: np.ndarray) -> Any:
         name="top view",
         eye_controls=rrb.EyeControls3D(
             kind=rrb.Eye3DKind.Orbital,
-            position=[centre[0], centre[1] - 0.01, height],
+            position=[centre[0], centre[1] - 0.05 * height, height],
             look_target=[centre[0], centre[1], 0.0],
             eye_up=[0.0, 0.0, 1.0],
         ),
@@ -313,50 +315,90 @@ def _write(
             static=True,
         )
 
+        # The per-sample data goes in as columns, one call per entity: a trial of 200 samples
+        # logged call by call takes half a second, which a replication pays per trial.
+        n = len(poses)
+        steps = np.arange(n)
+        times = [
+            rr.TimeColumn(STEP_TIMELINE, sequence=steps),
+            rr.TimeColumn(TIME_TIMELINE, duration=steps * sample_period),
+        ]
+        half_yaw = poses[:, 2] / 2
+        rec.send_columns(
+            "world/robot",
+            indexes=times,
+            columns=rr.Transform3D.columns(
+                translation=np.column_stack([poses[:, :2], np.zeros(n)]),
+                quaternion=np.column_stack(
+                    [np.zeros(n), np.zeros(n), np.sin(half_yaw), np.cos(half_yaw)]
+                ),
+            ),
+        )
         is_valid = valid(readings)
-        by_step: dict[int, list[Mapping[str, Any]]] = {}
-        for event in events:
-            by_step.setdefault(int(event["step"]), []).append(event)
-        T = len(poses) - 1
-        for k, (x, y, yaw) in enumerate(poses):
-            rec.set_time(STEP_TIMELINE, sequence=k)
-            rec.set_time(TIME_TIMELINE, duration=k * sample_period)
-            rec.log(
-                "world/robot",
-                rr.Transform3D(
-                    translation=[x, y, 0.0],
-                    rotation=rr.RotationAxisAngle(axis=[0.0, 0.0, 1.0], radians=float(yaw)),
+        beams = _beams(positions, directions, readings)
+        ends = beams[:, :, 1]
+        flat_valid = is_valid.reshape(-1)
+        rec.send_columns(
+            "world/robot/sonar",
+            indexes=times,
+            columns=rr.LineStrips3D.columns(
+                strips=beams.reshape(-1, 2, 3),
+                colors=np.where(flat_valid[:, None], _VALID_COLOUR, _LOST_COLOUR),
+                radii=np.where(flat_valid, 0.015, 0.005),
+            ).partition([NUM_SENSORS] * n),
+        )
+        counts = is_valid.sum(axis=1)
+        rec.send_columns(
+            "world/robot/sonar/echoes",
+            indexes=times,
+            columns=rr.Points3D.columns(
+                positions=ends[is_valid].reshape(-1, 3),
+                colors=np.tile(_VALID_COLOUR, (int(counts.sum()), 1)),
+                radii=np.full(int(counts.sum()), 0.05),
+            ).partition(counts.tolist()),
+        )
+        rec.send_columns(
+            "world/path",
+            indexes=times,
+            columns=rr.LineStrips3D.columns(
+                strips=[_strip(poses[: k + 1, :2]) for k in range(n)],
+                colors=np.tile(_PATH_COLOUR, (n, 1)),
+                radii=np.full(n, 0.02),
+            ),
+        )
+        if operator is not None:
+            rec.send_columns(
+                "world/operator",
+                indexes=times,
+                columns=rr.Points3D.columns(
+                    positions=np.column_stack([operator, np.full(n, 0.9)]),
+                    colors=np.tile(_OPERATOR_COLOUR, (n, 1)),
+                    radii=np.full(n, 0.2),
                 ),
             )
-            beams = _beams(positions, directions, readings[k])
-            colours = np.where(is_valid[k][:, None], _VALID_COLOUR, _LOST_COLOUR)
-            rec.log(
-                "world/robot/sonar",
-                rr.LineStrips3D(beams, colors=colours, radii=np.where(is_valid[k], 0.015, 0.005)),
-            )
-            rec.log(
-                "world/robot/sonar/echoes",
-                rr.Points3D(beams[is_valid[k], 1], colors=_VALID_COLOUR, radii=0.05),
-            )
-            rec.log(
-                "world/path",
-                rr.LineStrips3D([_strip(poses[: k + 1, :2])], colors=_PATH_COLOUR, radii=0.02),
-            )
-            if operator is not None:
-                rec.log(
-                    "world/operator",
-                    rr.Points3D([[*operator[k], 0.9]], colors=_OPERATOR_COLOUR, radii=0.2),
+        T = n - 1
+        if T > 0:
+            action_times = [
+                rr.TimeColumn(STEP_TIMELINE, sequence=steps[:T]),
+                rr.TimeColumn(TIME_TIMELINE, duration=steps[:T] * sample_period),
+            ]
+            for name, values in learner.items():
+                rec.send_columns(
+                    f"learner/{name}",
+                    indexes=action_times,
+                    columns=rr.Scalars.columns(scalars=values),
                 )
-            if k < T:
-                for name, values in learner.items():
-                    rec.log(f"learner/{name}", rr.Scalars(float(values[k])))
-            if k == T and evaluation is not None:
-                rec.log("learner/evaluation", rr.Scalars(float(evaluation)))
-            for event in by_step.get(k, []):
-                if is_insertion(event):
-                    rec.log("learner/inserted", rr.TextLog(_event_text(event), level="INFO"))
-                else:
-                    rec.log("learner/events", rr.TextLog(_event_text(event), level="DEBUG"))
+        for event in sorted(events, key=lambda e: int(e["step"])):
+            rec.set_time(STEP_TIMELINE, sequence=int(event["step"]))
+            rec.set_time(TIME_TIMELINE, duration=int(event["step"]) * sample_period)
+            if is_insertion(event):
+                rec.log("learner/inserted", rr.TextLog(_event_text(event), level="INFO"))
+            else:
+                rec.log("learner/events", rr.TextLog(_event_text(event), level="DEBUG"))
+        if evaluation is not None:
+            rec.set_time(STEP_TIMELINE, sequence=T)
+            rec.set_time(TIME_TIMELINE, duration=T * sample_period)
+            rec.log("learner/evaluation", rr.Scalars(float(evaluation)))
     finally:
         rec.flush()
         rec.disconnect()

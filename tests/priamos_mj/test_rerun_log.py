@@ -128,12 +128,14 @@ def test_timelines_and_insertion_kinds(recording):
         assert kind in table
 
 
-def test_beams_are_coloured_by_validity(trial):
+def test_beams_run_from_each_sensor_to_its_range(trial):
     _, readings = trial
     positions, directions = sonar.sensor_layout(suite.load("corner_t").physics)
-    beams = rerun_log._beams(positions, directions, readings[0])
-    lengths = np.linalg.norm(beams[:, 1] - beams[:, 0], axis=1)
-    np.testing.assert_allclose(lengths, readings[0])
+    beams = rerun_log._beams(positions, directions, readings)
+    assert beams.shape == (T + 1, 24, 2, 3)
+    np.testing.assert_allclose(beams[:, :, 0], np.broadcast_to(positions, (T + 1, 24, 3)))
+    lengths = np.linalg.norm(beams[:, :, 1] - beams[:, :, 0], axis=-1)
+    np.testing.assert_allclose(lengths, readings)
 
 
 def test_minimal_recording(tmp_path, trial):
@@ -172,17 +174,18 @@ def test_an_error_midway_leaves_no_file(tmp_path, trial, monkeypatch):
 
     poses, readings = trial
     calls = {"n": 0}
-    original = rr.Transform3D
+    original = rr.RecordingStream.send_columns
 
-    def failing(*args, **kwargs):
+    def failing(self, *args, **kwargs):
         calls["n"] += 1
-        if calls["n"] > 3:
+        if calls["n"] > 2:
             raise RuntimeError("disk gone")
-        return original(*args, **kwargs)
+        return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(rr, "Transform3D", failing)
+    monkeypatch.setattr(rr.RecordingStream, "send_columns", failing)
     with pytest.raises(RuntimeError, match="disk gone"):
         rerun_log.log_trial(tmp_path / "trial_1.rrd", "corner_t", poses, readings)
+    assert calls["n"] == 3
     assert list(tmp_path.iterdir()) == []
 
 
