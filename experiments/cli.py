@@ -13,6 +13,8 @@ _EPILOG = """examples:
   priamos learn demos/corner_t.hdf5 --out skills/corner.safetensors
   priamos apply skills/corner.safetensors --task corner_t --episodes 20
   priamos refine skills/corner.safetensors --task corner_l --trials 4 --out skills/l.safetensors
+  priamos replicate --out outputs/replication     # the paper's Tables 1-3, many seeds
+  priamos review outputs/replication --table 2 --seed 0
   priamos bench
 """
 
@@ -102,9 +104,11 @@ def _parser() -> argparse.ArgumentParser:
 
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
+    from experiments import review as review_command
 
     refine_command.add_parser(commands)
     replicate_command.add_parser(commands)
+    review_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -207,6 +211,10 @@ def run(argv: list[str] | None = None) -> int:
         seeds = range(args.seed, args.seed + args.episodes)
         print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
         return 0
+    if args.command == "review":
+        from experiments import review as review_command
+
+        return review_command.run(args)
     if args.command == "replicate":
         from experiments import replicate as replicate_command
 

@@ -512,7 +512,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="outputs/replication", help="output folder")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    # 30 seeds finish in about 3 minutes on 2 cores (a seed: about 9 s of one core).
+    group.add_argument("--seeds", type=int, default=30, help="seeds 0..N-1 (default 30)")
     group.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 0,1,5")
     p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3")
     p.add_argument("--trials", type=int, default=4, help="refinement trials per table (paper: 4)")
