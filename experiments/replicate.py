@@ -329,8 +329,8 @@ def _verdict(table: str, s: dict, trials: int) -> str:
         said.append(
             "Trials ended by: "
             + ", ".join(f"{k} {v} of {total}" for k, v in oc.items())
-            + " (goal: t_S fired and the user confirmed it; error: e_S fired, the user confirmed "
-            "a collision ahead or the robot leaving; aborted: the user stopped the robot)."
+            + " (goal: t_S ended the run, confirmed or after the last allowed correction; error: "
+            "e_S ended it; aborted: the user stopped the robot)."
         )
     c = s["C_S"]["mean"]
     if c[0] > 0 and c[-1] <= 0.25 * c[0]:
