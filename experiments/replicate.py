@@ -473,7 +473,10 @@ def _pictures(out: Path, runs: list[dict], config: ReplicateConfig) -> None:
         return
     results = json.loads((out / "results.json").read_text())
     for table in config.tables:
-        plot_table(table, results[table]["summary"], PAPER[table], out / f"table_{table}.png")
+        # The paper has 4 trials: show its points only where our trials line up with them.
+        paper = {k: v[: config.trials] for k, v in PAPER[table].items()}
+        paper = paper if config.trials <= 4 else {}
+        plot_table(table, results[table]["summary"], paper, out / f"table_{table}.png")
         paths = runs[0]["tables"][table]["paths"]
         trial_paths = {k: [np.asarray(paths[k])] for k in ("1", str(config.trials)) if k in paths}
         demo = [np.asarray(p) for p in paths["demonstrated"]]

@@ -64,6 +64,8 @@ def test_replicate_command_writes_results_tables_and_resumes(tmp_path, capsys):
         s = results[table]["summary"]
         assert s["C_S"]["mean"] == [float(trial["C_S"])]
         assert s["success"]["rate"] == [float(trial["success"])]
+    for name in ("table_1.png", "table_3.png", "paths_1.png", "paths_3.png"):
+        assert (out / name).stat().st_size > 1000, name
     text = (out / "tables.md").read_text()
     assert "Table 1" in text and "paper 9" in text and "Table 3" in text
     capsys.readouterr()
