@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -58,3 +59,18 @@ def test_interrupted_run_keeps_finished_seeds_and_resumes(tmp_path):
     assert again.returncode == 0, again.stderr
     assert "resumed: seeds [0" in again.stdout
     assert [r["seed"] for r in runs(out)["1"]] == [0, 1, 2, 3]
+
+
+def test_recordings_verify_and_hold_the_entity_paths(tmp_path):
+    out = tmp_path / "rec"
+    cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out)]
+    cmd += ["--seed-list", "1", "--trials", "1", "--after-starts", "1", "--tables", "2"]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    (path,) = (out / "rerun" / "2" / "1").glob("trial_*.rrd")
+    rerun = Path(sys.executable).parent / "rerun"
+    verify = subprocess.run([rerun, "rrd", "verify", path], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+    printed = subprocess.run([rerun, "rrd", "print", path], capture_output=True, text=True)
+    for entity in ("world/walls", "world/robot", "world/robot/sonar", "learner/activation_max"):
+        assert entity in printed.stdout, entity
