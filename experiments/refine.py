@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
+from experiments.files import write_json_atomic
 from learning.refine import RefineConfig, TrialResult, User, refine
 from learning.skill import Skill
 from priamos_mj import suite
@@ -80,18 +77,6 @@ def report(task: str, seed: int, config: RefineConfig, results: Sequence[TrialRe
         "config": dataclasses.asdict(config),
         "trials": [r.row() for r in results],
     }
-
-
-def _write_json_atomic(path: Path, data: Any, overwrite: bool) -> None:
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -165,8 +150,6 @@ def run(args: argparse.Namespace) -> int:
     refined.save(out, overwrite=args.overwrite)
     print(f"wrote {out}")
     if args.report is not None:
-        _write_json_atomic(
-            Path(args.report), report(args.task, args.seed, config, results), args.overwrite
-        )
+        write_json_atomic(Path(args.report), report(args.task, args.seed, config, results))
         print(f"wrote {args.report}")
     return 0

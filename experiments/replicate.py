@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.files import write_json_atomic
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult, refine_trial
@@ -369,16 +370,6 @@ def versions() -> dict[str, str]:
 # Many seeds
 
 
-def _atomic_json(path: Path, data: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=1, sort_keys=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def _worker_init() -> None:
     import torch
 
@@ -408,7 +399,7 @@ def run_seeds(
 
     def keep(seed: int, run: dict) -> None:
         done[seed] = run
-        _atomic_json(runs_dir / f"seed_{seed}.json", {"config": fingerprint, "run": run})
+        write_json_atomic(runs_dir / f"seed_{seed}.json", {"config": fingerprint, "run": run})
         if progress is not None:
             progress.update(len(config.tables) * config.trials)
 
@@ -459,7 +450,7 @@ def write_outputs(
             "summary": summary,
         }
         md.append(table_markdown(table, summary, config.trials))
-    _atomic_json(out / "results.json", results)
+    write_json_atomic(out / "results.json", results)
     (out / "tables.md").write_text("\n".join(md))
     _pictures(out, runs, config)
     return results
