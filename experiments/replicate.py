@@ -371,9 +371,14 @@ def versions() -> dict[str, str]:
 
 
 def _worker_init() -> None:
+    import signal
+
     import torch
 
     torch.set_num_threads(1)
+    # Ctrl-C reaches the whole process group: the main process stops the pool; a worker
+    # printing its own KeyboardInterrupt traceback would only bury the one-line message.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_seeds(
@@ -410,17 +415,20 @@ def run_seeds(
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init) as pool:
-            pending = {pool.submit(replicate_seed, s, config, out): s for s in todo}
-            try:
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for f in finished:
-                        keep(pending.pop(f), f.result())
-            except BaseException:
-                for f in pending:
-                    f.cancel()
-                raise
+        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+        pending = {pool.submit(replicate_seed, s, config, out): s for s in todo}
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    keep(pending.pop(f), f.result())
+        except BaseException:
+            # Seeds in flight are dropped (they are redone on resume); do not wait for them.
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     return [done[s] for s in seeds], resumed
 
 

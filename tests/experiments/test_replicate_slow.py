@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -43,13 +44,15 @@ def test_same_seeds_same_bytes_with_one_and_two_workers(tmp_path):
 def test_interrupted_run_keeps_finished_seeds_and_resumes(tmp_path):
     out = tmp_path / "rep"
     cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS]
-    cmd += ["--seed-list", "0,1,2,3", "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd += ["--seed-list", "0,1,2,3", "--workers", "2"]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     deadline = time.time() + 600
     while not (out / "runs" / "seed_0.json").exists():
         assert proc.poll() is None and time.time() < deadline, proc.stderr.read()
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C at a terminal reaches the workers too
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "interrupted:" in err and "Traceback" not in err
