@@ -69,6 +69,8 @@ class LearnConfig:
     error_margin: float = 0.1  # [m] widening of the e_S hyperinterval
     sensor_resolution: float = 0.05  # [m]
     goal_accuracy: float = 0.1  # [m] desired positioning accuracy (t_S width)
+    # t_S: a cube around each demonstration's goal state ("cubes") or one around them all ("box")
+    goal_shape: str = "cubes"
     action_lo: tuple[float, ...] | None = None  # None: from the demonstrations (and 0)
     action_hi: tuple[float, ...] | None = None
     critic_bounds: tuple[float, float] = (-1.0, 1.0)  # the range of the user's evaluation
@@ -110,6 +112,8 @@ class LearnConfig:
         for name in ("sensor_resolution", "goal_accuracy"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise bad(name, "a finite value >= 0")
+        if self.goal_shape not in pp.GOAL_SHAPES:
+            raise bad("goal_shape", f"one of {list(pp.GOAL_SHAPES)}")
         if self.sensor_resolution + self.goal_accuracy <= 0:
             raise ValueError(
                 "sensor_resolution, goal_accuracy: expected a positive sum (the t_S width)"
@@ -402,10 +406,16 @@ def criteria(
     e_lo, e_hi = pp.encountered_interval(np.concatenate(data.percepts), cfg.error_margin)
     error.insert(e_lo, e_hi, None)
     g = pp.goal_region(
-        data.percepts, cfg.sensor_resolution, cfg.goal_accuracy, cfg.valid_lo, cfg.valid_hi
+        data.percepts,
+        cfg.sensor_resolution,
+        cfg.goal_accuracy,
+        cfg.valid_lo,
+        cfg.valid_hi,
+        cfg.goal_shape,
     )
     goal = RegionList(dim, default=None)
-    goal.insert(g.lo, g.hi, GOAL)
+    for lo, hi in zip(g.lo, g.hi, strict=True):
+        goal.insert(lo, hi, GOAL)
     return goal, error, g
 
 

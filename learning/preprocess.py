@@ -476,15 +476,18 @@ def encountered_interval(states: object, margin: float = 0.1) -> tuple[np.ndarra
     return y.min(axis=0) - margin, y.max(axis=0) + margin
 
 
+GOAL_SHAPES = ("cubes", "box")
+
+
 @dataclass(frozen=True)
 class GoalDescription:
-    """The t_S hypercube: bounds over every sensor (-inf/inf outside the chosen dimensions)."""
+    """The t_S hypercube(s): bounds (cubes, sensors), -inf/inf outside the chosen dimensions."""
 
-    lo: np.ndarray
+    lo: np.ndarray  # (cubes, n)
     hi: np.ndarray
     dims: list[int]  # the dimensions chosen greedily, in the order they were chosen
     half_width: float
-    indistinguishable: int  # non-goal states no chosen dimension tells apart from the goal
+    indistinguishable: int  # non-goal states no chosen dimension tells apart from a goal
 
 
 def goal_region(
@@ -493,22 +496,30 @@ def goal_region(
     accuracy: float = 0.1,
     lo: float = VALID_LO,
     hi: float = VALID_HI,
+    shape: str = "cubes",
 ) -> GoalDescription:
-    """The termination criterion t_S: a hypercube around the goal state(s) y(T) (Section 5).
+    """The termination criterion t_S: hypercubes around the goal states y(T) (Section 5).
 
-    Its half-width is `resolution + accuracy`: a reading may be off by the sensor resolution and
-    the robot may stop anywhere within the desired positioning accuracy. With several
-    demonstrations the cube is stretched to the bounding box of their goal states. Dimensions are
-    added greedily, each time the one that moves most of the remaining non-goal states (every
-    sample but the last of each demonstration) outside the box, until none is left inside. Sensors
-    valid in every goal state are tried first: a lost echo is a poor description of a goal.
-    States that no dimension separates from the goal are counted in `indistinguishable`.
+    The paper: "a hypercube with the goal state as its center and its width depending on the
+    resolution of the sensors and the desired positioning accuracy": half-width `resolution +
+    accuracy` (a reading may be off by the resolution, the robot may stop anywhere within the
+    accuracy). With several demonstrations, `shape="cubes"` (default) puts one such cube around
+    each demonstration's goal state: the goal as demonstrated, and no more. `shape="box"`
+    stretches one cube to the bounding box of all goal states, which in many dimensions also
+    covers states between the goals that no demonstration ended in (e.g. a sample before the
+    goal). Dimensions are added greedily, each time the one that moves most of the remaining
+    (non-goal state, cube) pairs apart (every sample but the last of each demonstration is a
+    non-goal state), until no non-goal state lies in any cube. Sensors valid in every goal state
+    are tried first: a lost echo is a poor description of a goal. States that no dimension
+    separates from some cube are counted in `indistinguishable`.
     """
     if not (float(resolution) >= 0 and float(accuracy) >= 0 and resolution + accuracy > 0):
         raise ValueError(
             f"resolution, accuracy: expected >= 0 with a positive sum, "
             f"got {resolution!r}, {accuracy!r}"
         )
+    if shape not in GOAL_SHAPES:
+        raise ValueError(f"shape: expected one of {list(GOAL_SHAPES)}, got {shape!r}")
     if len(readings_list) == 0:
         raise ValueError("readings_list: expected at least one demonstration, got none")
     ys = [
@@ -521,26 +532,30 @@ def goal_region(
     goals = np.stack([y[-1] for y in ys])
     others = np.concatenate([y[:-1] for y in ys])
     h = float(resolution + accuracy)
-    box_lo, box_hi = goals.min(axis=0) - h, goals.max(axis=0) + h
-    outside = (others < box_lo) | (others > box_hi)  # (states, dims): dim i separates state t
+    if shape == "box":
+        cube_lo, cube_hi = goals.min(axis=0)[None] - h, goals.max(axis=0)[None] + h
+    else:
+        cube_lo, cube_hi = goals - h, goals + h
+    # (states, cubes, dims): dimension i tells state s apart from cube j.
+    apart = (others[:, None, :] < cube_lo[None]) | (others[:, None, :] > cube_hi[None])
     goal_valid = valid(goals, lo, hi).all(axis=0)
-    remaining = np.ones(others.shape[0], dtype=bool)
+    remaining = np.ones(apart.shape[:2], dtype=bool)  # (state, cube) pairs not yet apart
     dims: list[int] = []
     for tier in (np.flatnonzero(goal_valid), np.flatnonzero(~goal_valid)):
         pool = [int(i) for i in tier]
         while remaining.any() and pool:
-            gain = outside[remaining][:, pool].sum(axis=0)
+            gain = (apart[:, :, pool] & remaining[:, :, None]).sum(axis=(0, 1))
             best = int(np.argmax(gain))
             if gain[best] == 0:
                 break
             dims.append(pool.pop(best))
-            remaining &= ~outside[:, dims[-1]]
+            remaining &= ~apart[:, :, dims[-1]]
     if not dims:
         # Nothing separates the goal (e.g. a demonstration that never moved): describe it by
         # every sensor valid there so that t_S is still a bounded, meaningful region.
         dims = [int(i) for i in np.flatnonzero(goal_valid)] or list(range(n))
-    region_lo = np.full(n, -np.inf)
-    region_hi = np.full(n, np.inf)
-    region_lo[dims] = box_lo[dims]
-    region_hi[dims] = box_hi[dims]
-    return GoalDescription(region_lo, region_hi, dims, h, int(remaining.sum()))
+    region_lo = np.full(cube_lo.shape, -np.inf)
+    region_hi = np.full(cube_hi.shape, np.inf)
+    region_lo[:, dims] = cube_lo[:, dims]
+    region_hi[:, dims] = cube_hi[:, dims]
+    return GoalDescription(region_lo, region_hi, dims, h, int(remaining.any(axis=1).sum()))

@@ -80,9 +80,11 @@ class RefineConfig:
     max_resumes: how many wrong criteria one trial may correct and go on from.
     max_steps: actions per trial at most (the user's patience is the real limit).
     goal_half_width: half-width of a goal or error region inserted by rule 1, in metres of
-        reading: the t_S cube's (sensor resolution 0.05 + desired accuracy 0.1).
-    exclusion_half_width: half-width of an unlabelled region that corrects a wrong t_S: the
-        sensor resolution, the smallest difference in a reading that tells two states apart.
+        reading: the t_S cube's (sensor resolution 0.05 + desired accuracy 0.1). A goal region
+        bounds the dimensions t_S describes goals by (`goal_dimensions`), an error region all.
+    exclusion_half_width: half-width of an unlabelled region that corrects a wrong t_S, on the
+        dimensions t_S describes goals by: the sensor resolution, the smallest difference in a
+        reading that tells two states apart.
     known_margin: how far past the final state a wrong e_S grows the known interval: e_S's margin.
     seed: seeds the exploration.
     """
@@ -340,8 +342,31 @@ def _reading(ts: dm_env.TimeStep, skill: Skill, key: str) -> np.ndarray:
     return y
 
 
-def _cube(center: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
-    return center - half, center + half
+def _cube(
+    center: np.ndarray, half: float, dims: Sequence[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A hypercube around `center`; with `dims`, bounded on those dimensions only."""
+    lo, hi = center - half, center + half
+    if dims is not None:
+        free = np.ones(center.shape, dtype=bool)
+        free[list(dims)] = False
+        lo[free], hi[free] = -np.inf, np.inf
+    return lo, hi
+
+
+def goal_dimensions(skill: Skill) -> list[int]:
+    """The dimensions t_S describes a goal by: those any goal region of it bounds.
+
+    Regions that t_S gains are described in the same terms as its initial cubes (Section 5
+    chose those dimensions to tell the goal apart from everything else demonstrated); e_S,
+    which uses every relevant sensor, keeps all dimensions.
+    """
+    lo, hi = skill.goal.lo, skill.goal.hi
+    goal = np.array([lab == GOAL_LABEL for lab in skill.goal.labels], dtype=bool)
+    if not goal.any():
+        return list(range(skill.goal.dim))
+    bounded = (np.isfinite(lo[goal]) | np.isfinite(hi[goal])).any(axis=0)
+    return [int(i) for i in np.flatnonzero(bounded)] or list(range(skill.goal.dim))
 
 
 def refine_trial(
@@ -437,7 +462,8 @@ def refine_trial(
         label = user.abort_label()
         rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
         if label == GOAL_LABEL:
-            skill.goal.insert(*_cube(final, config.goal_half_width), GOAL_LABEL)
+            dims = goal_dimensions(skill)
+            skill.goal.insert(*_cube(final, config.goal_half_width, dims), GOAL_LABEL)
             counts["t_S"] += 1
         elif label == ERROR_LABEL:
             skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)
@@ -483,7 +509,8 @@ def _correct(
 ) -> None:
     """Rule 2, criterion wrong: exclude the state from t_S, or make it known to e_S."""
     if fired == GOAL:
-        skill.goal.insert(*_cube(p, config.exclusion_half_width), None)
+        dims = goal_dimensions(skill)
+        skill.goal.insert(*_cube(p, config.exclusion_half_width, dims), None)
         counts["t_S"] += 1
     else:
         grow_known(skill, p, config.known_margin)

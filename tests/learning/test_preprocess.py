@@ -377,7 +377,7 @@ def test_goal_region_one_dimension_suffices():
     y = np.array([[3.0, 1.0], [2.0, 1.0], [1.0, 1.05]])
     g = pp.goal_region([y], resolution=0.05, accuracy=0.1)
     assert g.dims == [0] and g.indistinguishable == 0
-    assert np.allclose(g.lo, [0.85, -np.inf]) and np.allclose(g.hi, [1.15, np.inf])
+    assert np.allclose(g.lo, [[0.85, -np.inf]]) and np.allclose(g.hi, [[1.15, np.inf]])
 
 
 def test_goal_region_greedy_adds_dimensions():
@@ -398,5 +398,20 @@ def test_goal_region_prefers_sensors_valid_at_goal_and_counts_lookalikes():
 def test_goal_region_several_demonstrations_box():
     a = np.array([[3.0], [1.0]])
     b = np.array([[2.5], [1.2]])
-    g = pp.goal_region([a, b], resolution=0.0, accuracy=0.1)
-    assert np.allclose([g.lo[0], g.hi[0]], [0.9, 1.3])
+    g = pp.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
+    assert np.allclose([g.lo[0, 0], g.hi[0, 0]], [0.9, 1.3])
+
+
+def test_goal_region_one_cube_per_demonstrated_goal():
+    # Goals at 1.0 and 2.0; demonstration a passes 1.5 on its way: between the goals, so the
+    # box [0.9, 2.1] would call it a goal; the cubes [0.9, 1.1] and [1.9, 2.1] do not.
+    a = np.array([[3.0, 1.0], [1.5, 1.0], [1.0, 1.0]])
+    b = np.array([[3.0, 1.0], [2.0, 1.0]])
+    cubes = pp.goal_region([a, b], resolution=0.0, accuracy=0.1)
+    np.testing.assert_allclose(cubes.lo[:, 0], [0.9, 1.9])
+    np.testing.assert_allclose(cubes.hi[:, 0], [1.1, 2.1])
+    assert cubes.dims == [0] and cubes.indistinguishable == 0
+    box = pp.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
+    assert box.indistinguishable == 1  # y = 1.5 lies in the box on every dimension
+    with pytest.raises(ValueError, match="shape"):
+        pp.goal_region([a, b], shape="ball")

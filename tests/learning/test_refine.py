@@ -142,7 +142,8 @@ def test_rule_1_abort_labels_insert_goal_and_error_regions(corridor_skill):
         final = refined.perception(res.record.readings[-1])
         assert res.t_S == (label == GOAL) and res.e_S == (label == ERROR)
         if rows == "goal":
-            assert refined.at_goal(res.record.readings[-1]) and len(refined.goal) == 2
+            assert refined.at_goal(res.record.readings[-1])
+            assert len(refined.goal) == len(skill.goal) + 1
         if rows == "error":
             assert refined.in_error(res.record.readings[-1])
             assert refined.error.classify(final) == ERROR and len(refined.error) == 2
@@ -279,3 +280,16 @@ def test_no_nan_after_many_trials_of_random_verdicts(corridor_skill):
         assert (w[n0:] >= net.out_lo).all() and (w[n0:] <= net.out_hi).all()
     for regions in (refined.goal, refined.error):
         assert not np.isnan(regions.lo).any() and not np.isnan(regions.hi).any()
+
+
+def test_regions_t_s_gains_use_its_own_dimensions(corridor_skill):
+    skill, _ = corridor_skill
+    dims = rf.goal_dimensions(skill)
+    assert dims and set(dims) < set(range(len(skill.sensors)))  # the greedy choice, not all
+    user = ScriptedUser(abort_at=3, label=GOAL)
+    refined, res = run(skill, user, explore=False)
+    lo, hi = refined.goal.lo[0], refined.goal.hi[0]  # the newest region comes first
+    free = [i for i in range(len(skill.sensors)) if i not in dims]
+    assert np.isfinite(lo[dims]).all() and np.isinf(lo[free]).all() and np.isinf(hi[free]).all()
+    final = refined.perception(res.record.readings[-1])
+    np.testing.assert_allclose(hi[dims] - final[dims], 0.15)
