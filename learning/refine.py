@@ -369,35 +369,27 @@ def goal_dimensions(skill: Skill) -> list[int]:
     return [int(i) for i in np.flatnonzero(bounded)] or list(range(skill.goal.dim))
 
 
-def refine_trial(
+def _run(
     skill: Skill,
     env: dm_env.Environment,
+    ts: dm_env.TimeStep,
     user: User,
     config: RefineConfig,
     rng: np.random.Generator,
-    timestep: dm_env.TimeStep | None = None,
-    observation_key: str = "sonar",
-) -> TrialResult:
-    """One trial of Section 6 on `skill`, which is modified in place (see `refine`)."""
-    if not isinstance(config, RefineConfig):
-        raise TypeError(f"config: expected a RefineConfig, got {type(config).__name__}")
-    if not isinstance(user, User):
-        raise TypeError(f"user: expected a refine.User, got {type(user).__name__}")
+    rec: TrialRecord,
+    counts: dict[str, int],
+    observation_key: str,
+) -> tuple[str, int]:
+    """Apply the skill with exploration and extension until something ends the run.
+
+    Returns (outcome, resumes). A criterion the user calls wrong is corrected (rule 2) and the
+    run goes on from the same state, up to `config.max_resumes` times.
+    """
     spec = env.action_spec()
     a_lo = np.broadcast_to(np.asarray(spec.minimum, np.float64), (skill.n_actions,))
     a_hi = np.broadcast_to(np.asarray(spec.maximum, np.float64), (skill.n_actions,))
-    if len(config.explore_max) != skill.n_actions:
-        raise ValueError(
-            f"config.explore_max: expected {skill.n_actions} spreads, got {len(config.explore_max)}"
-        )
     critic_bounds = (float(skill.critic.out_lo[0]), float(skill.critic.out_hi[0]))
-    ts = env.reset() if timestep is None else timestep
-    user.begin(env)
-    rec = TrialRecord()
-    rec.readings.append(_reading(ts, skill, observation_key))
-    counts = {"C_S": 0, "r_S": 0, "t_S": 0, "e_S": 0}
     resumes = 0
-    outcome = ""
     while True:
         y = rec.readings[-1]
         p = skill.perception(y)
@@ -409,25 +401,17 @@ def refine_trial(
             rec.events.append(
                 {"step": len(rec.actions), "kind": f"{fired}_fired", "correct": bool(right)}
             )
-            if right or resumes >= config.max_resumes:
-                outcome = fired
-                if not right:
-                    _correct(skill, fired, p, config, counts, rec)
-                break
-            _correct(skill, fired, p, config, counts, rec)
-            if not user.resume(fired):
-                outcome = fired
-                break
+            if not right:
+                _correct(skill, fired, p, config, counts, rec)
+            if right or resumes >= config.max_resumes or not user.resume(fired):
+                return fired, resumes
             resumes += 1
             continue  # the same state, judged again by the corrected criterion
         if ts.last():
-            outcome = EPISODE_END
-            break
+            return EPISODE_END, resumes
         if len(rec.actions) >= config.max_steps:
-            outcome = STEP_LIMIT
-            break
-        # Extension toward new situations, C_S and r_S each by its own activations.
-        if config.extend:
+            return STEP_LIMIT, resumes
+        if config.extend:  # toward new situations, C_S and r_S each by its own activations
             asked = user.action_for(x) if config.ask_user_action else None
             out = None if asked is None else np.asarray(asked, np.float64)[skill.actions]
             if extend_if_novel(skill.control, x, config.r_min, config.delta, out):
@@ -444,8 +428,7 @@ def refine_trial(
             u[skill.actions] = u[skill.actions] + rng.normal(0.0, 1.0, len(s)) * s
         u = np.clip(np.clip(u, skill.action_lo, skill.action_hi), a_lo, a_hi)
         if user.abort(len(rec.actions), u):
-            outcome = ABORTED
-            break
+            return ABORTED, resumes
         with torch.no_grad():
             act_max = float(skill.control.activations(x).max())
         rec.states.append(x)
@@ -456,34 +439,67 @@ def refine_trial(
         ts = env.step(u.astype(np.dtype(spec.dtype)))
         rec.readings.append(_reading(ts, skill, observation_key))
 
+
+def _rule_1(
+    skill: Skill, user: User, config: RefineConfig, rec: TrialRecord, counts: dict[str, int]
+) -> None:
+    """Rule 1: the user labels the state where the run was stopped; a region is inserted."""
     final = skill.perception(rec.readings[-1])
+    label = user.abort_label()
+    rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
+    if label == GOAL_LABEL:
+        dims = goal_dimensions(skill)
+        skill.goal.insert(*_cube(final, config.goal_half_width, dims), GOAL_LABEL)
+        counts["t_S"] += 1
+    elif label == ERROR_LABEL:
+        skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)
+        counts["e_S"] += 1
+
+
+def _adapt(skill: Skill, rec: TrialRecord, evaluation: float, config: RefineConfig) -> None:
+    """C_S by the discounted sign rule, and (rule 3) r_S toward the evaluation."""
+    arr = rec.arrays()
+    rates = adaptation_rates(arr["expected"], evaluation, config.eta0, config.gamma)
+    U = skill.actions
+    adapt_network(skill.control, arr["states"], arr["actions"][:, U], rates, arr["greedy"][:, U])
+    T = len(rec.actions)
+    critic_rates = config.critic_rate * config.gamma ** (T - 1 - np.arange(T, dtype=float))
+    adapt_network(skill.critic, arr["states"], np.full((T, 1), evaluation), critic_rates)
+
+
+def refine_trial(
+    skill: Skill,
+    env: dm_env.Environment,
+    user: User,
+    config: RefineConfig,
+    rng: np.random.Generator,
+    timestep: dm_env.TimeStep | None = None,
+    observation_key: str = "sonar",
+) -> TrialResult:
+    """One trial of Section 6 on `skill`, which is modified in place (see `refine`)."""
+    if not isinstance(config, RefineConfig):
+        raise TypeError(f"config: expected a RefineConfig, got {type(config).__name__}")
+    if not isinstance(user, User):
+        raise TypeError(f"user: expected a refine.User, got {type(user).__name__}")
+    if len(config.explore_max) != skill.n_actions:
+        raise ValueError(
+            f"config.explore_max: expected {skill.n_actions} spreads, got {len(config.explore_max)}"
+        )
+    ts = env.reset() if timestep is None else timestep
+    user.begin(env)
+    rec = TrialRecord()
+    rec.readings.append(_reading(ts, skill, observation_key))
+    counts = {"C_S": 0, "r_S": 0, "t_S": 0, "e_S": 0}
+    outcome, resumes = _run(skill, env, ts, user, config, rng, rec, counts, observation_key)
     if outcome in (ABORTED, EPISODE_END, STEP_LIMIT):
-        # Rule 1: the user labels the state where the run was stopped.
-        label = user.abort_label()
-        rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
-        if label == GOAL_LABEL:
-            dims = goal_dimensions(skill)
-            skill.goal.insert(*_cube(final, config.goal_half_width, dims), GOAL_LABEL)
-            counts["t_S"] += 1
-        elif label == ERROR_LABEL:
-            skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)
-            counts["e_S"] += 1
+        _rule_1(skill, user, config, rec, counts)
     evaluation = float(np.clip(user.evaluate(), -1.0, 1.0))
     if not math.isfinite(evaluation):
         raise ValueError("user.evaluate(): expected a finite evaluation in [-1, 1]")
     rec.events.append({"step": len(rec.actions), "kind": "evaluation", "value": evaluation})
     adapt = config.adapt and rec.actions and (outcome in (GOAL, ERROR) or config.adapt_after_abort)
     if adapt:
-        arr = rec.arrays()
-        rates = adaptation_rates(arr["expected"], evaluation, config.eta0, config.gamma)
-        U = skill.actions
-        adapt_network(
-            skill.control, arr["states"], arr["actions"][:, U], rates, arr["greedy"][:, U]
-        )
-        # Rule 3: r_S moves toward the evaluation at the same states.
-        T = len(rec.actions)
-        critic_rates = config.critic_rate * config.gamma ** (T - 1 - np.arange(T, dtype=float))
-        adapt_network(skill.critic, arr["states"], np.full((T, 1), evaluation), critic_rates)
+        _adapt(skill, rec, evaluation, config)
     return TrialResult(
         C_S=counts["C_S"],
         r_S=counts["r_S"],
