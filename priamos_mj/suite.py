@@ -61,8 +61,45 @@ def _make(
     task = task_cls(**(task_kwargs or {}))
     environment_kwargs = dict(environment_kwargs or {})
     environment_kwargs.setdefault("time_limit", time_limit)
-    return control.Environment(
-        physics, task, control_timestep=task.sample_period, **environment_kwargs
+    return Environment(physics, task, control_timestep=task.sample_period, **environment_kwargs)
+
+
+class Environment(control.Environment):
+    """dm_control's Environment whose `observation_spec` agrees with `flat_observation=True`.
+
+    dm_control flattens the observations but returns a task's own spec unchanged, so the spec
+    would name `sonar` and `odometry` while the data holds one `observations` array.
+    """
+
+    def observation_spec(self) -> collections.OrderedDict:
+        spec = super().observation_spec()
+        if not self._flat_observation:
+            return spec
+        return collections.OrderedDict({control.FLAT_OBSERVATION_KEY: flat_spec(spec)})
+
+
+def flat_spec(spec: collections.OrderedDict) -> specs.BoundedArray:
+    """The spec of dm_control's `flatten_observation` of observations matching `spec`.
+
+    Concatenated in the spec's key order (as `flatten_observation` does for an OrderedDict);
+    bounds carried over, infinite where a part is unbounded.
+    """
+    lows, highs = [], []
+    for part in spec.values():
+        size = int(np.prod(part.shape))
+        if isinstance(part, specs.BoundedArray):
+            lows.append(np.broadcast_to(part.minimum, part.shape).ravel().astype(np.float64))
+            highs.append(np.broadcast_to(part.maximum, part.shape).ravel().astype(np.float64))
+        else:
+            lows.append(np.full(size, -np.inf))
+            highs.append(np.full(size, np.inf))
+    dtype = np.result_type(*(part.dtype for part in spec.values()))
+    return specs.BoundedArray(
+        (sum(len(lo) for lo in lows),),
+        dtype,
+        np.concatenate(lows),
+        np.concatenate(highs),
+        name=control.FLAT_OBSERVATION_KEY,
     )
 
 
