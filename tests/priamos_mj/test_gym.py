@@ -65,3 +65,25 @@ def test_collision_terminates_and_time_limit_truncates() -> None:
             break
     assert terminated and not truncated
     env.close()
+
+
+@pytest.mark.parametrize("task", suite.ALL_TASKS)
+def test_gymnasium_make_by_id_passes_the_env_checker(task) -> None:
+    import priamos_mj  # noqa: F401  (registers the IDs)
+    from priamos_mj.gym import IDS
+
+    env = gymnasium.make(IDS[task])
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert set(obs) == {"sonar", "odometry"}
+    _, reward, terminated, truncated, _ = env.step(np.zeros(3))
+    assert 0.0 <= reward <= 1.0 and not terminated and not truncated
+    env.close()
+
+
+def test_gymnasium_ids_take_task_kwargs() -> None:
+    env = gymnasium.make("PRIAMOS/CornerT-v0", end_at_goal=False)
+    assert env.unwrapped._env.task.end_at_goal is False
+    env.close()
