@@ -5,9 +5,11 @@ Layout (format version 1)::
     /                         attrs: sha256 (content digest, see below)
     data/                     attrs: format_version, task, seed, sample_period, total,
                                      num_episodes, env_kwargs (JSON), extra_attrs (JSON),
-                                     sensor_positions (24, 3), sensor_directions (24, 3)
+                                     env_args (JSON, robomimic's), sensor_positions (24, 3),
+                                     sensor_directions (24, 3)
     data/demo_<i>/            attrs: num_samples, success, operator_sensors (int64 array)
     data/demo_<i>/obs/sonar           (T, 24) float64, metres
+    data/demo_<i>/next_obs/sonar      (T, 24) float64, the reading after each action
     data/demo_<i>/actions             (T, 3)  float64, (Dx m, Dy m, Dalpha rad), body frame
     data/demo_<i>/rewards             (T,)    float64
     data/demo_<i>/dones               (T,)    bool
@@ -21,6 +23,14 @@ attributes. Every dataset is chunked with HDF5's fletcher32 filter; the file is 
 the v110 format, whose metadata blocks carry their own checksums. Attributes are not covered by
 fletcher32, so ``/`` carries a SHA-256 over a canonical serialisation of every group, dataset
 and attribute, which ``load`` recomputes.
+
+robomimic (version 0.3's documentation: "Dataset Structure" and `env_utils`) reads a dataset
+through ``data.attrs["env_args"]``, a JSON string with ``env_name``, ``type`` (its `EnvType`;
+2 is a Gym environment) and ``env_kwargs``; ``data.attrs["total"]``; per demonstration the
+``num_samples`` attribute and ``obs/``, ``next_obs/``, ``actions``, ``rewards`` and ``dones``.
+``env_name`` is our Gymnasium ID (`priamos_mj.gym`). robomimic's optional ``states`` (flattened
+MuJoCo states, for playback) is not written: the true pose is under ``privileged/``. Files
+written before ``env_args`` and ``next_obs`` were added are still read.
 """
 
 from __future__ import annotations
@@ -48,6 +58,11 @@ _DIGEST_ATTR = "sha256"
 _DIGEST_SALT = b"priamos-demo-digest-v1\0"
 _LIBVER = ("v110", "latest")
 _DEMO_RE = re.compile(r"^demo_(0|[1-9][0-9]*)$")
+# robomimic's environment type of a Gym environment (robomimic.envs.env_base.EnvType.GYM_TYPE).
+ROBOMIMIC_GYM_TYPE = 2
+# A temporary file of an unfinished atomic write: ".<name>.<random>.tmp". Never data.
+_TEMP_RE = re.compile(r"^\..+\.tmp$")
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 _EPISODE_DATASETS = {
     "obs/sonar": (NUM_SENSORS,),
     "actions": (3,),
@@ -303,6 +318,13 @@ class DemoWriter:
     `os.replace`s it over `path`, so the file on disk is always complete: a recording killed
     mid-way keeps every finished episode. Demonstration sets are small (tens of episodes of
     tens of samples), so the quadratic cost of rewriting is negligible.
+
+    With `overwrite` over an existing file, the old file stays whole until the new recording
+    is complete: episodes go to a hidden staging file beside it, which `close` moves over
+    `path`; leaving the `with` block by an exception (Ctrl-C included) discards the staging
+    file and keeps the old one. Temporary names carry the writer's process id
+    (`.<name>.<pid>.<random>.tmp`), so that a later run can tell a dead writer's leftovers
+    from a live one's.
     """
 
     def __init__(
@@ -342,12 +364,19 @@ class DemoWriter:
         if self.path.exists() and not overwrite:
             raise FileExistsError(_exists_message(self.path))
         self.overwrite = overwrite
+        # Replacing an existing file: stage the new one, keep the old until `close`.
+        self._staging: Path | None = (
+            self.path.parent / f".{self.path.name}.{os.getpid()}.staging.tmp"
+            if overwrite and self.path.exists()
+            else None
+        )
         self._data_attrs: dict[str, Any] = {
             "format_version": np.int64(FORMAT_VERSION),
             "task": task,
             "seed": np.int64(seed),
             "sample_period": np.float64(sample_period),
             "env_kwargs": _json_attr("env_kwargs", env_kwargs),
+            "env_args": robomimic_env_args(task, env_kwargs),
             "extra_attrs": _json_attr("extra_attrs", extra_attrs),
             "sensor_positions": positions,
             "sensor_directions": directions,
@@ -359,12 +388,32 @@ class DemoWriter:
     def __enter__(self) -> DemoWriter:
         return self
 
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc_info: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.discard()
+
+    @property
+    def target(self) -> Path:
+        """Where the episodes are on disk so far: `path`, or the staging file when replacing."""
+        return self.path if self._staging is None else self._staging
 
     def close(self) -> None:
-        """Refuse further episodes. Nothing to flush: every episode is already on disk."""
+        """Refuse further episodes; when replacing a file, move the new one over it now."""
+        if self._closed:
+            return
         self._closed = True
+        if self._staging is not None and self.episodes:
+            os.replace(self._staging, self.path)
+            _fsync_dir(self.path.parent)
+
+    def discard(self) -> None:
+        """Refuse further episodes; when replacing a file, keep the old one, drop the new."""
+        self._closed = True
+        if self._staging is not None:
+            with contextlib.suppress(OSError):
+                self._staging.unlink()
 
     def add(self, episode: Episode) -> None:
         """Append `episode` and make the file on disk hold it before returning."""
@@ -395,8 +444,10 @@ class DemoWriter:
                 None,
             )
             tree[f"{g}/obs"] = ({}, None)
+            tree[f"{g}/next_obs"] = ({}, None)
             tree[f"{g}/privileged"] = ({}, None)
             tree[f"{g}/obs/sonar"] = ({}, ep.sonar)
+            tree[f"{g}/next_obs/sonar"] = ({}, next_observations(ep.sonar))
             tree[f"{g}/actions"] = ({}, ep.actions)
             tree[f"{g}/rewards"] = ({}, ep.rewards)
             tree[f"{g}/dones"] = ({}, ep.dones)
@@ -407,7 +458,7 @@ class DemoWriter:
     def _replace_file(self, tree: _Tree) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(
-            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
+            dir=self.path.parent, prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp"
         )
         os.close(fd)
         tmp = Path(tmp_name)
@@ -419,7 +470,7 @@ class DemoWriter:
             # rename.
             with open(tmp, "rb+") as fh:
                 os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
+            os.replace(tmp, self.target)
         except BaseException:
             with contextlib.suppress(OSError):
                 tmp.unlink()
@@ -428,7 +479,23 @@ class DemoWriter:
 
 
 def _exists_message(path: Path) -> str:
-    return f"{path} exists; pass overwrite=True (--overwrite) to replace it"
+    return f"{path} exists; pass --overwrite (overwrite=True in Python) to replace it"
+
+
+def next_observations(obs: np.ndarray) -> np.ndarray:
+    """robomimic's next_obs: the reading after each sample's action; the last one repeats."""
+    return np.concatenate([obs[1:], obs[-1:]])
+
+
+def robomimic_env_args(task: str, env_kwargs: Mapping[str, Any] | None = None) -> str:
+    """robomimic's `env_args` attribute: JSON with env_name (our Gymnasium ID), type, env_kwargs."""
+    from priamos_mj.gym import IDS
+
+    env_name = IDS.get(task, task)
+    args = {"env_name": env_name, "type": ROBOMIMIC_GYM_TYPE, "env_kwargs": {}}
+    if env_kwargs is not None:
+        args["env_kwargs"] = json.loads(_json_attr("env_kwargs", env_kwargs))
+    return json.dumps(args, sort_keys=True)
 
 
 def _umask() -> int:
@@ -461,8 +528,18 @@ def load(path: str | os.PathLike[str]) -> DemoSet:
         raise DemoFileError(f"{p}: no such demonstration file")
     if not p.is_file():
         raise DemoFileError(f"{p}: not a regular file")
+    if _TEMP_RE.match(p.name):
+        raise DemoFileError(
+            f"{p}: a temporary file left by an interrupted write, not a demonstration file"
+        )
     if p.stat().st_size == 0:
         raise DemoFileError(f"{p}: empty file (0 bytes); not a demonstration file")
+    foreign = _foreign_kind(p)
+    if foreign is not None:
+        raise DemoFileError(
+            f"{p}: not an HDF5 file ({foreign}); expected a demonstration file "
+            "written by `priamos demo record` or `priamos demo teleop`"
+        )
     try:
         with h5py.File(p, "r") as f:
             tree = _read_tree(f)
@@ -481,6 +558,39 @@ def load(path: str | os.PathLike[str]) -> DemoSet:
         raise DemoFileError(f"{p}: corrupt file ({type(exc).__name__}: {exc})") from None
 
 
+def _foreign_kind(p: Path) -> str | None:
+    """What `p` is if it is not an HDF5 file; None if it is one."""
+    size = p.stat().st_size
+    with open(p, "rb") as f:
+        head = f.read(4096)
+        # HDF5's signature sits at 0 or, after a user block, at 512, 1024, 2048...
+        offset = 0
+        while offset + 8 <= size:
+            f.seek(offset)
+            if f.read(8) == _HDF5_SIGNATURE:
+                return None
+            offset = 512 if offset == 0 else 2 * offset
+    return describe_bytes(head)
+
+
+def describe_bytes(head: bytes) -> str:
+    """A few words on what a file starting with `head` is, for error messages."""
+    if head.startswith(b"PK\x03\x04"):
+        return "a zip archive, such as a torch.save checkpoint"
+    if len(head) > 1 and head[0] == 0x80 and 2 <= head[1] <= 5:
+        return "a Python pickle; it is never unpickled"
+    if len(head) > 8 and head[8:9] == b"{" and int.from_bytes(head[:8], "little") < 10**8:
+        if b"priamos-skill" in head:
+            return "a skill file; skills go to `priamos apply` and `priamos refine`"
+        return "a safetensors file"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if exc.start < len(head) - 4:  # not merely a character cut at the end
+            return "a binary file of an unknown kind"
+    return "a text file"
+
+
 def _attr(p: Path, tree: _Tree, node: str, name: str, kind: str) -> Any:
     """Attribute `name` of `node`, checked to be a scalar of `kind` (int, float, bool, str)."""
     attrs = tree[node][0]
@@ -494,8 +604,47 @@ def _attr(p: Path, tree: _Tree, node: str, name: str, kind: str) -> Any:
         "bool": isinstance(v, np.bool_ | bool),
     }[kind]
     if not ok:
-        raise DemoFileError(f"{p}: attribute {name!r} on {node!r} should be a {kind}, got {v!r}")
+        article = "an" if kind == "int" else "a"
+        raise DemoFileError(
+            f"{p}: attribute {name!r} on {node!r} should be {article} {kind}, got {_plain(v)}"
+        )
     return v
+
+
+def _plain(value: Any) -> str:
+    """`value` as a reader would write it: 3, not np.int64(3)."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    return repr(value)
+
+
+def _check_robomimic(p: Path, tree: _Tree, task: str, num_episodes: int) -> None:
+    """robomimic's env_args and next_obs, where present (files of before they were added lack
+    them); checked like everything else, so that robomimic never reads a wrong one."""
+    attrs = tree["data"][0]
+    if "env_args" in attrs:
+        try:
+            args = json.loads(_attr(p, tree, "data", "env_args", "str"))
+        except json.JSONDecodeError as exc:
+            raise DemoFileError(f"{p}: attribute env_args is not valid JSON: {exc}") from None
+        if not isinstance(args, dict) or not {"env_name", "type", "env_kwargs"} <= set(args):
+            raise DemoFileError(
+                f"{p}: attribute env_args should hold env_name, type and env_kwargs, got {args!r}"
+            )
+        from priamos_mj.gym import IDS
+
+        if args["env_name"] != IDS.get(task, task):
+            raise DemoFileError(
+                f"{p}: env_args names {args['env_name']!r}, but the file's task is {task!r}"
+            )
+    for i in range(num_episodes):
+        key = f"data/demo_{i}/next_obs/sonar"
+        if key not in tree:
+            continue
+        sonar = tree[f"data/demo_{i}/obs/sonar"][1]
+        nxt = tree[key][1]
+        if nxt is None or sonar is None or not np.array_equal(nxt, next_observations(sonar)):
+            raise DemoFileError(f"{p}: dataset {key!r} does not follow obs/sonar by one sample")
 
 
 def _parse(p: Path, tree: _Tree) -> DemoSet:
@@ -597,6 +746,7 @@ def _parse(p: Path, tree: _Tree) -> DemoSet:
             raise DemoFileError(f"{p}: invalid episode {g!r}: {exc}") from None
         episodes.append(ep)
 
+    _check_robomimic(p, tree, task, num_episodes)
     # Verified last: structural errors above say more precisely what is wrong.
     stored = tree["/"][0][_DIGEST_ATTR]
     if not isinstance(stored, str) or stored != _digest(tree):

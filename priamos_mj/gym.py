@@ -25,10 +25,17 @@ def make_env(
     environment_kwargs: dict | None = None,
     **task_kwargs: Any,
 ) -> Any:
-    """A Gymnasium view of suite task `task` (shimmy's `DmControlCompatibilityV0`)."""
+    """A Gymnasium view of suite task `task` (shimmy's `DmControlCompatibilityV0`).
+
+    `operator` may be given as the dict a demonstration file's env_kwargs holds.
+    """
     from shimmy import DmControlCompatibilityV0
 
     from priamos_mj import suite
+    from priamos_mj.operator import OperatorConfig
+
+    if isinstance(task_kwargs.get("operator"), dict):
+        task_kwargs["operator"] = OperatorConfig(**task_kwargs["operator"])
 
     return DmControlCompatibilityV0(
         suite.load(task, task_kwargs, environment_kwargs), render_mode=render_mode

@@ -155,7 +155,7 @@ def test_layout_attrs_and_filters(small_file: Path) -> None:
         assert d0["privileged/pose"].shape == (5, 3)
         names: list[str] = []
         f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-        assert len(names) == 12
+        assert len(names) == 14  # 7 per episode; next_obs/sonar is for robomimic
         for n in names:
             assert f[n].fletcher32 and f[n].chunks is not None, n
     s = demos.load(small_file)
@@ -262,7 +262,7 @@ def test_missing_empty_and_foreign_files(tmp_path: Path) -> None:
     with pytest.raises(DemoFileError, match=r"empty\.hdf5: empty file"):
         demos.load(tmp_path / "empty.hdf5")
     (tmp_path / "text.hdf5").write_text("not hdf5\n")
-    with pytest.raises(DemoFileError, match=r"text\.hdf5: cannot read"):
+    with pytest.raises(DemoFileError, match=r"text\.hdf5: not an HDF5 file \(a text file\)"):
         demos.load(tmp_path / "text.hdf5")
     with pytest.raises(DemoFileError, match="not a regular file"):
         demos.load(tmp_path)
@@ -461,15 +461,27 @@ def test_killed_process_leaves_every_finished_episode(tmp_path: Path) -> None:
 
 def test_existing_file_is_not_overwritten_unless_asked(small_file: Path) -> None:
     before = small_file.read_bytes()
-    with pytest.raises(FileExistsError, match=r"demos\.hdf5 exists; pass overwrite=True"):
+    with pytest.raises(FileExistsError, match=r"demos\.hdf5 exists; pass --overwrite"):
         writer(small_file)
     assert small_file.read_bytes() == before
     rng = np.random.default_rng(5)
     with writer(small_file, overwrite=True, task="docking") as w:
-        assert small_file.read_bytes() == before  # intact until the first new episode
         w.add(make_episode(rng, 2))
+        w.add(make_episode(rng, 3))
+        assert small_file.read_bytes() == before  # intact until the new file is complete
     loaded = demos.load(small_file)
-    assert loaded.task == "docking" and [e.num_samples for e in loaded.episodes] == [2]
+    assert loaded.task == "docking" and [e.num_samples for e in loaded.episodes] == [2, 3]
+    assert sorted(p.name for p in small_file.parent.iterdir()) == ["demos.hdf5"]
+
+
+def test_overwrite_interrupted_keeps_the_old_file_whole(small_file: Path) -> None:
+    before = small_file.read_bytes()
+    rng = np.random.default_rng(5)
+    with pytest.raises(KeyboardInterrupt), writer(small_file, overwrite=True) as w:
+        w.add(make_episode(rng, 2))
+        raise KeyboardInterrupt
+    assert small_file.read_bytes() == before
+    assert sorted(p.name for p in small_file.parent.iterdir()) == ["demos.hdf5"]
 
 
 def test_file_created_meanwhile_is_not_overwritten(tmp_path: Path) -> None:
@@ -516,3 +528,61 @@ def test_summarize_short_demos_says_detector_unavailable(small_file: Path) -> No
     text = demos.summarize(demos.load(small_file))
     assert "detected from readings:  not available" in text
     assert "(union; varies by episode)" in text
+
+
+@pytest.mark.parametrize(
+    ("content", "kind"),
+    [
+        (b"\x80\x04\x95\x10\x00\x00\x00", r"a Python pickle"),
+        (b"PK\x03\x04\x14\x00\x00\x00", r"a zip archive, such as a torch\.save checkpoint"),
+        (b"\x10\x00\x00\x00\x00\x00\x00\x00{}" + b" " * 14, r"a safetensors file"),
+        (b"# README\n\nSome text.\n", r"a text file"),
+    ],
+)
+def test_foreign_files_are_named_for_what_they_are(tmp_path: Path, content, kind) -> None:
+    path = tmp_path / "x.hdf5"
+    path.write_bytes(content)
+    with pytest.raises(DemoFileError, match=rf"x\.hdf5: not an HDF5 file \({kind}"):
+        demos.load(path)
+
+
+def test_a_skill_file_is_named_a_skill_file(tmp_path: Path) -> None:
+    header = b'{"__metadata__":{"format":"priamos-skill"}}'
+    path = tmp_path / "s.safetensors"
+    path.write_bytes(len(header).to_bytes(8, "little") + header)
+    with pytest.raises(DemoFileError, match=r"s\.safetensors: not an HDF5 file \(a skill file"):
+        demos.load(path)
+
+
+def test_temporary_files_are_never_read_as_data(small_file: Path) -> None:
+    tmp = small_file.parent / f".{small_file.name}.1234.abcd.tmp"
+    tmp.write_bytes(small_file.read_bytes())
+    with pytest.raises(DemoFileError, match=r"\.tmp: a temporary file left by an interrupted"):
+        demos.load(tmp)
+
+
+def test_robomimic_attributes(small_file: Path) -> None:
+    """What robomimic 0.3's FileUtils.get_env_metadata_from_dataset and SequenceDataset read."""
+    import json
+
+    with h5py.File(small_file, "r") as f:
+        data = f["data"]
+        env_meta = json.loads(data.attrs["env_args"])
+        assert set(env_meta) == {"env_name", "type", "env_kwargs"}
+        assert env_meta["type"] == 2  # robomimic's EnvType.GYM_TYPE
+        assert env_meta["env_name"] == "PRIAMOS/CornerT-v0"
+        assert int(data.attrs["total"]) == sum(int(data[k].attrs["num_samples"]) for k in data)
+        for k in data:
+            demo = data[k]
+            T = int(demo.attrs["num_samples"])
+            for name in ("obs/sonar", "next_obs/sonar", "actions", "rewards", "dones"):
+                assert demo[name].shape[0] == T
+            np.testing.assert_array_equal(demo["next_obs/sonar"][:-1], demo["obs/sonar"][1:])
+
+
+def test_altered_next_obs_is_refused(small_file: Path) -> None:
+    with h5py.File(small_file, "r+") as f:
+        del f["data/demo_0/next_obs/sonar"]
+        f["data/demo_0/next_obs/sonar"] = f["data/demo_0/obs/sonar"][()]
+    with pytest.raises(DemoFileError, match=r"next_obs/sonar' does not follow obs/sonar"):
+        demos.load(small_file)

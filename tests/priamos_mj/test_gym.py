@@ -87,3 +87,21 @@ def test_gymnasium_ids_take_task_kwargs() -> None:
     env = gymnasium.make("PRIAMOS/CornerT-v0", end_at_goal=False)
     assert env.unwrapped._env.task.end_at_goal is False
     env.close()
+
+
+def test_a_demonstration_files_env_args_make_its_environment(tmp_path) -> None:
+    """robomimic creates a Gym environment as gym.make(env_name, **env_kwargs)."""
+    import json
+
+    import h5py
+
+    from priamos_mj.recording import record
+
+    path = tmp_path / "d.hdf5"
+    for _ in record("corner_t", 1, 0, path):
+        pass
+    with h5py.File(path, "r") as f:
+        env_meta = json.loads(f["data"].attrs["env_args"])
+    env = gymnasium.make(env_meta["env_name"], **env_meta["env_kwargs"])
+    assert env.unwrapped._env.task.operator.enabled
+    env.close()
