@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import re
 import struct
 import tempfile
 from collections.abc import Sequence
@@ -30,6 +32,11 @@ from learning.regions import ERROR, GOAL, RegionList
 
 FORMAT = "priamos-skill"
 FORMAT_VERSION = 1
+# What a learned skill's tensors are; anything else was not written by `save`.
+_TENSOR_DTYPES = (torch.float64,)
+# A temporary file of an unfinished atomic write: ".<name>.<pid>.<random>.tmp". Never data.
+_TEMP_RE = re.compile(r"^\..+\.tmp$")
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
 class SkillFileError(ValueError):
@@ -88,8 +95,46 @@ class Skill:
             problems.append(f"action indices {self.actions} outside 0..{self.n_actions - 1}")
         if self.action_lo.shape != (self.n_actions,) or self.action_hi.shape != (self.n_actions,):
             problems.append(f"action bounds must have {self.n_actions} entries each")
+        problems += self._semantic_problems()
         if problems:
             raise ValueError("inconsistent skill: " + "; ".join(problems))
+
+    def _semantic_problems(self) -> list[str]:
+        """What a learned skill always satisfies (LearnConfig's and the networks' rules)."""
+        problems = []
+        for name in ("d", "p"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+                problems.append(f"{name} must be an integer >= 0, got {v!r}")
+        for name in ("n_sensors", "n_actions"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                problems.append(f"{name} must be an integer >= 1, got {v!r}")
+        if len(set(self.sensors)) != len(self.sensors) or not self.sensors:
+            problems.append(f"sensors must be distinct and not empty, got {self.sensors}")
+        if len(set(self.actions)) != len(self.actions) or not self.actions:
+            problems.append(f"actions must be distinct and not empty, got {self.actions}")
+        if self.action_lo.shape == self.action_hi.shape:
+            if not (np.isfinite(self.action_lo).all() and np.isfinite(self.action_hi).all()):
+                problems.append(
+                    f"action bounds must be finite, got {self.action_lo.tolist()} .. "
+                    f"{self.action_hi.tolist()}"
+                )
+            elif np.any(self.action_lo > self.action_hi):
+                problems.append(
+                    f"action_lo must not exceed action_hi, got {self.action_lo.tolist()} > "
+                    f"{self.action_hi.tolist()}"
+                )
+        w = self.action_weights
+        if len(w) != self.n_actions or not all(math.isfinite(x) and x > 0 for x in w):
+            problems.append(
+                f"action_weights must be {self.n_actions} finite positive factors, got {list(w)}"
+            )
+        for name, net in (("C_S", self.control), ("r_S", self.critic)):
+            lo, hi = net.out_lo.detach().numpy(), net.out_hi.detach().numpy()
+            if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo > hi):
+                problems.append(f"{name}'s output bounds must have lo <= hi")
+        return problems
 
     # ---------------------------------------------------------------------------------------
     def perception(self, readings: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -183,14 +228,16 @@ class Skill:
     def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:
         """Write the skill atomically to `path`; an existing file is kept unless `overwrite`."""
         path = Path(path)
+        if path.is_dir():
+            raise IsADirectoryError(f"{path}: is a folder; expected a skill file name")
         if path.exists() and not overwrite:
             raise FileExistsError(
-                f"{path}: exists; pass overwrite=True (--overwrite) to replace it"
+                f"{path} exists; pass --overwrite (overwrite=True in Python) to replace it"
             )
         data = self.to_bytes()
         folder = path.parent if str(path.parent) else Path(".")
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
         # mkstemp creates the file 0600; give it the mode an ordinary new file would get.
         umask = os.umask(0)
         os.umask(umask)
@@ -221,6 +268,12 @@ class Skill:
     def load(cls, path: str | os.PathLike) -> Skill:
         """Read a skill written by `save`; any defect raises `SkillFileError` naming the file."""
         path = Path(path)
+        if _TEMP_RE.match(path.name):
+            raise SkillFileError(
+                f"{path}: a temporary file left by an interrupted write, not a skill file"
+            )
+        if path.is_dir():
+            raise SkillFileError(f"{path}: is a folder; expected a skill file")
         try:
             data = path.read_bytes()
         except FileNotFoundError:
@@ -232,6 +285,9 @@ class Skill:
     @classmethod
     def from_bytes(cls, data: bytes, name: str = "<bytes>") -> Skill:
         """Inverse of `to_bytes`; `name` appears in every error."""
+        foreign = _foreign_kind(data)
+        if foreign is not None:
+            raise SkillFileError(f"{name}: not a skill file; it is {foreign}")
         header = _read_header(data, name)
         if header.get("format") != FORMAT:
             raise SkillFileError(f"{name}: not a skill file (format {header.get('format')!r})")
@@ -254,6 +310,16 @@ class Skill:
             raise SkillFileError(f"{name}: no skill description in the header")
         if header.get("checksum") != _checksum(tensors, header["skill"]):
             raise SkillFileError(f"{name}: checksum mismatch, the file is corrupt")
+        for key, t in sorted(tensors.items()):
+            if t.dtype not in _TENSOR_DTYPES:
+                raise SkillFileError(
+                    f"{name}: tensor {key!r} is {t.dtype}; a skill file holds float64 tensors"
+                )
+            finite_only = key in ("action_lo", "action_hi") or key.endswith(
+                (".centers", ".widths", ".weights")
+            )
+            if finite_only and not torch.isfinite(t).all():
+                raise SkillFileError(f"{name}: tensor {key!r} holds non-finite values")
         try:
             meta = json.loads(header["skill"])
             nets = {}
@@ -291,6 +357,27 @@ class Skill:
             )
         except (KeyError, TypeError, ValueError, json.JSONDecodeError) as e:
             raise SkillFileError(f"{name}: inconsistent skill content ({e})") from e
+
+
+def _foreign_kind(data: bytes) -> str | None:
+    """What `data` is if it is plainly not a safetensors file (None: it may be one)."""
+    if data[:8] == _HDF5_SIGNATURE:
+        return (
+            "an HDF5 file, such as a demonstration file; skills come from "
+            "`priamos learn DEMOS --out SKILL.safetensors`"
+        )
+    if data.startswith(b"PK\x03\x04"):
+        return "a zip archive, such as a torch.save checkpoint (never unpickled)"
+    if len(data) > 1 and data[0] == 0x80 and 2 <= data[1] <= 5:
+        return "a Python pickle (never unpickled)"
+    if len(data) > 8 and data[8:9] != b"{":
+        try:
+            data[:4096].decode("utf-8")
+        except UnicodeDecodeError as exc:
+            if exc.start < min(len(data), 4096) - 4:
+                return "a binary file of an unknown kind"
+        return "a text file"
+    return None
 
 
 def _checksum(tensors: dict[str, torch.Tensor], meta_json: str) -> str:

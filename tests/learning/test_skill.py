@@ -133,3 +133,108 @@ def test_skill_checks_readings(corridor_skill):
         skill.at_goal(np.ones(23))
     with pytest.raises(ValueError, match="finite"):
         skill.in_error(np.full(24, np.nan))
+
+
+# ------------------------------------------------------------------ edited with a new checksum
+
+
+def _resigned(skill: Skill, edit_meta=None, edit_tensors=None) -> bytes:
+    """The skill's file as someone editing it by hand, checksum recomputed, would write it."""
+    from learning.skill import FORMAT, _checksum
+
+    tensors, meta = skill._tensors_and_meta()
+    if edit_meta:
+        edit_meta(meta)
+    if edit_tensors:
+        edit_tensors(tensors)
+    meta_json = json.dumps(meta, sort_keys=True)
+    header = {
+        "format": FORMAT,
+        "format_version": str(FORMAT_VERSION),
+        "checksum": _checksum(tensors, meta_json),
+        "skill": meta_json,
+    }
+    return st_save(tensors, metadata=header)
+
+
+def _set(key, value):
+    def edit(d):
+        d[key] = value
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("edit_meta", "edit_tensors", "message"),
+    [
+        (_set("d", -3), None, r"d must be an integer >= 0, got -3"),
+        (_set("p", 1.5), None, r"p must be an integer >= 0"),
+        (
+            None,
+            _set("action_lo", torch.tensor([0.5, 0.5, 0.5], dtype=torch.float64)),
+            r"action_lo must not exceed action_hi",
+        ),
+        (
+            None,
+            _set("action_hi", torch.full((3,), float("inf"), dtype=torch.float64)),
+            r"tensor 'action_hi' holds non-finite values",
+        ),
+        (_set("action_weights", [1.0, -1.0, 1.0]), None, r"action_weights must be 3 finite"),
+        (_set("sensors", []), None, r"sensors must be distinct and not empty|inputs"),
+    ],
+)
+def test_hand_edited_skills_are_refused(corridor_skill, edit_meta, edit_tensors, message):
+    skill, _ = corridor_skill
+    data = _resigned(skill, edit_meta, edit_tensors)
+    with pytest.raises(SkillFileError, match=r"^edited\.safetensors: ") as e:
+        Skill.from_bytes(data, "edited.safetensors")
+    assert e.match(message)
+
+
+def test_float16_tensors_are_refused(corridor_skill):
+    skill, _ = corridor_skill
+
+    def half(tensors):
+        tensors["control.weights"] = tensors["control.weights"].to(torch.float16)
+
+    data = _resigned(skill, edit_tensors=half)
+    with pytest.raises(SkillFileError, match=r"x: tensor 'control\.weights' is torch\.float16"):
+        Skill.from_bytes(data, "x")
+
+
+def test_a_fresh_skill_passes_the_same_checks(corridor_skill):
+    skill, _ = corridor_skill
+    assert skill._semantic_problems() == []
+    assert Skill.from_bytes(_resigned(skill), "same").sensors == skill.sensors
+
+
+@pytest.mark.parametrize(
+    ("content", "kind"),
+    [
+        (
+            b"\x89HDF\r\n\x1a\n" + bytes(100),
+            r"an HDF5 file, such as a demonstration file; "
+            r"skills come from `priamos learn",
+        ),
+        (pickle.dumps({"a": 1}), r"a Python pickle \(never unpickled\)"),
+        (b"PK\x03\x04" + bytes(100), r"a zip archive, such as a torch\.save checkpoint"),
+        (b"# README\n\nThis is not a skill.\n", r"a text file"),
+    ],
+)
+def test_foreign_files_are_named_for_what_they_are(tmp_path, content, kind):
+    path = tmp_path / "x.safetensors"
+    path.write_bytes(content)
+    with pytest.raises(SkillFileError, match=rf"x\.safetensors: not a skill file; it is {kind}"):
+        Skill.load(path)
+
+
+def test_temporary_files_and_folders_are_refused(corridor_skill, tmp_path):
+    skill, _ = corridor_skill
+    tmp = tmp_path / ".s.safetensors.999.abc.tmp"
+    tmp.write_bytes(skill.to_bytes())
+    with pytest.raises(SkillFileError, match=r"a temporary file left by an interrupted write"):
+        Skill.load(tmp)
+    with pytest.raises(SkillFileError, match=r"is a folder"):
+        Skill.load(tmp_path)
+    with pytest.raises(IsADirectoryError, match=r"is a folder; expected a skill file name"):
+        skill.save(tmp_path)
