@@ -8,6 +8,7 @@ export MUJOCO_GL ?= egl
 .PHONY: install run scenes test test-slow lint clean
 
 $(STAMP): pyproject.toml requirements/constraints.txt
+	@echo "installing into $(VENV), about a minute"
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev]'

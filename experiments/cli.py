@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from experiments import interrupts
+
 _EPILOG = """examples:
   priamos scenes --out outputs/scenes
   priamos demo record --task corner_t --episodes 10 --seed 0 --out demos/corner_t.hdf5
@@ -19,6 +21,35 @@ _EPILOG = """examples:
 """
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("priamos")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def at_least(minimum: int):
+    """An argparse type: an integer >= `minimum`, with one wording for every option."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer >= {minimum}, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+_TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
+
+
 def _parser() -> argparse.ArgumentParser:
     from priamos_mj.suite import ALL_TASKS
 
@@ -28,6 +59,7 @@ def _parser() -> argparse.ArgumentParser:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     scenes = commands.add_parser("scenes", help="render every scene and print what the sonar sees")
@@ -37,16 +69,18 @@ def _parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="record, show or drive demonstrations")
     demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
     record = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
-    record.add_argument("--task", required=True, choices=ALL_TASKS)
+    record.add_argument("--task", required=True, choices=ALL_TASKS, help=_TASK_HELP)
     record.add_argument(
         "--teacher",
         default="scripted",
         choices=["scripted"],
         help="who drives: the scripted human-like teacher",
     )
-    record.add_argument("--episodes", type=int, default=10, help="number of demonstrations")
+    record.add_argument(
+        "--episodes", type=at_least(1), default=10, help="number of demonstrations (default 10)"
+    )
     record.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    record.add_argument("--out", required=True, help="HDF5 file to write")
+    record.add_argument("--out", required=True, help="HDF5 file to write (.hdf5 or .h5)")
     record.add_argument("--overwrite", action="store_true", help="replace an existing file")
     record.add_argument(
         "--operator-side",
@@ -62,8 +96,11 @@ def _parser() -> argparse.ArgumentParser:
         help="drive the robot by keyboard in a window and record (needs a display)",
         description="Drive the robot by keyboard in MuJoCo's viewer; the window lists the keys. "
         "A run is recorded from its first movement key; Enter keeps it, Escape ends.",
+        epilog="keys: Up/Down forward/backward, Left/Right sideways, Home/End turn, keypad 5 "
+        "waits a sample, =/- step size, Enter keeps the run, Delete discards it, period "
+        "switches the view, Escape ends (the window lists them too)",
     )
-    teleop.add_argument("--task", required=True, choices=ALL_TASKS)
+    teleop.add_argument("--task", required=True, choices=ALL_TASKS, help=_TASK_HELP)
     teleop.add_argument("--seed", type=int, default=0, help="seed of the start poses")
     teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
     teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
@@ -97,10 +134,19 @@ def _parser() -> argparse.ArgumentParser:
 
     apply = commands.add_parser("apply", help="apply a skill (no refinement) in a suite task")
     apply.add_argument("skill", help="skill file written by `priamos learn`")
-    apply.add_argument("--task", required=True, choices=ALL_TASKS)
-    apply.add_argument("--episodes", type=int, default=10)
+    apply.add_argument("--task", required=True, choices=ALL_TASKS, help=_TASK_HELP)
+    apply.add_argument(
+        "--episodes", type=at_least(1), default=10, help="runs, each from another start"
+    )
     apply.add_argument("--seed", type=int, default=100, help="seed of the first run")
-    apply.add_argument("--max-steps", type=int, default=200)
+    apply.add_argument(
+        "--max-steps",
+        type=at_least(1),
+        default=200,
+        help="actions before a run is stopped (one per sample period; default 200)",
+    )
+    apply.add_argument("--out", default=None, help="JSON file for the per-run results")
+    apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
@@ -113,7 +159,9 @@ def _parser() -> argparse.ArgumentParser:
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
     )
-    bench.add_argument("--repeats", type=int, default=10, help="repeats per figure (at least 5)")
+    bench.add_argument(
+        "--repeats", type=at_least(5), default=10, help="repeats per figure (at least 5)"
+    )
     bench.add_argument("--out", default=None, help="JSON file to write the figures to")
     bench.add_argument(
         "--task",
@@ -133,9 +181,12 @@ def _demo(args: argparse.Namespace) -> int:
     if args.demo_command == "record":
         from tqdm import tqdm
 
+        from experiments.files import check_output
         from priamos_mj.operator import OperatorConfig
         from priamos_mj.recording import record
 
+        check_output(args.out, "demonstration", args.overwrite, "--out")
+        replacing = Path(args.out).exists()
         operator = OperatorConfig(enabled=not args.no_operator, side=args.operator_side)
         recording = record(
             args.task,
@@ -147,17 +198,38 @@ def _demo(args: argparse.Namespace) -> int:
         )
         samples = []
         progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")
-        for episode in recording:
-            samples.append(episode.num_samples)
-            progress.update(1)
-            progress.set_postfix(samples=episode.num_samples)
-        progress.close()
+        if replacing:
+            interrupts.keep(f"{args.out} unchanged; the new recording was discarded")
+        try:
+            for episode in recording:
+                samples.append(episode.num_samples)
+                progress.update(1)
+                progress.set_postfix(samples=episode.num_samples)
+                if not replacing:
+                    interrupts.keep(
+                        f"{len(samples)} of {args.episodes} episodes kept in {args.out}"
+                    )
+        finally:
+            progress.close()
+            recording.close()  # ends the writer now, not at garbage collection
         print(
-            f"wrote {len(samples)} demonstrations ({sum(samples)} samples: "
+            f"wrote {_count(len(samples), 'demonstration')} ({_count(sum(samples), 'sample')}: "
             f"{min(samples)}-{max(samples)} each) to {args.out}"
         )
         return 0
     if args.demo_command == "teleop":
+        from experiments.files import check_output
+
+        if not _has_display():
+            print(
+                "priamos: demo teleop needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+                "run it on a desktop, or record without one: priamos demo record --task "
+                f"{args.task} --out demos/{args.task}.hdf5",
+                file=sys.stderr,
+            )
+            return 1
+        out = args.out or f"demos/{args.task}.hdf5"
+        check_output(out, "demonstration", args.overwrite, "--out")
         from priamos_mj.teleop import run_viewer
 
         return run_viewer(
@@ -168,6 +240,96 @@ def _demo(args: argparse.Namespace) -> int:
             view=args.view,
         )
     raise AssertionError(args.demo_command)
+
+
+def _has_display() -> bool:
+    import os
+
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _count(n: int, noun: str) -> str:
+    """'1 demonstration', '2 demonstrations'."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+LEGEND = """\
+legend: C_S the control function (state -> action), r_S the critic (state -> evaluation),
+        t_S the goal (termination) regions, e_S the error regions (states never shown),
+        U the relevant action components, r+/r- the initial evaluations of samples whose
+        reading has/lacks enough valid sensors, K_i each action component's contribution"""
+
+OUTCOMES = {
+    "goal": "goal: t_S fired, the skill judged itself at its goal",
+    "error": "error: e_S fired, the skill met a state outside what it was shown; "
+    "refinement extends it",
+    "episode_end": "episode end: the task ended the run (a collision or the time limit)",
+    "step_limit": "step limit: --max-steps actions without t_S or e_S firing",
+    "stopped": "stopped by the user",
+}
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from experiments.files import check_distinct_inputs, check_output
+    from experiments.learn import learn_from_files
+    from learning.pipeline import LearnConfig
+
+    check_output(args.out, "skill", args.overwrite, "--out")
+    check_distinct_inputs(args.demos, "demonstration files")
+    config = LearnConfig(
+        min_valid=args.min_valid,
+        delta_R=args.delta_r,
+        d=args.reaction_time,
+        p=args.history,
+        seed=args.seed,
+    )
+    stages = tqdm(total=3, desc="learning", unit="stage", bar_format="{l_bar}{bar}| {n}/{total}")
+
+    def stage(name: str) -> None:
+        stages.set_description(name)
+        stages.update(1)
+
+    try:
+        skill, report, allowed_line, task = learn_from_files(
+            args.demos, args.allowed, config, progress=stage
+        )
+    finally:
+        stages.close()
+    print(f"task: {task}")
+    print(allowed_line)
+    print(LEGEND)
+    print(report)
+    skill.save(args.out, overwrite=args.overwrite)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _apply(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from experiments.files import check_output, write_json_atomic
+    from experiments.learn import apply_in_suite, summarize_runs
+    from learning.skill import Skill
+
+    if args.out is not None:
+        check_output(args.out, "JSON", args.overwrite, "--out")
+    skill = Skill.load(args.skill)
+    print(f"skill learned for {skill.info.get('task', 'an unrecorded task')}")
+    results = []
+    for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="runs", unit="run"):
+        results += apply_in_suite(skill, args.task, [seed], args.max_steps)
+    print(summarize_runs(args.task, results))
+    print("outcomes:")
+    for outcome in sorted({r["outcome"] for r in results}):
+        print(f"  {OUTCOMES.get(outcome, outcome)}")
+    if args.out is not None:
+        write_json_atomic(Path(args.out), {"skill": args.skill, "task": args.task, "runs": results})
+        print(f"wrote {args.out}")
+    return 0
 
 
 def run(argv: list[str] | None = None) -> int:
@@ -181,36 +343,9 @@ def run(argv: list[str] | None = None) -> int:
     if args.command == "demo":
         return _demo(args)
     if args.command == "learn":
-        from experiments.learn import learn_from_files
-        from learning.pipeline import LearnConfig
-
-        if Path(args.out).exists() and not args.overwrite:
-            raise FileExistsError(f"{args.out} exists; pass --overwrite to replace it")
-        config = LearnConfig(
-            min_valid=args.min_valid,
-            delta_R=args.delta_r,
-            d=args.reaction_time,
-            p=args.history,
-            seed=args.seed,
-        )
-        skill, report, allowed_line, task = learn_from_files(args.demos, args.allowed, config)
-        print(f"task: {task}")
-        print(allowed_line)
-        print(report)
-        skill.save(args.out, overwrite=args.overwrite)
-        print(f"wrote {args.out}")
-        return 0
+        return _learn(args)
     if args.command == "apply":
-        from experiments.learn import apply_in_suite, summarize_runs
-        from learning.skill import Skill
-
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        skill = Skill.load(args.skill)
-        print(f"skill learned for {skill.info.get('task', 'an unrecorded task')}")
-        seeds = range(args.seed, args.seed + args.episodes)
-        print(summarize_runs(args.task, apply_in_suite(skill, args.task, seeds, args.max_steps)))
-        return 0
+        return _apply(args)
     if args.command == "review":
         from experiments import review as review_command
 
@@ -232,9 +367,14 @@ def run(argv: list[str] | None = None) -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: errors in the user's input become one line on stderr and exit status 1."""
+    """Entry point: errors in the user's input become one line on stderr and exit status 1;
+    Ctrl-C and SIGTERM one line saying what was kept, and exit status 130."""
     try:
-        status = run(argv)
+        with interrupts.handled():
+            status = run(argv)
+    except KeyboardInterrupt:
+        print(interrupts.message(), file=sys.stderr)
+        status = interrupts.EXIT_STATUS
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, OSError) as error:
         print(f"priamos: error: {error}", file=sys.stderr)
         status = 1

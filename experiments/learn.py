@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from learning.apply import apply_skill
-from learning.pipeline import LearnConfig, LearnReport, learn_skill
+from learning.pipeline import LearnConfig, LearnReport, learn_skill, training_set
 from learning.skill import Skill
 from priamos_mj import demos, suite
 from priamos_mj.impairment import agreement, detect_impaired_sensors
@@ -46,14 +46,25 @@ def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[l
 
 
 def learn_from_files(
-    paths: Sequence[str | Path], allowed: str = "auto", config: LearnConfig | None = None
+    paths: Sequence[str | Path],
+    allowed: str = "auto",
+    config: LearnConfig | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[Skill, LearnReport, str, str]:
     """Learn one skill from every episode of the given demonstration files.
 
     Returns the skill, the learning report, the line on the allowed sensors, and the task.
+    `progress(stage)` is called as each stage ends: reading, preprocessing, networks.
     """
     if not paths:
         raise ValueError("expected at least one demonstration file")
+    resolved = [Path(p).resolve() for p in paths]
+    if len(set(resolved)) != len(resolved):
+        twice = sorted(
+            {str(p) for p, r in zip(paths, resolved, strict=True) if resolved.count(r) > 1}
+        )
+        raise ValueError(f"demonstration files: each may be given once; given twice: {twice}")
+    progress = progress or (lambda stage: None)
     demo_sets = [demos.load(p) for p in paths]
     tasks = {s.task for s in demo_sets}
     if len(tasks) != 1:
@@ -61,7 +72,13 @@ def learn_from_files(
     A, allowed_line = allowed_sensors(demo_sets, allowed)
     pairs = [(e.sonar, e.actions) for s in demo_sets for e in s.episodes]
     names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
+    progress("read the files; preprocessing")
+    # Preprocessing alone first (fast), so that its errors come before the long part and the
+    # progress shows it; learn_skill repeats it, deterministically, before the networks.
+    training_set(pairs, allowed=A, config=config, names=names)
+    progress("preprocessed; building and training C_S and r_S, then t_S and e_S")
     skill, report = learn_skill(pairs, allowed=A, config=config, names=names)
+    progress("learned C_S, r_S, t_S and e_S")
     periods = {s.sample_period for s in demo_sets}
     if len(periods) != 1:
         raise ValueError(f"demonstration files of one skill must share a sample period: {periods}")

@@ -12,7 +12,8 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
-from experiments.files import write_json_atomic
+from experiments import interrupts
+from experiments.files import check_output, write_json_atomic
 from learning.refine import RefineConfig, TrialResult, User, refine
 from learning.skill import Skill
 from priamos_mj import suite
@@ -116,9 +117,10 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.resolve() == Path(args.skill).resolve():
         raise ValueError("--out: must differ from the input skill file, which is never touched")
-    for path in (out, None if args.report is None else Path(args.report)):
-        if path is not None and path.exists() and not args.overwrite:
-            raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
+    check_output(out, "skill", args.overwrite, "--out")
+    if args.report is not None:
+        check_output(args.report, "JSON", args.overwrite, "--report")
+    interrupts.keep(f"nothing was written; {args.skill} is unchanged")
     skill = Skill.load(args.skill)
     config = RefineConfig(
         seed=args.seed,

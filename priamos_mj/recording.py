@@ -135,7 +135,7 @@ def record(
     if task not in suite.ALL_TASKS:
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+        raise ValueError(f"episodes: expected an integer >= 1, got {episodes}")
     config = teacher or TEACHERS[task]
     operator = operator or OperatorConfig()
     layout_env = demonstration_env(task, seed, operator)

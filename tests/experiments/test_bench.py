@@ -66,8 +66,9 @@ def test_report_is_a_table_that_names_the_missing_figures(result):
 def test_fewer_than_five_repeats_are_refused_before_any_work(repeats, capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(["bench", "--repeats", str(repeats)])
-    assert exit_info.value.code == 1
-    assert "--repeats must be at least 5" in capsys.readouterr().err
+    assert exit_info.value.code == 2  # argparse's status for a bad option
+    err = capsys.readouterr().err
+    assert f"argument --repeats: expected an integer >= 5, got {repeats}" in err
 
 
 def test_out_naming_a_folder_is_refused(tmp_path, capsys):
