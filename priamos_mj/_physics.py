@@ -78,8 +78,20 @@ def _joint_ids(model: mujoco.MjModel) -> list[int]:
 
 
 def require_finite(name: str, values: Any, size: int) -> np.ndarray:
-    """Return `values` as a float64 array of `size`, or raise naming the input."""
-    arr = np.asarray(values, dtype=np.float64).reshape(-1)
+    """Return `values` as a float64 array of `size`, or raise naming the input.
+
+    Numbers only: strings and booleans are refused, not converted.
+    """
+    raw = np.asarray(values, dtype=object if isinstance(values, list | tuple) else None)
+    items = raw.reshape(-1) if raw.dtype == object else None
+    if (items is not None and any(isinstance(v, bool | str | bytes | np.bool_) for v in items)) or (
+        raw.dtype.kind not in "iufO"
+    ):
+        raise ValueError(f"{name}: expected {size} numbers, got {values!r}")
+    try:
+        arr = np.asarray(values, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {size} numbers, got {values!r}") from None
     if arr.size != size:
         raise ValueError(f"{name} must have {size} elements, got shape {np.shape(values)}")
     if not np.all(np.isfinite(arr)):

@@ -408,7 +408,12 @@ class Navigate(base.Task):
 
     # -- specs ----------------------------------------------------------------------------
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        """Body-frame offset per sample period: Dx [m], Dy [m], Dalpha [rad]."""
+        """Body-frame offset per sample period: Dx [m], Dy [m], Dalpha [rad].
+
+        An action outside these bounds is clipped to them (the base's speed limits), as a
+        real base's controller would saturate; NaN, infinite, string or boolean actions are
+        refused with a ValueError.
+        """
         return specs.BoundedArray(
             shape=(3,),
             dtype=np.float64,

@@ -105,3 +105,13 @@ def test_a_demonstration_files_env_args_make_its_environment(tmp_path) -> None:
     env = gymnasium.make(env_meta["env_name"], **env_meta["env_kwargs"])
     assert env.unwrapped._env.task.operator.enabled
     env.close()
+
+
+@pytest.mark.parametrize(
+    "action", [["0.1", "0", "0"], [True, False, False], "abc", np.array([1, 0, 0], bool)]
+)
+def test_actions_must_be_numbers(action) -> None:
+    env = suite.load("corner_t", task_kwargs={"random": 0})
+    env.reset()
+    with pytest.raises(ValueError, match=r"action \(Dx, Dy, Dalpha\): expected 3 numbers"):
+        env.step(action)
