@@ -65,3 +65,53 @@ def test_collision_terminates_and_time_limit_truncates() -> None:
             break
     assert terminated and not truncated
     env.close()
+
+
+@pytest.mark.parametrize("task", suite.ALL_TASKS)
+def test_gymnasium_make_by_id_passes_the_env_checker(task) -> None:
+    import priamos_mj  # noqa: F401  (registers the IDs)
+    from priamos_mj.gym import IDS
+
+    env = gymnasium.make(IDS[task])
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert set(obs) == {"sonar", "odometry"}
+    _, reward, terminated, truncated, _ = env.step(np.zeros(3))
+    assert 0.0 <= reward <= 1.0 and not terminated and not truncated
+    env.close()
+
+
+def test_gymnasium_ids_take_task_kwargs() -> None:
+    env = gymnasium.make("PRIAMOS/CornerT-v0", end_at_goal=False)
+    assert env.unwrapped._env.task.end_at_goal is False
+    env.close()
+
+
+def test_a_demonstration_files_env_args_make_its_environment(tmp_path) -> None:
+    """robomimic creates a Gym environment as gym.make(env_name, **env_kwargs)."""
+    import json
+
+    import h5py
+
+    from priamos_mj.recording import record
+
+    path = tmp_path / "d.hdf5"
+    for _ in record("corner_t", 1, 0, path):
+        pass
+    with h5py.File(path, "r") as f:
+        env_meta = json.loads(f["data"].attrs["env_args"])
+    env = gymnasium.make(env_meta["env_name"], **env_meta["env_kwargs"])
+    assert env.unwrapped._env.task.operator.enabled
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "action", [["0.1", "0", "0"], [True, False, False], "abc", np.array([1, 0, 0], bool)]
+)
+def test_actions_must_be_numbers(action) -> None:
+    env = suite.load("corner_t", task_kwargs={"random": 0})
+    env.reset()
+    with pytest.raises(ValueError, match=r"action \(Dx, Dy, Dalpha\): expected 3 numbers"):
+        env.step(action)
