@@ -159,11 +159,16 @@ def _record_then_signal(tmp_path: Path, sig: int, overwrite: bool = False):
     argv += ["--out", str(out)] + (["--overwrite"] if overwrite else [])
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    if overwrite:
-        time.sleep(3)
-    else:
-        while not out.exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
+
+    # Signal once the recording has started (a file on disk), not after a fixed time: on a
+    # busy machine the program may still be importing after seconds.
+    def started() -> bool:
+        if overwrite:
+            return any(p.name.endswith(".staging.tmp") for p in tmp_path.iterdir())
+        return out.exists()
+
+    while not started() and time.monotonic() < deadline:
+        time.sleep(0.05)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     return proc.returncode, err, out
