@@ -419,7 +419,8 @@ def summarize(results: Sequence[dict], config: CompareConfig) -> dict[str, Any]:
         if "ppo" in per and "curve" in per["ppo"] and "rbf+refine" in per:
             target = per["rbf+refine"]["success"]["rate"]
             match = [c["runs_used"] for c in per["ppo"]["curve"] if c["success"]["rate"] >= target]
-            per["ppo"]["runs_to_match_rbf_refine"] = match[0] if match else None
+            # Matching a method that never succeeded says nothing: no count then.
+            per["ppo"]["runs_to_match_rbf_refine"] = match[0] if match and target > 0 else None
             per["ppo"]["target_rate"] = target
         summary[task] = per
     return summary
@@ -481,13 +482,16 @@ def markdown(summary: dict, config: CompareConfig, seeds: Sequence[int], wall: f
         if "ppo" in per and "runs_to_match_rbf_refine" in per["ppo"]:
             m = per["ppo"]["runs_to_match_rbf_refine"]
             target = per["ppo"]["target_rate"]
-            lines += [
-                "",
-                f"PPO matched rbf+refine's success ({target:.2f}) after {m} runs."
-                if m is not None
-                else f"PPO did not match rbf+refine's success ({target:.2f}) within "
-                f"{config.ppo_runs} runs.",
-            ]
+            if target == 0:
+                said = "rbf+refine succeeded in no run here: there is nothing for PPO to match."
+            elif m is not None:
+                said = f"PPO matched rbf+refine's success ({target:.2f}) after {m} runs."
+            else:
+                said = (
+                    f"PPO did not match rbf+refine's success ({target:.2f}) within "
+                    f"{config.ppo_runs} runs."
+                )
+            lines += ["", said]
         lines.append("")
     lines += [
         "Columns per seed (means): demos = demonstrations recorded (PPO uses them only for the "
@@ -513,7 +517,8 @@ def plot(summary: dict, config: CompareConfig, path: Path) -> None:
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     width = 0.8 / max(1, len(labels))
-    cmap = ["tab:blue", "tab:cyan", "tab:orange", "tab:red", "tab:olive", "tab:green", "tab:gray"]
+    cmap = ["tab:blue", "tab:cyan", "tab:orange", "tab:red"]
+    cmap += ["tab:olive", "tab:green", "tab:purple", "tab:gray", "tab:brown"]
     for i, label in enumerate(labels):
         xs, rates, lo, hi = [], [], [], []
         for t, task in enumerate(config.tasks):
