@@ -150,11 +150,13 @@ def _parser() -> argparse.ArgumentParser:
 
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
+    from experiments import compare as compare_command
     from experiments import review as review_command
 
     refine_command.add_parser(commands)
     replicate_command.add_parser(commands)
     review_command.add_parser(commands)
+    compare_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -170,6 +172,18 @@ def _parser() -> argparse.ArgumentParser:
         help="time env_step_over_physics only on this task (repeatable; default: every task)",
     )
     return parser
+
+
+def _episodes_on_disk(path: str, wanted: int) -> str:
+    from priamos_mj import demos
+
+    if not Path(path).exists():
+        return "nothing was written"
+    try:
+        n = len(demos.load(path).episodes)
+    except (OSError, ValueError):
+        return f"{path} could not be read back"
+    return f"{n} of {wanted} episodes kept in {path}"
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -200,15 +214,15 @@ def _demo(args: argparse.Namespace) -> int:
         progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")
         if replacing:
             interrupts.keep(f"{args.out} unchanged; the new recording was discarded")
+        else:
+            # Counted from the file when asked: an interrupt may fall between an episode
+            # reaching the disk and this loop hearing of it.
+            interrupts.keep(lambda: _episodes_on_disk(args.out, args.episodes))
         try:
             for episode in recording:
                 samples.append(episode.num_samples)
                 progress.update(1)
                 progress.set_postfix(samples=episode.num_samples)
-                if not replacing:
-                    interrupts.keep(
-                        f"{len(samples)} of {args.episodes} episodes kept in {args.out}"
-                    )
         finally:
             progress.close()
             recording.close()  # ends the writer now, not at garbage collection
@@ -346,6 +360,10 @@ def run(argv: list[str] | None = None) -> int:
         return _learn(args)
     if args.command == "apply":
         return _apply(args)
+    if args.command == "compare":
+        from experiments import compare as compare_command
+
+        return compare_command.run(args)
     if args.command == "review":
         from experiments import review as review_command
 

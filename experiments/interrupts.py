@@ -8,23 +8,25 @@ from __future__ import annotations
 
 import os
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 EXIT_STATUS = 130  # 128 + SIGINT, what a shell reports for Ctrl-C
 
-_kept = "nothing was written"
+_kept: str | Callable[[], str] = "nothing was written"
 _main_pid: int | None = None
 
 
-def keep(message: str) -> None:
-    """What an interrupt now would leave on disk, said in a few words."""
+def keep(message: str | Callable[[], str]) -> None:
+    """What an interrupt now would leave on disk, said in a few words, or a function that says
+    it when asked (for state that changes between two lines of the command, such as a file
+    being appended to)."""
     global _kept
     _kept = message
 
 
 def kept() -> str:
-    return _kept
+    return _kept() if callable(_kept) else _kept
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -51,4 +53,4 @@ def handled() -> Iterator[None]:
 
 def message() -> str:
     """The one line printed on an interrupt."""
-    return f"interrupted: {_kept}"
+    return f"interrupted: {kept()}"
