@@ -148,9 +148,9 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--out", default=None, help="JSON file for the per-run results")
     apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
+    from experiments import compare as compare_command
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
-    from experiments import compare as compare_command
     from experiments import review as review_command
 
     refine_command.add_parser(commands)
