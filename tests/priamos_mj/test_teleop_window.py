@@ -101,8 +101,9 @@ def test_a_person_drives_and_records_in_the_window(display, tmp_path):
         assert window, "no MuJoCo window appeared"
         window = window.split()[0]
 
-        def press(key: str, wait: float = 1.6) -> None:
-            # More than a sample period apart, so that no key replaces another.
+        def press(key: str, wait: float = 2.5) -> None:
+            # Well over a sample period (1 s) apart, so that no key replaces another even when
+            # a busy machine makes the viewer lag.
             _xdotool(display, "key", "--window", window, key)
             time.sleep(wait)
 
