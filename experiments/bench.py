@@ -36,8 +36,7 @@ from priamos_mj import sonar, suite
 SCHEMA = "priamos-bench/1"
 MIN_REPEATS = 5
 TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}
-# Figures of the issue that need code that does not exist yet; named in the printed output only.
-NOT_YET = ("replicate_over_physics", "parallel_speedup")
+REPLICATION_FIGURES = ("replicate_over_physics", "parallel_speedup")
 _WARMUP = 3
 _PROFILE_STEPS = 50
 _PROFILE_TOP = 8
@@ -231,6 +230,47 @@ def profile_control_step(task: str = "corner_t", steps: int = _PROFILE_STEPS) ->
     return top
 
 
+def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
+    """One seed of `priamos replicate` over the bare physics of all its sub-steps, and seeds
+    per second with 2 workers over 1. Each is timed once (a seed takes seconds, not micro-
+    seconds, so a median over repeats would cost minutes); both sides in this run."""
+    import tempfile
+
+    from experiments.replicate import ReplicateConfig, replicate_seed, run_seeds
+
+    config = ReplicateConfig(rerun=False)
+    before = suite.Physics.sub_steps_taken
+    t_seed = _timed(lambda: replicate_seed(0, config))
+    sub_steps = suite.Physics.sub_steps_taken - before
+    env = suite.load("corner_t", {"random": 0})
+    env.reset()
+    model = env.physics.model.ptr
+    scratch = mujoco.MjData(model)
+    mujoco.mj_forward(model, scratch)
+    t_physics = _timed(lambda: mujoco.mj_step(model, scratch, sub_steps))
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory(prefix="priamos-bench-") as out:
+            from pathlib import Path
+
+            t = _timed(lambda w=workers, o=out: run_seeds(range(seeds), config, Path(o), w))
+        rates[workers] = seeds / t
+    return {
+        "replicate_over_physics": {
+            "ratio": t_seed / t_physics,
+            "numerator_s": t_seed,
+            "denominator_s": t_physics,
+            "sub_steps": int(sub_steps),
+        },
+        "parallel_speedup": {
+            "ratio": rates[2] / rates[1],
+            "numerator_s": 1.0 / rates[2],
+            "denominator_s": 1.0 / rates[1],
+            "seeds": seeds,
+        },
+    }
+
+
 def _versions() -> dict[str, str]:
     versions = {"python": platform.python_version()}
     for name in _VERSIONS:
@@ -242,7 +282,10 @@ def _versions() -> dict[str, str]:
 
 
 def run_bench(
-    repeats: int = 10, tasks: Sequence[str] | None = None, demonstrations: int = 10
+    repeats: int = 10,
+    tasks: Sequence[str] | None = None,
+    demonstrations: int = 10,
+    replication: bool = True,
 ) -> dict[str, Any]:
     """Every figure, as the JSON-ready dict that `priamos bench --out` writes."""
     repeats = check_repeats(repeats)
@@ -257,6 +300,7 @@ def run_bench(
         "env_step_over_physics": env_steps,
         "sonar_over_physics": sonar_over_physics(repeats),
         **learn_and_rbf(repeats, demonstrations),
+        **(replication_figures() if replication else {}),
     }
     ratios = {
         "env_step_over_physics": {task: f["ratio"] for task, f in env_steps.items()},
@@ -311,7 +355,16 @@ def format_report(result: dict[str, Any]) -> str:
     row("rbf_forward_batch_over_loop", "corner_t", rbf)
     learn = seconds["learn_over_physics"]
     row("learn_over_physics", "corner_t", learn)
-    lines.append(f"not measured yet (the replication does not exist): {', '.join(NOT_YET)}")
+    if "replicate_over_physics" in seconds:
+        row("replicate_over_physics", "1 seed", seconds["replicate_over_physics"])
+        row("parallel_speedup", "2 vs 1", seconds["parallel_speedup"])
+        lines.append(
+            "  (replicate: one seed, timed once, over the bare mj_step of its "
+            f"{seconds['replicate_over_physics']['sub_steps']} sub-steps; parallel_speedup: "
+            "seeds per second with 2 workers over 1, shown as seconds per seed)"
+        )
+    else:
+        lines.append(f"not measured (--no-replication): {', '.join(REPLICATION_FIGURES)}")
     some_task = next(iter(seconds["env_step_over_physics"].values()))
     lines += [
         "",
@@ -342,11 +395,16 @@ def check_out(out: str | Path | None) -> Path | None:
     return path
 
 
-def main_bench(repeats: int, out: str | Path | None = None, tasks: Sequence[str] | None = None):
+def main_bench(
+    repeats: int,
+    out: str | Path | None = None,
+    tasks: Sequence[str] | None = None,
+    replication: bool = True,
+):
     """Run the benchmark, print the table, and write the JSON to `out` if given."""
     repeats = check_repeats(repeats)
     path = check_out(out)
-    result = run_bench(repeats, tasks)
+    result = run_bench(repeats, tasks, replication=replication)
     print(format_report(result))
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)

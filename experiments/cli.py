@@ -166,6 +166,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--out", default=None, help="JSON file to write the figures to")
     bench.add_argument(
+        "--no-replication",
+        action="store_true",
+        help="skip replicate_over_physics and parallel_speedup (about a minute)",
+    )
+    bench.add_argument(
         "--task",
         action="append",
         choices=ALL_TASKS,
@@ -379,7 +384,7 @@ def run(argv: list[str] | None = None) -> int:
     if args.command == "bench":
         from experiments.bench import main_bench
 
-        main_bench(args.repeats, args.out, args.task)
+        main_bench(args.repeats, args.out, args.task, replication=not args.no_replication)
         return 0
     raise AssertionError(args.command)
 

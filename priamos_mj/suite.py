@@ -139,6 +139,9 @@ class Physics(mujoco.Physics):
 
     _command: omnibase.OffsetCommand | None = None
     diverged: bool = False
+    # Sub-steps asked of every Physics in this process, for `priamos bench`'s ratio of a whole
+    # replication to the bare physics it ran (an integer add per control period).
+    sub_steps_taken: int = 0
     # Whether the robot touched anything during the last `step` (a contact mid-period that is
     # gone by its end is still a collision).
     _touched: bool = False
@@ -183,6 +186,7 @@ class Physics(mujoco.Physics):
         check) and the robot's contact sensor (for collisions within the period). With a
         sub-step callback, or a model without the contact sensor, they run one by one.
         """
+        Physics.sub_steps_taken += nstep  # all instances: what a benchmark compares against
         if self.diverged:
             return
         model, data = self.model.ptr, self.data.ptr

@@ -11,7 +11,9 @@ from experiments import bench, cli
 @pytest.fixture(scope="module")
 def result():
     # Few repeats, one task, two demonstrations: the schema is the same, the run short.
-    return bench.run_bench(repeats=bench.MIN_REPEATS, tasks=["corner_t"], demonstrations=2)
+    return bench.run_bench(
+        repeats=bench.MIN_REPEATS, tasks=["corner_t"], demonstrations=2, replication=False
+    )
 
 
 def test_every_ratio_is_a_finite_positive_number(result):
@@ -46,8 +48,8 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
     assert result["profile_corner_t_control_step"]
     for entry in result["profile_corner_t_control_step"]:
         assert entry["function"] and entry["calls_per_step"] > 0
-    # Figures that need code not written yet are left out, not filled with placeholders.
-    assert not set(bench.NOT_YET) & set(ratios_and_seconds(result))
+    # Figures not measured in this run are left out, not filled with placeholders.
+    assert not set(bench.REPLICATION_FIGURES) & set(ratios_and_seconds(result))
     json.dumps(result)  # what --out writes
 
 
@@ -58,7 +60,7 @@ def ratios_and_seconds(result):
 def test_report_is_a_table_that_names_the_missing_figures(result):
     text = bench.format_report(result)
     assert "env_step_over_physics" in text and "corner_t" in text
-    assert "not measured yet" in text and "replicate_over_physics" in text
+    assert "not measured (--no-replication)" in text and "replicate_over_physics" in text
     assert "where one control step of corner_t goes" in text
 
 
@@ -78,8 +80,19 @@ def test_out_naming_a_folder_is_refused(tmp_path, capsys):
 
 
 def test_out_gets_the_json_and_stdout_the_table(result, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(bench, "run_bench", lambda repeats, tasks: result)
+    monkeypatch.setattr(bench, "run_bench", lambda repeats, tasks, replication: result)
     out = tmp_path / "new" / "bench.json"
     assert cli.run(["bench", "--repeats", "5", "--out", str(out)]) == 0
     assert json.loads(out.read_text()) == json.loads(json.dumps(result))
     assert "env_step_over_physics" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_replication_figures_are_finite_positive_ratios():
+    figures = bench.replication_figures(seeds=2)
+    assert set(figures) == set(bench.REPLICATION_FIGURES)
+    for figure in figures.values():
+        assert math.isfinite(figure["ratio"]) and figure["ratio"] > 0
+        assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
+    # A seed records, learns, refines and evaluates: many control periods of 200 sub-steps.
+    assert figures["replicate_over_physics"]["sub_steps"] > 200 * 500
