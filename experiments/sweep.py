@@ -251,7 +251,7 @@ def parse_spec(text: str, source: str = "spec") -> Spec:
             else:
                 for v in axes[name]:
                     try:
-                        build_config({name: v})
+                        build_config({**base, name: v})
                     except ValueError as e:
                         raise SpecError(f"{where_}: {name} = {v!r}: {e}") from None
     both = sorted(set(base) & set(axes))

@@ -1,0 +1,64 @@
+"""`priamos sweep --backend ray` on a local Ray cluster the test starts: same rows, retries."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from experiments import sweep
+
+pytestmark = pytest.mark.slow
+ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
+
+SPEC = """\
+seeds = [1]
+[base]
+tables = ["1"]
+trials = 1
+after_starts = 1
+[axes]
+"refine.r_min" = [0.3, 0.5]
+"""
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def test_ray_rows_equal_the_local_backends(cluster, tmp_path):
+    spec = sweep.parse_spec(SPEC)
+    local, _ = sweep.sweep(spec, tmp_path / "local", backend="local", workers=1)
+    remote, _ = sweep.sweep(spec, tmp_path / "ray", backend="ray", workers=2)
+    assert [e["status"] for e in remote] == ["ok", "ok"]
+    strip = [{k: v for k, v in e.items() if k != "seconds"} for e in local]
+    assert [{k: v for k, v in e.items() if k != "seconds"} for e in remote] == strip
+    a, b = sweep.rows(spec, local), sweep.rows(spec, remote)
+    assert len(a) == 2 and json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_a_task_that_raises_is_reported_after_its_retries(cluster, tmp_path):
+    attempts = tmp_path / "attempts"
+    attempts.mkdir()
+
+    def always_fails(seed, config, out=None):
+        import os
+
+        (attempts / f"{os.getpid()}-{len(list(attempts.iterdir()))}").touch()
+        raise RuntimeError(f"task for seed {seed} broke")
+
+    (point,) = sweep.parse_spec("seeds = [7]").points
+    reported = []
+    sweep.run_ray(
+        [(point, 7)],
+        lambda p, s, fields: reported.append((s, fields)),
+        max_retries=2,
+        function=always_fails,
+    )
+    ((seed, fields),) = reported
+    assert seed == 7 and fields["status"] == "failed" and fields["attempts"] == 3
+    assert fields["error"] == "RuntimeError: task for seed 7 broke"
+    assert len(list(attempts.iterdir())) == 3  # the first try and two retries
