@@ -478,6 +478,7 @@ def run_ray(
             ray.init(address=address, log_to_driver=False)
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    pending: dict = {}
     try:
         remote = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=True)(function)
         pending = {remote.remote(seed, point.config, out): (point, seed) for point, seed in tasks}
@@ -493,7 +494,7 @@ def run_ray(
                 else:
                     done(point, seed, {"status": "ok", **result})
     except BaseException:
-        for ref in list(locals().get("pending", {})):
+        for ref in pending:  # tasks in flight are redone on resume
             ray.cancel(ref, force=True)
         raise
     finally:
