@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install run scenes test test-slow lint clean
+.PHONY: install install-extras run scenes test test-slow lint clean
 
 $(STAMP): pyproject.toml requirements/constraints.txt
 	@echo "installing into $(VENV), about a minute"
@@ -15,6 +15,10 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# The optional extras: Ray (priamos sweep --backend ray) and stable-baselines3 (compare's ppo).
+install-extras: $(STAMP)
+	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,ray,rl]'
 
 run: $(STAMP)
 	$(BIN)/priamos replicate --out outputs/replication

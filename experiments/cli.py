@@ -152,11 +152,13 @@ def _parser() -> argparse.ArgumentParser:
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
     from experiments import review as review_command
+    from experiments import sweep as sweep_command
 
     refine_command.add_parser(commands)
     replicate_command.add_parser(commands)
     review_command.add_parser(commands)
     compare_command.add_parser(commands)
+    sweep_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -365,6 +367,10 @@ def run(argv: list[str] | None = None) -> int:
         return _learn(args)
     if args.command == "apply":
         return _apply(args)
+    if args.command == "sweep":
+        from experiments import sweep as sweep_command
+
+        return sweep_command.run(args)
     if args.command == "compare":
         from experiments import compare as compare_command
 

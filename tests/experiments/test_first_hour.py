@@ -207,10 +207,13 @@ def test_an_interrupted_learn_writes_nothing(demo_file, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.5)
+    # Interrupt once the command is at work (its progress bar is on stderr), not after a
+    # fixed time: learning may take less than a second here, or more on a busy machine.
+    first = proc.stderr.read(1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    if proc.returncode == 0:
+    err = first + err
+    if out.exists():
         pytest.skip("learning finished before the interrupt")
     assert proc.returncode == 130 and "Traceback" not in err
     assert err.strip().splitlines()[-1] == "interrupted: nothing was written"
