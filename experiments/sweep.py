@@ -36,6 +36,8 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from experiments.replicate import (
     TABLES,
     ReplicateConfig,
@@ -596,6 +598,87 @@ def write_parquet(path: Path, table_rows: list[dict]) -> bool:
     return True
 
 
+def _runs_at(
+    spec: Spec, by_key: dict[str, dict], axis: str, value: Any, table: str
+) -> tuple[list[dict], int]:
+    """The finished runs of `table` at points where `axis` has `value`, and the failed count."""
+    runs, failed = [], 0
+    for p in spec.points:
+        if axis in p.settings and p.settings[axis] != value:
+            continue
+        if table not in p.config.tables:
+            continue
+        for seed in spec.seeds:
+            e = by_key[task_key(p.config, seed)]
+            if e["status"] == "ok":
+                runs.append(e["run"]["tables"][table])
+            else:
+                failed += 1
+    return runs, failed
+
+
+def plot(out: Path, spec: Spec, entries: Sequence[dict]) -> list[Path]:
+    """One picture per axis: success after the trials per value (Wilson 95%) and C_S insertions
+    per trial (mean with Student-t 95% bars), one line per table."""
+    from matplotlib.figure import Figure
+
+    by_key = {e["key"]: e for e in entries}
+    axes = spec.axes or {"(base)": [None]}
+    trials = max(p.config.trials for p in spec.points)
+    tables = sorted({t for p in spec.points for t in p.config.tables})
+    written = []
+    for n, (axis, values) in enumerate(axes.items()):
+        fig = Figure(figsize=(10, 4), layout="constrained")
+        left, right = fig.subplots(1, 2)
+        labels = ["all" if v is None else _show(v) for v in values]
+        x = np.arange(len(values))
+        for j, table in enumerate(tables):
+            rates, lo, hi = [], [], []
+            for value in values:
+                runs, _ = _runs_at(spec, by_key, axis, value, table)
+                w = wilson(
+                    sum(r["after"]["success"] for r in runs),
+                    sum(r["after"]["starts"] for r in runs),
+                )
+                rates.append(w["rate"])
+                lo.append(w["rate"] - w["lo"])
+                hi.append(w["hi"] - w["rate"])
+            offset = (j - (len(tables) - 1) / 2) * 0.1
+            left.errorbar(
+                x + offset, rates, yerr=[lo, hi], fmt="o", capsize=4, label=f"Table {table}"
+            )
+            for value, label in zip(values, labels, strict=True):
+                runs, _ = _runs_at(spec, by_key, axis, value, table)
+                means, errs = [], []
+                for k in range(trials):
+                    got = [r["trials"][k]["C_S"] for r in runs if k < len(r["trials"])]
+                    m = mean_interval(got) if got else {"mean": np.nan, "hi": np.nan}
+                    means.append(m["mean"])
+                    errs.append(m["hi"] - m["mean"])
+                right.errorbar(
+                    np.arange(1, trials + 1),
+                    means,
+                    yerr=errs,
+                    marker="o",
+                    capsize=3,
+                    label=f"T{table}, {axis} = {label}",
+                )
+        left.set_xticks(x, labels)
+        left.set_xlabel(axis)
+        left.set_ylabel("success after the trials (fresh starts)")
+        left.set_ylim(-0.05, 1.05)
+        left.legend()
+        right.set_xlabel("trial")
+        right.set_ylabel("units inserted into C_S")
+        right.set_xticks(np.arange(1, trials + 1))
+        right.legend(fontsize="small")
+        fig.suptitle(f"Sweep over {axis} ({len(spec.seeds)} seeds per point)")
+        path = out / f"sweep_{n}.png"
+        fig.savefig(path, dpi=100)
+        written.append(path)
+    return written
+
+
 def report(spec: Spec, entries: Sequence[dict]) -> str:
     """sweep.md: per axis value and table, success after the trials and insertions per trial."""
     by_key = {e["key"]: e for e in entries}
@@ -619,18 +702,7 @@ def report(spec: Spec, entries: Sequence[dict]) -> str:
             head += " | ".join(f"C_S trial {k + 1}" for k in range(trials)) + " |"
             lines += [head, "|---|---|---|---|" + "---|" * trials]
             for value in values:
-                runs, failed = [], 0
-                for p in spec.points:
-                    if axis in p.settings and p.settings[axis] != value:
-                        continue
-                    if table not in p.config.tables:
-                        continue
-                    for s in spec.seeds:
-                        e = by_key[task_key(p.config, s)]
-                        if e["status"] == "ok":
-                            runs.append(e["run"]["tables"][table])
-                        else:
-                            failed += 1
+                runs, failed = _runs_at(spec, by_key, axis, value, table)
                 label = "all" if value is None else _show(value)
                 if not runs:
                     lines.append(f"| {label} | {failed} | {failed} | - |" + " - |" * trials)
@@ -675,6 +747,7 @@ def write_outputs(out: Path, spec: Spec, entries: Sequence[dict]) -> list[str]:
         print("sweep.parquet skipped: pyarrow is not importable", file=sys.stderr)
     (out / "sweep.md").write_text(report(spec, entries))
     written.append(str(out / "sweep.md"))
+    written += [str(p) for p in plot(out, spec, entries)]
     return written
 
 

@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 from learning.apply import EPISODE_END, ERROR, GOAL, STEP_LIMIT
+from learning.preprocess import goal_region
 from learning.rbf import RBFNetwork
 from learning.regions import ERROR as ERROR_LABEL
 from learning.regions import GOAL as GOAL_LABEL
@@ -86,6 +87,9 @@ class RefineConfig:
         dimensions t_S describes goals by: the sensor resolution, the smallest difference in a
         reading that tells two states apart.
     known_margin: how far past the final state a wrong e_S grows the known interval: e_S's margin.
+    goal_from_run: a rule-1 goal region is built from the whole run as Section 5 builds t_S from a
+        demonstration (dimensions chosen to tell the final state from the run's other states),
+        instead of a cube on the dimensions of the initial t_S.
     seed: seeds the exploration.
     """
 
@@ -106,6 +110,7 @@ class RefineConfig:
     goal_half_width: float = 0.15
     exclusion_half_width: float = 0.05
     known_margin: float = 0.1
+    goal_from_run: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -448,8 +453,16 @@ def _rule_1(
     label = user.abort_label()
     rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
     if label == GOAL_LABEL:
-        dims = goal_dimensions(skill)
-        skill.goal.insert(*_cube(final, config.goal_half_width, dims), GOAL_LABEL)
+        if config.goal_from_run and len(rec.readings) >= 2:
+            # The run the user confirmed ended at the goal is one more demonstration of the
+            # goal: described as Section 5 describes goals, over the dimensions that tell its
+            # final state apart from everything else in the run.
+            percepts = np.stack([skill.perception(y) for y in rec.readings])
+            g = goal_region([percepts], resolution=config.goal_half_width, accuracy=0.0)
+            lo, hi = g.lo[0], g.hi[0]
+        else:
+            lo, hi = _cube(final, config.goal_half_width, goal_dimensions(skill))
+        skill.goal.insert(lo, hi, GOAL_LABEL)
         counts["t_S"] += 1
     elif label == ERROR_LABEL:
         skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)

@@ -163,7 +163,9 @@ def test_outputs_hold_a_row_per_point_seed_table_and_trial_and_a_report(tmp_path
     monkeypatch.setattr(sweep, "run_task", _fake_run([], fail={(0.5, 1)}))
     entries, _ = sweep.sweep(spec, tmp_path)
     written = sweep.write_outputs(tmp_path, spec, entries)
-    assert written == [str(tmp_path / "sweep.parquet"), str(tmp_path / "sweep.md")]
+    assert written[:2] == [str(tmp_path / "sweep.parquet"), str(tmp_path / "sweep.md")]
+    assert written[2:] == [str(tmp_path / "sweep_0.png")]  # one picture per axis
+    assert (tmp_path / "sweep_0.png").stat().st_size > 1000
     rows = pq.read_table(tmp_path / "sweep.parquet").to_pylist()
     assert len(rows) == 2 * 2 * 1 * 2
     assert {"point", "seed", "table", "trial", "refine.r_min", "learn.delta_R", "C_S"} <= set(

@@ -293,3 +293,15 @@ def test_regions_t_s_gains_use_its_own_dimensions(corridor_skill):
     assert np.isfinite(lo[dims]).all() and np.isinf(lo[free]).all() and np.isinf(hi[free]).all()
     final = refined.perception(res.record.readings[-1])
     np.testing.assert_allclose(hi[dims] - final[dims], 0.15)
+
+
+def test_goal_region_from_the_run_tells_the_goal_from_the_run(corridor_skill):
+    skill, _ = corridor_skill
+    user = ScriptedUser(abort_at=6, label=GOAL)
+    refined, res = run(skill, user, explore=False, extend=False, goal_from_run=True)
+    assert res.t_S == 1
+    percepts = [refined.perception(y) for y in res.record.readings]
+    newest = refined.goal.lo[0], refined.goal.hi[0]
+    inside = [bool(np.all((p >= newest[0]) & (p <= newest[1]))) for p in percepts]
+    assert inside[-1]  # the state the user called a goal
+    assert not any(inside[:-2])  # the run's earlier states, a noise step aside, are not
