@@ -32,7 +32,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +41,7 @@ from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 from experiments.baselines.dagger import DAgger
 from experiments.files import write_json_atomic
+from experiments.pool import run_pool
 from experiments.replicate import DEMONSTRATIONS, trial_seed, versions, wilson
 from learning.pipeline import LearnConfig, TrainingSet, training_set
 from learning.refine import RefineConfig
@@ -575,8 +575,6 @@ def run_jobs(
     jobs: Sequence[tuple[int, str]], config: CompareConfig, workers: int, progress=None
 ) -> list[dict]:
     """Every (seed, task) job, in parallel workers if asked; results in job order."""
-    from experiments.replicate import _worker_init
-
     done: dict[tuple[int, str], dict] = {}
     if workers <= 1:
         for seed, task in jobs:
@@ -584,24 +582,13 @@ def run_jobs(
             if progress is not None:
                 progress.update(1)
     else:
-        import multiprocessing
 
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
-        pending = {pool.submit(compare_task, s, t, config): (s, t) for s, t in jobs}
-        try:
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    done[pending.pop(f)] = f.result()
-                    if progress is not None:
-                        progress.update(1)
-        except BaseException:
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown()
+        def finished(job: tuple[int, str], future) -> None:
+            done[job] = future.result()
+            if progress is not None:
+                progress.update(1)
+
+        run_pool(compare_task, {j: (*j, config) for j in jobs}, workers, finished)
     return [done[j] for j in jobs]
 
 

@@ -21,13 +21,13 @@ import platform
 import sys
 import tempfile
 from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from experiments.files import write_json_atomic
+from experiments.pool import run_pool
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult, refine_trial
@@ -370,17 +370,6 @@ def versions() -> dict[str, str]:
 # Many seeds
 
 
-def _worker_init() -> None:
-    import signal
-
-    import torch
-
-    torch.set_num_threads(1)
-    # Ctrl-C reaches the whole process group: the main process stops the pool; a worker
-    # printing its own KeyboardInterrupt traceback would only bury the one-line message.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def run_seeds(
     seeds: Sequence[int], config: ReplicateConfig, out: Path, workers: int, progress=None
 ) -> tuple[list[dict], list[int]]:
@@ -412,23 +401,8 @@ def run_seeds(
         for seed in todo:
             keep(seed, replicate_seed(seed, config, out))
     elif todo:
-        import multiprocessing
-
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
-        pending = {pool.submit(replicate_seed, s, config, out): s for s in todo}
-        try:
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    keep(pending.pop(f), f.result())
-        except BaseException:
-            # Seeds in flight are dropped (they are redone on resume); do not wait for them.
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown()
+        jobs = {s: (s, config, out) for s in todo}
+        run_pool(replicate_seed, jobs, workers, lambda s, f: keep(s, f.result()))
     return [done[s] for s in seeds], resumed
 
 

@@ -412,31 +412,17 @@ def run_local(tasks: Sequence[Task], workers: int, done: Done, out: str | None =
             except Exception as e:
                 done(point, seed, _failure(e, attempts=1))
         return
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from experiments.pool import run_pool
 
-    from experiments.replicate import _worker_init
+    def finished(index: int, future) -> None:
+        point, seed = tasks[index]  # points hold dicts: jobs are keyed by their index
+        try:
+            done(point, seed, {"status": "ok", **future.result()})
+        except Exception as e:
+            done(point, seed, _failure(e, attempts=1))
 
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
-    pending = {
-        pool.submit(run_task, seed, point.config, out): (point, seed) for point, seed in tasks
-    }
-    try:
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                point, seed = pending.pop(f)
-                try:
-                    done(point, seed, {"status": "ok", **f.result()})
-                except Exception as e:
-                    done(point, seed, _failure(e, attempts=1))
-    except BaseException:
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
+    jobs = {k: (seed, point.config, out) for k, (point, seed) in enumerate(tasks)}
+    run_pool(run_task, jobs, workers, finished)
 
 
 def _failure(error: BaseException, attempts: int) -> dict:

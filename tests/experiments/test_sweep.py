@@ -196,3 +196,18 @@ def test_the_command_runs_a_spec_and_without_ray_says_how_to_install_it(
     args.backend = "ray"
     with pytest.raises(SystemExit, match=r"pip install -e '\.\[ray\]'"):
         sweep.run(args)
+
+
+@pytest.mark.slow
+def test_two_local_workers_give_the_rows_of_one(tmp_path):
+    spec = sweep.parse_spec(
+        'seeds = 2\n[base]\ntables = ["2"]\ntrials = 1\nafter_starts = 1\n'
+        '[axes]\n"refine.r_min" = [0.4, 0.5]\n'
+    )
+    results = {}
+    for workers in (1, 2):
+        entries = []
+        tasks = [(p, s) for p in spec.points for s in spec.seeds]
+        sweep.run_local(tasks, workers, lambda p, s, e, out=entries: out.append((p.index, s, e)))
+        results[workers] = sorted(json.dumps(e, sort_keys=True) for e in entries)
+    assert results[1] == results[2]

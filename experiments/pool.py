@@ -1,0 +1,48 @@
+"""Seeded jobs in worker processes: the one pool `replicate`, `compare` and `sweep` share.
+
+Workers are spawned (not forked: torch and MuJoCo hold threads and state a fork would copy), run
+one thread each (small tensors; one thread keeps sums in one order, so a job's result does not
+depend on the number of workers), and ignore Ctrl-C, which a terminal sends to the whole process
+group: the main process stops the pool at once and says what was kept.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+from collections.abc import Callable, Hashable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any
+
+
+def worker_init() -> None:
+    """One thread per worker; Ctrl-C is the main process's to handle."""
+    import torch
+
+    torch.set_num_threads(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_pool(
+    fn: Callable[..., Any],
+    jobs: Mapping[Hashable, tuple],
+    workers: int,
+    on_done: Callable[[Hashable, Future], None],
+) -> None:
+    """Run `fn(*args)` for each job in `workers` spawned processes; `on_done(key, future)` as
+    each finishes (in the main process, in completion order). An interrupt or an error raised
+    by `on_done` terminates the workers at once: jobs in flight are dropped, not waited for."""
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker_init)
+    pending = {pool.submit(fn, *args): key for key, args in jobs.items()}
+    try:
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                on_done(pending.pop(future), future)
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
