@@ -209,5 +209,7 @@ def test_two_local_workers_give_the_rows_of_one(tmp_path):
         entries = []
         tasks = [(p, s) for p in spec.points for s in spec.seeds]
         sweep.run_local(tasks, workers, lambda p, s, e, out=entries: out.append((p.index, s, e)))
+        for _, _, e in entries:
+            e.pop("seconds")  # wall time, the one field that may differ
         results[workers] = sorted(json.dumps(e, sort_keys=True) for e in entries)
     assert results[1] == results[2]
