@@ -22,7 +22,10 @@ ROWS = ("C_S", "r_S", "t_S", "e_S", "success", "reached", "evaluation", "outcome
 
 
 def trial_seed(seed: int, trial: int) -> int:
-    """The environment seed of trial `trial` of a refinement seeded with `seed`."""
+    """The environment seed of trial `trial` (0-based) of a refinement seeded with `seed`.
+
+    `priamos replicate` and `priamos compare` draw their starts from the same function, so that
+    trial k of a seed starts in the same place in all three commands."""
     return 10_000 * int(seed) + int(trial)
 
 

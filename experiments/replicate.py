@@ -28,6 +28,7 @@ import numpy as np
 
 from experiments.files import write_json_atomic
 from experiments.pool import run_pool
+from experiments.refine import trial_seed  # fresh starts use k >= 100
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult, refine_trial
@@ -80,11 +81,6 @@ class ReplicateConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"--{name.replace('_', '-')}: expected an integer >= 1, got {v}")
-
-
-def trial_seed(seed: int, k: int) -> int:
-    """Environment seed of trial k (0-based) of a seed; fresh starts use k >= 100."""
-    return 10_000 * int(seed) + int(k)
 
 
 # --------------------------------------------------------------------------------------------
