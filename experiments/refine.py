@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from experiments import interrupts
@@ -36,8 +36,11 @@ def refine_in_suite(
     seed: int,
     user: User,
     config: RefineConfig | None = None,
+    after_trial: Callable[[int, TrialResult], None] | None = None,
 ) -> tuple[Skill, list[TrialResult]]:
-    """Refine `skill` over `trials` trials of `task`, each from another start; t_S ends a run."""
+    """Refine `skill` over `trials` trials of `task`, each from another start; t_S ends a run.
+
+    `after_trial(k, result)` is called as each trial ends (`learning.refine.refine`)."""
     if task not in suite.ALL_TASKS:
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     period = skill.info.get("sample_period")
@@ -52,7 +55,7 @@ def refine_in_suite(
         return env
 
     config = config or RefineConfig(seed=seed)
-    return refine(skill, make_env, user, trials, config)
+    return refine(skill, make_env, user, trials, config, after_trial)
 
 
 def table(results: Sequence[TrialResult]) -> str:

@@ -12,7 +12,6 @@ exploration off: what a user gets. Nothing is tuned to the paper's numbers; they
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import json
 import math
@@ -28,10 +27,9 @@ import numpy as np
 
 from experiments.files import write_json_atomic
 from experiments.pool import run_pool
-from experiments.refine import trial_seed  # fresh starts use k >= 100
-from learning.apply import apply_skill
+from experiments.refine import refine_in_suite, trial_seed  # fresh starts: k >= 100
 from learning.pipeline import LearnConfig
-from learning.refine import RefineConfig, TrialResult, refine_trial
+from learning.refine import RefineConfig, TrialResult
 from learning.skill import Skill
 
 # The paper's numbers (DESIGN.md), per trial 1-4.
@@ -112,22 +110,11 @@ def _learn(task: str, seed: int, folder: Path, config: LearnConfig) -> tuple[Ski
 
 def _after(skill: Skill, task: str, seed: int, starts: int) -> dict[str, Any]:
     """The refined skill from fresh starts, exploration off, no refinement."""
-    from priamos_mj import suite
+    from experiments.learn import apply_in_suite
 
-    success = reached = 0
-    for j in range(starts):
-        env = suite.load(task, {"random": trial_seed(seed, 100 + j), "end_at_goal": False})
-        seen = []
-
-        def watch(step: int, y: np.ndarray, env=env, seen=seen) -> bool:
-            seen.append(bool(suite.privileged(env)["success"]))
-            return False
-
-        record = apply_skill(skill, env, max_steps=200, stop=watch)
-        info = suite.privileged(env)
-        ok = record.outcome == "goal" and info["success"] and not info["collision"]
-        success += bool(ok)
-        reached += bool(info["success"] or any(seen))
+    runs = apply_in_suite(skill, task, [trial_seed(seed, 100 + j) for j in range(starts)])
+    success = sum(r["success"] for r in runs)
+    reached = sum(r["reached"] for r in runs)
     return {"starts": starts, "success": success, "reached": reached, "rate": success / starts}
 
 
@@ -159,7 +146,6 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
     """
     import torch
 
-    from priamos_mj import suite
     from priamos_mj.user import SimulatedUser, UserConfig
 
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
@@ -175,18 +161,18 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
             rcfg = dataclasses.replace(
                 config.refine, seed=int(seed), ask_user_action=config.user_actions
             )
-            # `learning.refine.refine`'s loop, trial by trial, to keep the user's pose trace.
-            refined = copy.deepcopy(skill)
-            rng = np.random.default_rng(rcfg.seed)
-            trials: list[TrialResult] = []
             poses: list[np.ndarray] = []
-            for k in range(config.trials):
-                env = suite.load(task, {"random": trial_seed(seed, k), "end_at_goal": False})
-                res = refine_trial(refined, env, user, rcfg, rng)
-                trials.append(res)
-                poses.append(np.asarray(user.poses))
+
+            def keep_poses(
+                k: int, res: TrialResult, table=table, task=task, user=user, poses=poses
+            ) -> None:
+                poses.append(np.asarray(user.poses))  # the true path, for pictures only
                 if out is not None and config.rerun:
                     _record_trial(Path(out), table, seed, k, task, res, user.poses)
+
+            refined, trials = refine_in_suite(
+                skill, task, config.trials, seed, user, rcfg, after_trial=keep_poses
+            )
             result["tables"][table] = {
                 "task": task,
                 "initial": initial,

@@ -557,10 +557,12 @@ def refine(
     user: User,
     trials: int,
     config: RefineConfig | None = None,
+    after_trial: Callable[[int, TrialResult], None] | None = None,
 ) -> tuple[Skill, list[TrialResult]]:
     """`trials` trials in sequence, trial k in `make_env(k)` (each from a new start).
 
     Returns the refined skill (a copy: the input is never modified) and the per-trial results.
+    `after_trial(k, result)` is called as each trial ends (e.g. to keep what the user saw).
     Deterministic for `config.seed` and deterministic environments.
     """
     cfg = RefineConfig() if config is None else config
@@ -571,5 +573,7 @@ def refine(
     results = []
     for k in range(trials):
         results.append(refine_trial(refined, make_env(k), user, cfg, rng))
+        if after_trial is not None:
+            after_trial(k, results[-1])
     refined.info = {**refined.info, "refined": {"config": asdict(cfg), "trials": trials}}
     return refined, results

@@ -84,18 +84,23 @@ def _centre(image: np.ndarray) -> np.ndarray:
     return image[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3]
 
 
-def test_a_person_drives_and_records_in_the_window(display, tmp_path):
-    out = tmp_path / "keys.hdf5"
+def _teleop(display: str, out, *extra: str) -> subprocess.Popen:
+    """`priamos demo teleop --task corner_t` on the virtual display, as on a person's desktop."""
     env = {**os.environ, "DISPLAY": display}
-    env.pop("MUJOCO_GL", None)  # as on a person's desktop
-    command = ["demo", "teleop", "--task", "corner_t", "--seed", "0", "--out", str(out)]
-    app = subprocess.Popen(
+    env.pop("MUJOCO_GL", None)  # a desktop has a GL of its own
+    command = ["demo", "teleop", "--task", "corner_t", *extra, "--out", str(out)]
+    return subprocess.Popen(
         [sys.executable, "-m", "experiments.cli", *command],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
     )
+
+
+def test_a_person_drives_and_records_in_the_window(display, tmp_path):
+    out = tmp_path / "keys.hdf5"
+    app = _teleop(display, out, "--seed", "0")
     try:
         window = _xdotool(display, "search", "--sync", "--name", "MuJoCo")
         assert window, "no MuJoCo window appeared"
@@ -163,16 +168,7 @@ def test_a_person_drives_and_records_in_the_window(display, tmp_path):
 
 def test_sigterm_ends_the_session_with_one_line_and_status_130(display, tmp_path):
     out = tmp_path / "keys.hdf5"
-    env = {**os.environ, "DISPLAY": display}
-    env.pop("MUJOCO_GL", None)
-    command = ["demo", "teleop", "--task", "corner_t", "--out", str(out)]
-    app = subprocess.Popen(
-        [sys.executable, "-m", "experiments.cli", *command],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    app = _teleop(display, out)
     try:
         window = _xdotool(display, "search", "--sync", "--name", "MuJoCo").split()[0]
         _xdotool(display, "key", "--window", window, "Up")  # a run under way
