@@ -45,6 +45,18 @@ def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[l
     return chosen, f"allowed sensors (given): {chosen}"
 
 
+def with_task_accuracy(config: LearnConfig | None, task: str) -> LearnConfig:
+    """`config` with the task's positioning accuracy for t_S, unless it gives its own.
+
+    A task the suite does not know (a real robot's logs) keeps the config's value."""
+    import dataclasses
+
+    cfg = config or LearnConfig()
+    if cfg.goal_accuracy is not None or task not in suite.ALL_TASKS:
+        return cfg
+    return dataclasses.replace(cfg, goal_accuracy=suite.positioning_accuracy(task))
+
+
 def learn_from_files(
     paths: Sequence[str | Path],
     allowed: str = "auto",
@@ -70,6 +82,7 @@ def learn_from_files(
     if len(tasks) != 1:
         raise ValueError(f"demonstration files of one skill must share a task, got {sorted(tasks)}")
     A, allowed_line = allowed_sensors(demo_sets, allowed)
+    config = with_task_accuracy(config, next(iter(tasks)))
     pairs = [(e.sonar, e.actions) for s in demo_sets for e in s.episodes]
     names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
     progress("read the files; preprocessing")
@@ -92,14 +105,19 @@ def learn_from_files(
 
 
 def apply_in_suite(
-    skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200
+    skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200, r_min: float = 0.5
 ) -> list[dict]:
     """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run.
 
     The task does not end the episode at the goal: the skill's own t_S must. `reached`: the
     robot's true pose was in the goal region at some sample; `success`: t_S ended the run with
-    the robot in the goal region, without a collision.
+    the robot in the goal region, without a collision. `start`: the true start pose; `end`: how
+    the run ended (`experiments.anatomy`), new situations counted with `r_min` (refinement's).
     """
+    from experiments.anatomy import end_object
+    from learning.anatomy import skill_side
+    from priamos_mj.run_end import end_facts
+
     results = []
     for seed in seeds:
         env = suite.load(task, {"random": int(seed), "end_at_goal": False})
@@ -110,13 +128,22 @@ def apply_in_suite(
                 f"at {env.control_timestep()} s: its offsets would mean other motions"
             )
         seen_goal = []
+        first = env.reset()
+        start = suite.privileged(env)["pose"]
 
         def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal) -> bool:
             seen_goal.append(bool(suite.privileged(env)["success"]))
             return False
 
-        record = apply_skill(skill, env, max_steps=max_steps, stop=watch)
+        record = apply_skill(skill, env, max_steps=max_steps, stop=watch, timestep=first)
         privileged = suite.privileged(env)
+        known = skill_side(
+            skill,
+            record.outcome,
+            record.readings[-1],
+            record.states,
+            int(record.novel(r_min).sum()),
+        )
         miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
         in_goal = bool(privileged["success"])
         collision = bool(privileged["collision"])
@@ -129,6 +156,8 @@ def apply_in_suite(
                 "reached": in_goal or any(seen_goal),
                 "collision": collision,
                 "final_distance": float(miss),
+                "start": [float(v) for v in start],
+                "end": end_object(record.outcome, record.steps, known, end_facts(env)),
             }
         )
     return results

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.anatomy import COLUMNS, count_columns, notes
 from experiments.files import write_json_atomic
 from experiments.pool import run_pool
 from experiments.refine import refine_in_suite, trial_seed  # fresh starts: k >= 100
@@ -108,14 +109,51 @@ def _learn(task: str, seed: int, folder: Path, config: LearnConfig) -> tuple[Ski
     return skill, initial, demo_paths
 
 
-def _after(skill: Skill, task: str, seed: int, starts: int) -> dict[str, Any]:
-    """The refined skill from fresh starts, exploration off, no refinement."""
+def _after(
+    skill: Skill, task: str, seed: int, starts: int, r_min: float, demo_starts: list
+) -> dict[str, Any]:
+    """The refined skill from fresh starts, exploration off, no refinement.
+
+    Each start's `end` says how it ended; `demo_distance` is the distance (m) from its start to
+    the nearest demonstrated start (None where the skill was demonstrated in another scene).
+    """
+    from experiments.anatomy import count_kinds
     from experiments.learn import apply_in_suite
 
-    runs = apply_in_suite(skill, task, [trial_seed(seed, 100 + j) for j in range(starts)])
+    seeds = [trial_seed(seed, 100 + j) for j in range(starts)]
+    runs = apply_in_suite(skill, task, seeds, r_min=r_min)
     success = sum(r["success"] for r in runs)
     reached = sum(r["reached"] for r in runs)
-    return {"starts": starts, "success": success, "reached": reached, "rate": success / starts}
+    demo = np.asarray(demo_starts, dtype=np.float64).reshape(-1, 2)
+    per_start = []
+    for r in runs:
+        xy = np.asarray(r["start"][:2])
+        near = float(np.linalg.norm(demo - xy, axis=1).min()) if demo.size else None
+        per_start.append(
+            {
+                "success": bool(r["success"]),
+                "reached": bool(r["reached"]),
+                "start": r["start"],
+                "demo_distance": near,
+                "end": r["end"],
+            }
+        )
+    return {
+        "starts": starts,
+        "success": success,
+        "reached": reached,
+        "rate": success / starts,
+        "ends": count_kinds(r["end"] for r in runs),
+        "runs": per_start,
+    }
+
+
+def _trial_end(res: TrialResult, user) -> dict[str, Any]:
+    """A trial's `end` object: the skill's half from the result, the rest from the user's env."""
+    from experiments.anatomy import end_object
+    from priamos_mj.run_end import end_facts
+
+    return end_object(res.outcome, res.steps, res.anatomy, end_facts(user.env), user.reason)
 
 
 def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, poses) -> None:
@@ -162,11 +200,14 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                 config.refine, seed=int(seed), ask_user_action=config.user_actions
             )
             poses: list[np.ndarray] = []
+            ends: list[dict] = []
+            demo_starts = [p[0] for p in demo_paths] if learned_in == task else []
 
             def keep_poses(
-                k: int, res: TrialResult, table=table, task=task, user=user, poses=poses
+                k: int, res: TrialResult, table=table, task=task, user=user, poses=poses, ends=ends
             ) -> None:
                 poses.append(np.asarray(user.poses))  # the true path, for pictures only
+                ends.append(_trial_end(res, user))
                 if out is not None and config.rerun:
                     _record_trial(Path(out), table, seed, k, task, res, user.poses)
 
@@ -176,8 +217,11 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
             result["tables"][table] = {
                 "task": task,
                 "initial": initial,
-                "trials": [t.row() for t in trials],
-                "after": _after(refined, task, seed, config.after_starts),
+                "trials": [{**t.row(), "end": e} for t, e in zip(trials, ends, strict=True)],
+                # The same fresh starts for the unrefined and the refined skill: what the
+                # evaluations changed, start by start.
+                "before": _after(skill, task, seed, config.after_starts, rcfg.r_min, demo_starts),
+                "after": _after(refined, task, seed, config.after_starts, rcfg.r_min, demo_starts),
                 "paths": {
                     "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],
                     "1": poses[0][:, :2].tolist(),
@@ -226,10 +270,17 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
             wilson(sum(row["trials"][k][name] for row in rows), len(rows)) for k in range(trials)
         ]
         out[name] = {key: [t[key] for t in per_trial] for key in ("rate", "lo", "hi")}
-    after = sum(row["after"]["success"] for row in rows)
-    starts = sum(row["after"]["starts"] for row in rows)
-    out["after"] = wilson(after, starts)
-    out["after"]["per_seed"] = [row["after"]["success"] for row in rows]
+    for key in ("before", "after"):  # the unrefined and the refined skill, same fresh starts
+        if not all(key in row for row in rows):
+            continue
+        won = sum(row[key]["success"] for row in rows)
+        starts = sum(row[key]["starts"] for row in rows)
+        out[key] = wilson(won, starts)
+        out[key]["per_seed"] = [row[key]["success"] for row in rows]
+        if all("runs" in row[key] for row in rows):
+            out[key]["ends"] = count_columns(e["end"] for row in rows for e in row[key]["runs"])
+    if all("end" in t for row in rows for t in row["trials"]):
+        out["ends"] = [count_columns(row["trials"][k]["end"] for row in rows) for k in range(trials)]
     outcomes: dict[str, int] = {}
     for row in rows:
         for t in row["trials"]:
@@ -246,8 +297,11 @@ def _fmt(m: float, lo: float, hi: float) -> str:
     return f"{m:.1f} [{lo:.1f}, {hi:.1f}]"
 
 
-def table_markdown(table: str, summary: dict, trials: int) -> str:
-    """The table as the paper prints it, ours beside the paper's, and what the numbers say."""
+def table_markdown(
+    table: str, summary: dict, trials: int, ends_by_run: dict[str, list[dict]] | None = None
+) -> str:
+    """The table as the paper prints it, ours beside the paper's, what the numbers say, and how
+    the runs ended (`ends_by_run`: the fresh starts' end objects, "before" and "after")."""
     _, task, what = TABLES[table]
     paper = PAPER[table]
     head = "| function | " + " | ".join(f"trial {k + 1}" for k in range(trials)) + " |"
@@ -274,10 +328,44 @@ def table_markdown(table: str, summary: dict, trials: int) -> str:
         "",
         f"After the trials, from fresh starts with exploration off: success "
         f"{a['rate']:.2f} [{a['lo']:.2f}, {a['hi']:.2f}] (per seed: {a['per_seed']}).",
-        "",
     ]
-    lines.append(_verdict(table, summary, trials))
+    b = summary.get("before")
+    if b is not None:
+        lines.append(
+            f"The unrefined skill from the same starts: {b['rate']:.2f} [{b['lo']:.2f}, "
+            f"{b['hi']:.2f}] (per seed: {b['per_seed']})."
+        )
+    lines += ["", _verdict(table, summary, trials), ""]
+    lines += anatomy_markdown(summary, trials, ends_by_run)
     return "\n".join(lines) + "\n"
+
+
+def anatomy_markdown(
+    summary: dict, trials: int, ends_by_run: dict[str, list[dict]] | None = None
+) -> list[str]:
+    """How the runs ended: a breakdown per trial and for the fresh starts, then what it shows."""
+    rows = []
+    for k, counts in enumerate(summary.get("ends", [])):
+        rows.append((f"trial {k + 1}", counts))
+    for key, label in (("before", "fresh starts, unrefined"), ("after", "fresh starts, refined")):
+        if "ends" in summary.get(key, {}):
+            rows.append((label, summary[key]["ends"]))
+    if not rows:
+        return []
+    lines = [
+        "How the runs ended (t_S in goal: success; e_S at first reading: the start lay outside "
+        "the demonstrated states):",
+        "",
+        "| runs | " + " | ".join(name for _, name in COLUMNS) + " |",
+        "|---|" + "---|" * len(COLUMNS),
+    ]
+    for label, counts in rows:
+        lines.append(f"| {label} | " + " | ".join(str(counts[c]) for c, _ in COLUMNS) + " |")
+    for key, label in (("before", "Unrefined, fresh starts"), ("after", "Refined, fresh starts")):
+        said = notes((ends_by_run or {}).get(key, []))
+        if said:
+            lines += ["", f"{label}: " + " ".join(said)]
+    return ["", *lines, ""]
 
 
 def _verdict(table: str, s: dict, trials: int) -> str:
@@ -413,7 +501,11 @@ def write_outputs(
             ],
             "summary": summary,
         }
-        md.append(table_markdown(table, summary, config.trials))
+        ends_by_run = {
+            key: [e["end"] for r in runs for e in r["tables"][table].get(key, {}).get("runs", [])]
+            for key in ("before", "after")
+        }
+        md.append(table_markdown(table, summary, config.trials, ends_by_run))
     write_json_atomic(out / "results.json", results)
     (out / "tables.md").write_text("\n".join(md))
     _pictures(out, runs, config)
@@ -436,6 +528,24 @@ def _pictures(out: Path, runs: list[dict], config: ReplicateConfig) -> None:
         trial_paths = {k: [np.asarray(paths[k])] for k in ("1", str(config.trials)) if k in paths}
         demo = [np.asarray(p) for p in paths["demonstrated"]]
         plot_paths(TABLES[table][1], demo, trial_paths, out / f"paths_{table}.png")
+        _anatomy_pictures(out, table, results[table]["summary"], runs, config.trials)
+
+
+def _anatomy_pictures(out: Path, table: str, summary: dict, runs: list[dict], trials: int) -> None:
+    """end_<table>.png (how the runs ended) and generalisation_<table>.png (success against
+    the distance to the nearest demonstrated start), where the runs hold what they need."""
+    from experiments.anatomy_plots import generalisation_series, plot_ends, plot_generalisation
+
+    bars = [(f"trial {k + 1}", c) for k, c in enumerate(summary.get("ends", []))]
+    for key, label in (("before", "fresh, unrefined"), ("after", "fresh, refined")):
+        if "ends" in summary.get(key, {}):
+            bars.append((label, summary[key]["ends"]))
+    if bars:
+        plot_ends(table, bars, out / f"end_{table}.png")
+    series = generalisation_series([r["tables"][table] for r in runs])
+    if series:
+        title = f"Table {table}: success from fresh starts against the distance to a demonstration"
+        plot_generalisation(series, out / f"generalisation_{table}.png", title)
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,6 +14,9 @@ from learning.regions import ERROR, GOAL, RegionList
 from learning.skill import Skill
 
 
+DEFAULT_GOAL_ACCURACY = 0.1  # [m] where neither the task nor the user gives one
+
+
 def _is_int(v: object) -> bool:
     return isinstance(v, int | np.integer) and not isinstance(v, bool)
 
@@ -66,9 +69,18 @@ class LearnConfig:
     valid_lo: float = pp.VALID_LO
     valid_hi: float = pp.VALID_HI
     smoothing_epsilon: float = 0.25  # footnote 3
-    error_margin: float = 0.1  # [m] widening of the e_S hyperinterval
+    # [m] widening of the e_S hyperinterval. None: `sensor_resolution` plus the longest
+    # translation of one sample in the demonstrations (`translation`), the most a reading of a
+    # wall facing its sensor can change in one sample at the demonstrated speeds, so that a
+    # state one demonstrated step beyond every demonstrated one is still known. 0.1: the old
+    # fixed margin.
+    error_margin: float | None = None
     sensor_resolution: float = 0.05  # [m]
-    goal_accuracy: float = 0.1  # [m] desired positioning accuracy (t_S width)
+    # [m] desired positioning accuracy (Section 5: the t_S width is resolution + accuracy). One
+    # number per task, the one its goal region uses: `experiments.learn` takes it from the task.
+    # None: 0.1 m, for demonstrations with no task to say.
+    goal_accuracy: float | None = None
+    translation: tuple[int, ...] = (0, 1)  # the action components that move the robot (m)
     # t_S: a cube around each demonstration's goal state ("cubes") or one around them all ("box")
     goal_shape: str = "cubes"
     action_lo: tuple[float, ...] | None = None  # None: from the demonstrations (and 0)
@@ -76,6 +88,17 @@ class LearnConfig:
     critic_bounds: tuple[float, float] = (-1.0, 1.0)  # the range of the user's evaluation
     rbf: RBFConfig = field(default_factory=RBFConfig)
     seed: int = 0
+
+    @property
+    def accuracy(self) -> float:
+        """The positioning accuracy in use (m): `goal_accuracy`, or 0.1 where none is given."""
+        return DEFAULT_GOAL_ACCURACY if self.goal_accuracy is None else float(self.goal_accuracy)
+
+    def margin(self, translation: float) -> float:
+        """e_S's margin (m) given the longest demonstrated translation of one sample."""
+        if self.error_margin is not None:
+            return float(self.error_margin)
+        return float(self.sensor_resolution + translation)
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -107,14 +130,23 @@ class LearnConfig:
             )
         if not (math.isfinite(self.smoothing_epsilon) and self.smoothing_epsilon >= 0):
             raise bad("smoothing_epsilon", "a finite value >= 0")
-        if not (math.isfinite(self.error_margin) and self.error_margin > 0):
-            raise bad("error_margin", "a finite value > 0")
+        if self.error_margin is not None and not (
+            isinstance(self.error_margin, int | float)
+            and math.isfinite(self.error_margin)
+            and self.error_margin > 0
+        ):
+            raise bad("error_margin", "None (derived) or a finite value > 0")
         for name in ("sensor_resolution", "goal_accuracy"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+            v = getattr(self, name)
+            if name == "goal_accuracy" and v is None:
+                continue
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise bad(name, "a finite value >= 0")
         if self.goal_shape not in pp.GOAL_SHAPES:
             raise bad("goal_shape", f"one of {list(pp.GOAL_SHAPES)}")
-        if self.sensor_resolution + self.goal_accuracy <= 0:
+        if not all(_is_int(i) and 0 <= i < len(w) for i in self.translation):
+            raise bad("translation", f"indices of action components in 0..{len(w) - 1}")
+        if self.sensor_resolution + self.accuracy <= 0:
             raise ValueError(
                 "sensor_resolution, goal_accuracy: expected a positive sum (the t_S width)"
             )
@@ -230,6 +262,8 @@ class TrainingSet:
     action_hi: np.ndarray
     n_sensors: int
     n_actions: int
+    # The longest translation of one sample in the demonstrations (m), before preprocessing.
+    translation: float = 0.0
 
     @property
     def n_samples(self) -> int:
@@ -359,6 +393,7 @@ def training_set(
         action_hi=a_hi,
         n_sensors=n,
         n_actions=m,
+        translation=float(np.linalg.norm(all_u[:, list(cfg.translation)], axis=1).max()),
     )
 
 
@@ -403,12 +438,13 @@ def criteria(
     cfg = _config(config)
     dim = len(data.sensors)
     error = RegionList(dim, default=ERROR)
-    e_lo, e_hi = pp.encountered_interval(np.concatenate(data.percepts), cfg.error_margin)
+    margin = cfg.margin(data.translation)
+    e_lo, e_hi = pp.encountered_interval(np.concatenate(data.percepts), margin)
     error.insert(e_lo, e_hi, None)
     g = pp.goal_region(
         data.percepts,
         cfg.sensor_resolution,
-        cfg.goal_accuracy,
+        cfg.accuracy,
         cfg.valid_lo,
         cfg.valid_hi,
         cfg.goal_shape,
@@ -463,6 +499,15 @@ def learn_skill(
         action_weights=tuple(cfg.action_weights),
         action_lo=data.action_lo,
         action_hi=data.action_hi,
-        info={"config": asdict(cfg), "report": report.to_dict()},
+        info={
+            "config": asdict(cfg),
+            "report": report.to_dict(),
+            # The widths t_S and e_S were built with, for the regions refinement adds to them.
+            "criteria": {
+                "sensor_resolution": float(cfg.sensor_resolution),
+                "goal_half_width": float(cfg.sensor_resolution + cfg.accuracy),
+                "error_margin": cfg.margin(data.translation),
+            },
+        },
     )
     return skill, report

@@ -42,6 +42,7 @@ import dm_env
 import numpy as np
 import torch
 
+from learning import anatomy
 from learning.apply import EPISODE_END, ERROR, GOAL, STEP_LIMIT
 from learning.preprocess import goal_region
 from learning.rbf import RBFNetwork
@@ -80,13 +81,19 @@ class RefineConfig:
     ask_user_action: a new unit's action is asked of the user instead of cloned (reported apart).
     max_resumes: how many wrong criteria one trial may correct and go on from.
     max_steps: actions per trial at most (the user's patience is the real limit).
-    goal_half_width: half-width of a goal or error region inserted by rule 1, in metres of
-        reading: the t_S cube's (sensor resolution 0.05 + desired accuracy 0.1). A goal region
-        bounds the dimensions t_S describes goals by (`goal_dimensions`), an error region all.
+    goal_half_width: half-width of a goal region inserted by rule 1, in metres of reading.
+        None: the skill's own t_S cube's (sensor resolution + the task's positioning accuracy,
+        `skill.info["criteria"]`). It bounds the dimensions t_S describes goals by
+        (`goal_dimensions`).
+    error_half_width: half-width of an error region inserted by rule 1, on every dimension.
+        None: the sensor resolution, as for an exclusion: the state the user called an error,
+        and what the sensors cannot tell from it, and no more (an error region as wide as a
+        goal cube reaches across a docking bay's 12 cm of play into the goal itself).
     exclusion_half_width: half-width of an unlabelled region that corrects a wrong t_S, on the
         dimensions t_S describes goals by: the sensor resolution, the smallest difference in a
         reading that tells two states apart.
-    known_margin: how far past the final state a wrong e_S grows the known interval: e_S's margin.
+    known_margin: how far past the final state a wrong e_S grows the known interval. None:
+        e_S's own margin (`skill.info["criteria"]`).
     goal_from_run: a rule-1 goal region is built from the whole run as Section 5 builds t_S from a
         demonstration (dimensions chosen to tell the final state from the run's other states),
         instead of a cube on the dimensions of the initial t_S.
@@ -107,9 +114,10 @@ class RefineConfig:
     ask_user_action: bool = False
     max_resumes: int = 5
     max_steps: int = 200
-    goal_half_width: float = 0.15
+    goal_half_width: float | None = None
+    error_half_width: float | None = None
     exclusion_half_width: float = 0.05
-    known_margin: float = 0.1
+    known_margin: float | None = None
     goal_from_run: bool = False
     seed: int = 0
 
@@ -136,10 +144,24 @@ class RefineConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name}: expected an integer >= 0, got {v!r}")
-        for name in ("goal_half_width", "exclusion_half_width", "known_margin"):
+        for name in ("goal_half_width", "error_half_width", "exclusion_half_width", "known_margin"):
             v = getattr(self, name)
+            if v is None and name != "exclusion_half_width":
+                continue
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: expected a finite value > 0 (m), got {v!r}")
+
+    def widths(self, skill: Skill) -> dict[str, float]:
+        """The half-widths and margin in use for `skill`: set here, else the skill's own."""
+        built = skill.info.get("criteria", {})
+        resolution = float(built.get("sensor_resolution", self.exclusion_half_width))
+        pick = {
+            "goal": (self.goal_half_width, built.get("goal_half_width", 0.15)),
+            "error": (self.error_half_width, resolution),
+            "exclusion": (self.exclusion_half_width, self.exclusion_half_width),
+            "known": (self.known_margin, built.get("error_margin", 0.1)),
+        }
+        return {k: float(v if v is not None else default) for k, (v, default) in pick.items()}
 
 
 # --------------------------------------------------------------------------------------------
@@ -292,6 +314,8 @@ class TrialRecord:
     expected: list[float] = field(default_factory=list)  # r_S(x(t)) when acting
     activation_max: list[float] = field(default_factory=list)  # max_i phi_i(x(t)) of C_S
     events: list[dict[str, Any]] = field(default_factory=list)  # insertions, criteria, answers
+    novel: list[bool] = field(default_factory=list)  # x(t) was new to C_S before any insertion
+    error_cause: dict[str, Any] | None = None  # why e_S fired last (`anatomy.error_cause`)
 
     def arrays(self) -> dict[str, np.ndarray]:
         n_x = self.states[0].size if self.states else 0
@@ -320,6 +344,9 @@ class TrialResult:
     steps: int
     resumes: int
     record: TrialRecord
+    # What the skill knew of how the run ended (`learning.anatomy.skill_side`): the e_S cause,
+    # novelty, the distance to the known states. The simulation's half is added by the caller.
+    anatomy: dict[str, Any] = field(default_factory=dict)
 
     def row(self) -> dict[str, Any]:
         """The JSON-safe summary (no record)."""
@@ -402,6 +429,8 @@ def _run(
         fired = GOAL if skill.at_goal(y) else ERROR if skill.in_error(y) else None
         greedy = skill.act(x)
         if fired is not None:
+            if fired == ERROR:
+                rec.error_cause = anatomy.error_cause(skill, y)
             right = user.criterion_correct(fired, greedy)
             rec.events.append(
                 {"step": len(rec.actions), "kind": f"{fired}_fired", "correct": bool(right)}
@@ -416,6 +445,8 @@ def _run(
             return EPISODE_END, resumes
         if len(rec.actions) >= config.max_steps:
             return STEP_LIMIT, resumes
+        with torch.no_grad():
+            novel = bool(skill.control.is_novel(x, config.r_min)[0])
         if config.extend:  # toward new situations, C_S and r_S each by its own activations
             asked = user.action_for(x) if config.ask_user_action else None
             out = None if asked is None else np.asarray(asked, np.float64)[skill.actions]
@@ -441,6 +472,7 @@ def _run(
         rec.greedy.append(greedy)
         rec.expected.append(expected)
         rec.activation_max.append(act_max)
+        rec.novel.append(novel)
         ts = env.step(u.astype(np.dtype(spec.dtype)))
         rec.readings.append(_reading(ts, skill, observation_key))
 
@@ -450,6 +482,7 @@ def _rule_1(
 ) -> None:
     """Rule 1: the user labels the state where the run was stopped; a region is inserted."""
     final = skill.perception(rec.readings[-1])
+    widths = config.widths(skill)
     label = user.abort_label()
     rec.events.append({"step": len(rec.actions), "kind": "abort", "label": label})
     if label == GOAL_LABEL:
@@ -458,14 +491,14 @@ def _rule_1(
             # goal: described as Section 5 describes goals, over the dimensions that tell its
             # final state apart from everything else in the run.
             percepts = np.stack([skill.perception(y) for y in rec.readings])
-            g = goal_region([percepts], resolution=config.goal_half_width, accuracy=0.0)
+            g = goal_region([percepts], resolution=widths["goal"], accuracy=0.0)
             lo, hi = g.lo[0], g.hi[0]
         else:
-            lo, hi = _cube(final, config.goal_half_width, goal_dimensions(skill))
+            lo, hi = _cube(final, widths["goal"], goal_dimensions(skill))
         skill.goal.insert(lo, hi, GOAL_LABEL)
         counts["t_S"] += 1
     elif label == ERROR_LABEL:
-        skill.error.insert(*_cube(final, config.goal_half_width), ERROR_LABEL)
+        skill.error.insert(*_cube(final, widths["error"]), ERROR_LABEL)
         counts["e_S"] += 1
 
 
@@ -503,6 +536,7 @@ def refine_trial(
     rec = TrialRecord()
     rec.readings.append(_reading(ts, skill, observation_key))
     counts = {"C_S": 0, "r_S": 0, "t_S": 0, "e_S": 0}
+    known = skill.control.centers.detach().numpy().copy()  # what C_S knew as the trial began
     outcome, resumes = _run(skill, env, ts, user, config, rng, rec, counts, observation_key)
     if outcome in (ABORTED, EPISODE_END, STEP_LIMIT):
         _rule_1(skill, user, config, rec, counts)
@@ -525,6 +559,23 @@ def refine_trial(
         steps=len(rec.actions),
         resumes=resumes,
         record=rec,
+        anatomy=_anatomy(skill, outcome, rec, known),
+    )
+
+
+def _anatomy(
+    skill: Skill, outcome: str, rec: TrialRecord, known: np.ndarray
+) -> dict[str, Any]:
+    """The skill's half of how the trial ended; novelty counted before any insertion."""
+    n_x = known.shape[1]
+    return anatomy.skill_side(
+        skill,
+        outcome,
+        rec.readings[-1],
+        np.asarray(rec.states).reshape(-1, n_x),
+        sum(rec.novel),
+        centers=known,
+        error=rec.error_cause,
     )
 
 
@@ -539,10 +590,10 @@ def _correct(
     """Rule 2, criterion wrong: exclude the state from t_S, or make it known to e_S."""
     if fired == GOAL:
         dims = goal_dimensions(skill)
-        skill.goal.insert(*_cube(p, config.exclusion_half_width, dims), None)
+        skill.goal.insert(*_cube(p, config.widths(skill)["exclusion"], dims), None)
         counts["t_S"] += 1
     else:
-        grow_known(skill, p, config.known_margin)
+        grow_known(skill, p, config.widths(skill)["known"])
         counts["e_S"] += 1
     rec.events.append({"step": len(rec.actions), "kind": f"{fired}_corrected"})
 

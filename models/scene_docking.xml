@@ -45,7 +45,12 @@
     </body>
     <camera name="top" pos="0.00 0.00 9.00" xyaxes="1 0 0 0 1 0"/>
     <camera name="overview" pos="2.50 -3.50 6.30" mode="targetbody" target="priamos"/>
-    <site name="start_region" class="region" pos="0 -1.6 0.01" size="0.6 1.2 0.01" euler="0 0 1.5707963"/>
+    <!-- Where a person puts the robot when told to start at the mark: the corners' placement
+         spread (0.5 m across, 0.7 m along the way to the goal, about the robot's footprint).
+         start_region_wide is the room's whole south half, for measuring how far a skill from
+         few demonstrations generalises (task_kwargs={"wide_start": True}). -->
+    <site name="start_region" class="region" pos="0 -1.6 0.01" size="0.35 0.25 0.01" euler="0 0 1.5707963"/>
+    <site name="start_region_wide" class="region" pos="0 -1.6 0.01" size="0.6 1.2 0.01" euler="0 0 1.5707963" rgba="0.3 0.6 0.9 0.15"/>
     <site name="waypoint_1" class="region" pos="0 1.1 0.01" size="0.1 0.1 0.01" euler="0 0 1.5707963" rgba="0.9 0.8 0.2 0.3"/>
     <site name="goal_region" class="region" pos="0 2.22 0.01" size="0.05 0.05 0.01" euler="0 0 1.5707963" rgba="0.9 0.3 0.2 0.3"/>
   </worldbody>

@@ -117,8 +117,18 @@ def corner_l(time_limit=_CORNER_TIME_LIMIT, random=None, environment_kwargs=None
 
 @SUITE.add("benchmarking", "training")
 def docking(time_limit=_DOCKING_TIME_LIMIT, random=None, environment_kwargs=None, **kwargs):
-    """Enter the docking bay and stop, aligned, in front of the charging plate."""
-    kwargs = {"yaw_tolerance_deg": 5.0, "start_yaw_spread_deg": 30.0, **kwargs}
+    """Enter the docking bay and stop, aligned, in front of the charging plate.
+
+    Starts, as in the corners, within a robot-sized patch and +-10 degrees of a mark (the scene's
+    `start_region`), where the demonstrations started too; `wide_start=True` draws them from the
+    room's whole south half and +-30 degrees (`start_region_wide`), to measure how far a skill
+    generalises beyond its demonstrations.
+    """
+    wide = kwargs.pop("wide_start", False)
+    if not isinstance(wide, bool):
+        raise ValueError(f"wide_start: expected True or False, got {wide!r}")
+    start = {"start_site": "start_region_wide", "start_yaw_spread_deg": 30.0} if wide else {}
+    kwargs = {"yaw_tolerance_deg": 5.0, **start, **kwargs}
     return _make("docking", Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit)
 
 
@@ -354,6 +364,7 @@ class Navigate(base.Task):
         sample_period: float = _DEFAULT_SAMPLE_PERIOD,
         yaw_tolerance_deg: float = 35.0,
         start_yaw_spread_deg: float = 10.0,
+        start_site: str = "start_region",
         operator: OperatorConfig | None = None,
         sonar_config: sonar_model.SonarConfig | None = None,
         end_at_goal: bool = True,
@@ -366,6 +377,7 @@ class Navigate(base.Task):
         self.sample_period = float(sample_period)
         self.yaw_tolerance = np.deg2rad(yaw_tolerance_deg)
         self.start_yaw_spread = np.deg2rad(start_yaw_spread_deg)
+        self.start_site = str(start_site)
         self.operator = operator or OperatorConfig(enabled=False)
         self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
         self._bounds = omnibase.offset_bounds(self.sample_period)
@@ -379,13 +391,13 @@ class Navigate(base.Task):
     def initialize_episode(self, physics: Physics) -> None:
         """Place the robot at a random pose in the start region; read the sonar once."""
         physics.clear_command()
-        sid = physics.model.name2id("start_region", "site")
+        sid = physics.model.name2id(self.start_site, "site")
         centre = physics.data.site_xpos[sid]
         frame = physics.data.site_xmat[sid].reshape(3, 3)
         half = physics.model.site_size[sid][:2]
         local = self.random.uniform(-half, half)
         x, y = centre[:2] + frame[:2, :2] @ local
-        yaw = physics.site_yaw("start_region") + self.random.uniform(
+        yaw = physics.site_yaw(self.start_site) + self.random.uniform(
             -self.start_yaw_spread, self.start_yaw_spread
         )
         set_pose(physics, x, y, yaw)
@@ -488,6 +500,17 @@ class Navigate(base.Task):
             "echo_geoms": self._scan.echo_geoms.copy(),
             "operator_sensors": np.isin(self._scan.echo_geoms, operator_geoms(physics)),
         }
+
+
+def positioning_accuracy(task_name: str) -> float:
+    """The task's positioning accuracy (m): the smaller half-extent of its goal region.
+
+    One number per task, the one its goal region uses and that learning gives t_S (Section 5:
+    "the desired positioning accuracy"), so that the skill's goal and the task's agree.
+    """
+    physics = load(task_name).physics
+    sid = physics.model.name2id("goal_region", "site")
+    return float(physics.model.site_size[sid][:2].min())
 
 
 def privileged(env: control.Environment) -> dict[str, Any]:
