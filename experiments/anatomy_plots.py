@@ -113,3 +113,34 @@ def generalisation_series(rows: Sequence[Mapping[str, Any]]) -> dict[str, list]:
         if pts:
             out[label] = pts
     return out
+
+
+def plot_run_ends(
+    task: str, runs: Sequence[Mapping[str, Any]], path: str | os.PathLike, title: str = ""
+) -> Path:
+    """The scene from above with every run's path, coloured by how it ended, and its end marked.
+
+    `runs`: `experiments.learn.apply_in_suite` results with `path` and `end`."""
+    from experiments.anatomy import column
+    from experiments.plots import scene_axes
+
+    if not runs:
+        raise ValueError("runs: expected at least one run with a path and an end")
+    fig, ax = scene_axes(task)
+    names = dict(COLUMNS)
+    shown: set[str] = set()
+    for r in runs:
+        if "path" not in r or "end" not in r:
+            raise ValueError("runs: each run needs 'path' and 'end' (apply_in_suite(paths=True))")
+        p = np.asarray(r["path"], dtype=np.float64).reshape(-1, 2)
+        key = column(r["end"])
+        colour = _COLOURS[key]
+        label = None if key in shown else names[key]
+        shown.add(key)
+        ax.plot(p[:, 0], p[:, 1], color=colour, lw=1.1, alpha=0.75, label=label)
+        ax.plot(p[-1, 0], p[-1, 1], marker="x" if key != "goal_inside" else "o", color=colour)
+    ax.set_title(title or f"{task}: {len(runs)} runs, coloured by how they ended", fontsize=9)
+    ax.legend(fontsize=8, loc="best", framealpha=0.9)
+    ax.grid(alpha=0.2)
+    fig.tight_layout()
+    return _save(fig, path)

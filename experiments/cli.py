@@ -149,6 +149,7 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
     from experiments import compare as compare_command
+    from experiments import diagnose as diagnose_command
     from experiments import refine as refine_command
     from experiments import replicate as replicate_command
     from experiments import review as review_command
@@ -159,6 +160,7 @@ def _parser() -> argparse.ArgumentParser:
     review_command.add_parser(commands)
     compare_command.add_parser(commands)
     sweep_command.add_parser(commands)
+    diagnose_command.add_parser(commands)
 
     bench = commands.add_parser(
         "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
@@ -383,6 +385,10 @@ def run(argv: list[str] | None = None) -> int:
         from experiments import replicate as replicate_command
 
         return replicate_command.run(args)
+    if args.command == "diagnose":
+        from experiments import diagnose as diagnose_command
+
+        return diagnose_command.run(args)
     if args.command == "refine":
         from experiments import refine as refine_command
 

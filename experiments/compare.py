@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.anatomy import COLUMNS, count_columns
 from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 from experiments.baselines.dagger import DAgger
@@ -131,8 +132,14 @@ def _env(task: str, env_seed: int):
     return suite.load(task, {"random": int(env_seed), "end_at_goal": False})
 
 
-def _outcome_row(env, outcome: str, steps: int, seen_goal: bool) -> dict[str, Any]:
+def _outcome_row(
+    env, outcome: str, steps: int, seen_goal: bool, side: dict[str, Any]
+) -> dict[str, Any]:
+    """One start's row; `end` is its failure anatomy (`experiments.anatomy`), `side` the
+    skill's half of it."""
+    from experiments.anatomy import end_object
     from priamos_mj import suite
+    from priamos_mj.run_end import end_facts
 
     info = suite.privileged(env)
     in_goal, collision = bool(info["success"]), bool(info["collision"])
@@ -142,11 +149,25 @@ def _outcome_row(env, outcome: str, steps: int, seen_goal: bool) -> dict[str, An
         "collision": collision,
         "steps": int(steps),
         "outcome": outcome,
+        "end": end_object(outcome, steps, side, end_facts(env)),
+    }
+
+
+def _policy_side(skill: Skill, states: list[np.ndarray]) -> dict[str, Any]:
+    """The skill's half of a policy's end: how new its states were to C_S (no e_S to fire)."""
+    from learning.anatomy import known_distance
+
+    x = np.asarray(states, dtype=np.float64).reshape(-1, skill.control.n_inputs)
+    novel = int(skill.control.is_novel(x, 0.5).sum()) if len(x) else 0
+    return {
+        "novel_steps": novel,
+        "known_distance": known_distance(skill.control.centers.detach().numpy(), x),
     }
 
 
 def run_skill(skill: Skill, env, max_steps: int) -> dict[str, Any]:
     """The skill as `learning.apply.apply_skill` runs it (t_S, e_S, C_S), no exploration."""
+    from learning.anatomy import skill_side
     from learning.apply import apply_skill
     from priamos_mj import suite
 
@@ -157,7 +178,10 @@ def run_skill(skill: Skill, env, max_steps: int) -> dict[str, Any]:
         return False
 
     record = apply_skill(skill, env, max_steps=max_steps, stop=watch)
-    return _outcome_row(env, record.outcome, record.steps, any(seen))
+    side = skill_side(
+        skill, record.outcome, record.readings[-1], record.states, int(record.novel(0.5).sum())
+    )
+    return _outcome_row(env, record.outcome, record.steps, any(seen), side)
 
 
 def run_policy(
@@ -174,6 +198,7 @@ def run_policy(
     history = [np.asarray(ts.observation["sonar"], dtype=np.float64)]
     seen = False
     steps = 0
+    states = []
     while True:
         if skill.at_goal(history[-1]):
             outcome = "goal"
@@ -186,10 +211,11 @@ def run_policy(
         if outcome:
             break
         seen |= bool(suite.privileged(env)["success"])
-        ts = env.step(np.clip(act(skill.state(history)), lo, hi))
+        states.append(skill.state(history))
+        ts = env.step(np.clip(act(states[-1]), lo, hi))
         steps += 1
         history.append(np.asarray(ts.observation["sonar"], dtype=np.float64))
-    return _outcome_row(env, outcome, steps, seen)
+    return _outcome_row(env, outcome, steps, seen, _policy_side(skill, states))
 
 
 def evaluate(task: str, seed: int, config: CompareConfig, run: Callable) -> list[dict]:
@@ -388,6 +414,8 @@ def pooled(runs: Sequence[dict]) -> dict[str, Any]:
         "reached": sum(bool(r["reached"]) for r in runs) / n if n else float("nan"),
         "collisions": sum(bool(r["collision"]) for r in runs),
         "mean_steps": float(np.mean([r["steps"] for r in runs])) if n else float("nan"),
+        # How the runs ended (experiments.anatomy.COLUMNS), where the rows record it.
+        "ends": count_columns(r["end"] for r in runs) if all("end" in r for r in runs) else None,
     }
 
 
@@ -448,6 +476,23 @@ def _rows(per: dict, config: CompareConfig) -> list[tuple[str, dict]]:
 _WHAT = {"corner_l": " (the corner skill in the unknown L corner)"}
 
 
+def _ends_markdown(per: dict, config: CompareConfig) -> list[str]:
+    """How each method's runs ended (the failure anatomy's columns), one row per method."""
+    rows = [(label, s["ends"]) for label, s in _rows(per, config) if s.get("ends") is not None]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "How the runs ended:",
+        "",
+        "| method | " + " | ".join(name for _, name in COLUMNS) + " |",
+        "|---|" + "---|" * len(COLUMNS),
+    ]
+    for label, counts in rows:
+        lines.append(f"| {label} | " + " | ".join(str(counts[c]) for c, _ in COLUMNS) + " |")
+    return lines
+
+
 def markdown(summary: dict, config: CompareConfig, seeds: Sequence[int], wall: float) -> str:
     lines = [
         "# The paper's method against behaviour cloning, DAgger and PPO",
@@ -492,6 +537,7 @@ def markdown(summary: dict, config: CompareConfig, seeds: Sequence[int], wall: f
                     f"{config.ppo_runs} runs."
                 )
             lines += ["", said]
+        lines += _ends_markdown(per, config)
         lines.append("")
     lines += [
         "Columns per seed (means): demos = demonstrations recorded (PPO uses them only for the "

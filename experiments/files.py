@@ -32,6 +32,7 @@ SUFFIXES = {
     "demonstration": (".hdf5", ".h5"),
     "skill": (".safetensors",),
     "JSON": (".json",),
+    "PNG": (".png",),
 }
 
 

@@ -105,7 +105,13 @@ def learn_from_files(
 
 
 def apply_in_suite(
-    skill: Skill, task: str, seeds: Sequence[int], max_steps: int = 200, r_min: float = 0.5
+    skill: Skill,
+    task: str,
+    seeds: Sequence[int],
+    max_steps: int = 200,
+    r_min: float = 0.5,
+    paths: bool = False,
+    task_kwargs: dict | None = None,
 ) -> list[dict]:
     """Apply `skill` (no refinement) in a suite task once per seed; one result dict per run.
 
@@ -113,6 +119,8 @@ def apply_in_suite(
     robot's true pose was in the goal region at some sample; `success`: t_S ended the run with
     the robot in the goal region, without a collision. `start`: the true start pose; `end`: how
     the run ended (`experiments.anatomy`), new situations counted with `r_min` (refinement's).
+    `paths`: keep each run's true (x, y) per sample as `path`; `task_kwargs`: more task settings
+    (e.g. `{"wide_start": True}` for docking).
     """
     from experiments.anatomy import end_object
     from learning.anatomy import skill_side
@@ -120,19 +128,21 @@ def apply_in_suite(
 
     results = []
     for seed in seeds:
-        env = suite.load(task, {"random": int(seed), "end_at_goal": False})
+        env = suite.load(task, {**(task_kwargs or {}), "random": int(seed), "end_at_goal": False})
         period = skill.info.get("sample_period")
         if period is not None and period != env.control_timestep():
             raise ValueError(
                 f"the skill was demonstrated with a {period} s sample period, but {task} runs "
                 f"at {env.control_timestep()} s: its offsets would mean other motions"
             )
-        seen_goal = []
+        seen_goal, path = [], []
         first = env.reset()
         start = suite.privileged(env)["pose"]
 
-        def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal) -> bool:
-            seen_goal.append(bool(suite.privileged(env)["success"]))
+        def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal, path=path) -> bool:
+            info = suite.privileged(env)
+            seen_goal.append(bool(info["success"]))
+            path.append([float(v) for v in info["pose"][:2]])
             return False
 
         record = apply_skill(skill, env, max_steps=max_steps, stop=watch, timestep=first)
@@ -160,15 +170,22 @@ def apply_in_suite(
                 "end": end_object(record.outcome, record.steps, known, end_facts(env)),
             }
         )
+        if paths:  # the poses before each action, and the final one
+            results[-1]["path"] = [
+                *path[: record.steps],
+                [float(v) for v in privileged["pose"][:2]],
+            ]
     return results
 
 
 def summarize_runs(task: str, results: Sequence[dict]) -> str:
     """One line per run and the success rate."""
+    from experiments.anatomy import breakdown_markdown, notes
+
     lines = [f"{len(results)} runs of the skill in {task} (no refinement):"]
     for r in results:
         lines.append(
-            f"  seed {r['seed']:3d}: {r['outcome']:<11} after {r['steps']:3d} steps, "
+            f"  seed {r['seed']:3d}: {r['end']['kind']:<11} after {r['steps']:3d} steps, "
             f"{'success' if r['success'] else 'no success'}"
             f"{', reached the goal' if r['reached'] and not r['success'] else ''}"
             f"{', collision' if r['collision'] else ''}, {r['final_distance']:.2f} m from goal"
@@ -177,4 +194,6 @@ def summarize_runs(task: str, results: Sequence[dict]) -> str:
     reached = np.mean([r["reached"] for r in results]) if results else 0.0
     lines.append(f"success rate: {rate:.2f} (t_S stopped the robot in the goal region)")
     lines.append(f"reached the goal region: {reached:.2f}")
+    ends = [r["end"] for r in results]
+    lines += ["", breakdown_markdown([("runs", ends)]), *notes(ends)]
     return "\n".join(lines)

@@ -177,17 +177,8 @@ def _path_array(name: str, values: Any) -> np.ndarray:
     return arr
 
 
-def plot_paths(
-    task: str,
-    demo_paths: Sequence[np.ndarray],
-    trial_paths: Mapping[str, Sequence[np.ndarray]],
-    path,
-) -> Path:
-    """Draw the scene of `task` from above with the demonstrated and the trials' paths; the PNG.
-
-    demo_paths: (n, 2) world x, y per demonstration; trial_paths: {"1": [paths], "4": [...]},
-    one path per seed of each named trial.
-    """
+def scene_axes(task: str) -> tuple[Any, Any]:
+    """A figure with the scene of `task` from above: walls, start and goal region, equal axes."""
     from matplotlib.figure import Figure
     from matplotlib.patches import Polygon
 
@@ -195,18 +186,8 @@ def plot_paths(
 
     if task not in suite.ALL_TASKS:
         raise ValueError(f"task: expected one of {list(suite.ALL_TASKS)}, got {task!r}")
-    demos = [_path_array(f"demo_paths[{i}]", p) for i, p in enumerate(demo_paths)]
-    if not isinstance(trial_paths, Mapping):
-        raise ValueError(
-            f"trial_paths: expected a dict of trial name to paths, got {trial_paths!r}"
-        )
-    trials = {
-        str(name): [_path_array(f"trial_paths[{name!r}][{j}]", p) for j, p in enumerate(paths)]
-        for name, paths in trial_paths.items()
-    }
     physics = suite.load(task).physics
     walls = scene_geometry.wall_outlines(physics)
-
     lo, hi = walls.reshape(-1, 2).min(axis=0), walls.reshape(-1, 2).max(axis=0)
     span = hi - lo
     width = 8.0
@@ -225,6 +206,36 @@ def plot_paths(
                 corners, closed=True, fill=False, edgecolor=colour, ls="--", lw=1.5, label=label
             )
         )
+    margin = 0.3
+    ax.set_xlim(lo[0] - margin, hi[0] + margin)
+    ax.set_ylim(lo[1] - margin, hi[1] + margin)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return fig, ax
+
+
+def plot_paths(
+    task: str,
+    demo_paths: Sequence[np.ndarray],
+    trial_paths: Mapping[str, Sequence[np.ndarray]],
+    path,
+) -> Path:
+    """Draw the scene of `task` from above with the demonstrated and the trials' paths; the PNG.
+
+    demo_paths: (n, 2) world x, y per demonstration; trial_paths: {"1": [paths], "4": [...]},
+    one path per seed of each named trial.
+    """
+    demos = [_path_array(f"demo_paths[{i}]", p) for i, p in enumerate(demo_paths)]
+    if not isinstance(trial_paths, Mapping):
+        raise ValueError(
+            f"trial_paths: expected a dict of trial name to paths, got {trial_paths!r}"
+        )
+    trials = {
+        str(name): [_path_array(f"trial_paths[{name!r}][{j}]", p) for j, p in enumerate(paths)]
+        for name, paths in trial_paths.items()
+    }
+    fig, ax = scene_axes(task)
     for i, p in enumerate(demos):
         label = f"demonstrations ({len(demos)})" if i == 0 else None
         ax.plot(p[:, 0], p[:, 1], color="0.35", lw=1.0, alpha=0.7, label=label)
@@ -236,12 +247,6 @@ def plot_paths(
                 p[:, 0], p[:, 1], color=colour, lw=1.4, alpha=0.8, label=label if j == 0 else None
             )
             ax.plot(p[-1, 0], p[-1, 1], marker="o", color=colour, markersize=4)
-    margin = 0.3
-    ax.set_xlim(lo[0] - margin, hi[0] + margin)
-    ax.set_ylim(lo[1] - margin, hi[1] + margin)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
     shown = ", ".join(f"trial {name}" for name in trials) or "no trials"
     ax.set_title(f"{task}: demonstrated paths and {shown} (dots: where a run ended)")
     ax.legend(fontsize=8, loc="best", framealpha=0.9)

@@ -37,16 +37,19 @@ def refine_in_suite(
     user: User,
     config: RefineConfig | None = None,
     after_trial: Callable[[int, TrialResult], None] | None = None,
+    task_kwargs: dict | None = None,
 ) -> tuple[Skill, list[TrialResult]]:
     """Refine `skill` over `trials` trials of `task`, each from another start; t_S ends a run.
 
-    `after_trial(k, result)` is called as each trial ends (`learning.refine.refine`)."""
+    `after_trial(k, result)` is called as each trial ends (`learning.refine.refine`);
+    `task_kwargs`: more task settings (e.g. `{"wide_start": True}` for docking)."""
     if task not in suite.ALL_TASKS:
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     period = skill.info.get("sample_period")
 
     def make_env(k: int):
-        env = suite.load(task, {"random": trial_seed(seed, k), "end_at_goal": False})
+        kwargs = {**(task_kwargs or {}), "random": trial_seed(seed, k), "end_at_goal": False}
+        env = suite.load(task, kwargs)
         if period is not None and period != env.control_timestep():
             raise ValueError(
                 f"the skill was demonstrated with a {period} s sample period, but {task} runs "
@@ -77,13 +80,46 @@ def table(results: Sequence[TrialResult]) -> str:
     return "\n".join(lines)
 
 
-def report(task: str, seed: int, config: RefineConfig, results: Sequence[TrialResult]) -> dict:
-    return {
-        "task": task,
-        "seed": int(seed),
-        "config": dataclasses.asdict(config),
-        "trials": [r.row() for r in results],
-    }
+def report(
+    task: str,
+    seed: int,
+    config: RefineConfig,
+    results: Sequence[TrialResult],
+    ends: Sequence[dict] | None = None,
+) -> dict:
+    """The JSON report: per trial its row and, given `ends`, how it ended (its `end` object)."""
+    rows = [r.row() for r in results]
+    if ends is not None:
+        rows = [{**row, "end": end} for row, end in zip(rows, ends, strict=True)]
+    return {"task": task, "seed": int(seed), "config": dataclasses.asdict(config), "trials": rows}
+
+
+def trial_end(result: TrialResult, user: User) -> dict:
+    """A trial's `end` object (`experiments.anatomy`): the skill's half from the result, the
+    simulation's from the environment the user watched, and the user's reason for an abort."""
+    from experiments.anatomy import end_object
+    from priamos_mj.run_end import end_facts
+
+    env = user.env  # type: ignore[attr-defined]  # the suite users keep the trial's env
+    reason = getattr(user, "reason", None)
+    return end_object(result.outcome, result.steps, result.anatomy, end_facts(env), reason)
+
+
+def _ended(end: dict) -> str:
+    """How a trial ended, in a few words (its `end` object)."""
+    kind = end["kind"]
+    if kind == "goal":
+        where = "inside" if end["inside"] else f"outside, {end['distance']:.2f} m from its centre"
+        return f"t_S fired ({where} the goal region)"
+    if kind == "error":
+        sensors = ", ".join(
+            f"sensor {s['sensor']} read {s['reading']:.2f} m outside [{s['lo']:.2f}, {s['hi']:.2f}]"
+            for s in end.get("sensors", [])[:3]
+        )
+        return f"e_S fired at step {end['step']} ({sensors or 'an error region'})"
+    if kind == "aborted":
+        return f"the user aborted ({end.get('reason')}, {end['clearance']:.2f} m from a wall)"
+    return kind.replace("_", " ")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -143,14 +179,23 @@ def run(args: argparse.Namespace) -> int:
         import signal
 
         previous = signal.signal(signal.SIGINT, lambda *_: user.interrupt())
+    ends: list[dict] = []
     try:
-        refined, results = refine_in_suite(skill, args.task, args.trials, args.seed, user, config)
+        refined, results = refine_in_suite(
+            skill,
+            args.task,
+            args.trials,
+            args.seed,
+            user,
+            config,
+            after_trial=lambda k, r: ends.append(trial_end(r, user)),
+        )
     finally:
         if args.interactive:
             signal.signal(signal.SIGINT, previous)
-    for k, r in enumerate(results):
+    for k, (r, end) in enumerate(zip(results, ends, strict=True)):
         print(
-            f"trial {k + 1}: {r.outcome} after {r.steps} steps, evaluation {r.evaluation:+.2f}, "
+            f"trial {k + 1}: {_ended(end)} after {r.steps} steps, evaluation {r.evaluation:+.2f}, "
             f"{'success' if r.success else 'no success'}; inserted C_S {r.C_S}, r_S {r.r_S}, "
             f"t_S {r.t_S}, e_S {r.e_S}"
         )
@@ -158,6 +203,6 @@ def run(args: argparse.Namespace) -> int:
     refined.save(out, overwrite=args.overwrite)
     print(f"wrote {out}")
     if args.report is not None:
-        write_json_atomic(Path(args.report), report(args.task, args.seed, config, results))
+        write_json_atomic(Path(args.report), report(args.task, args.seed, config, results, ends))
         print(f"wrote {args.report}")
     return 0

@@ -70,6 +70,9 @@ class ReplicateConfig:
     # New units take an action asked of the (simulated) user instead of the nearest unit's:
     # the paper's option beside cloning, reported apart.
     user_actions: bool = False
+    # Docking's demonstrations, trials and fresh starts from the room's whole south half and
+    # +-30 degrees, instead of at the mark as in the corners (the earlier set-up, reported apart).
+    wide_start: bool = False
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -86,13 +89,20 @@ class ReplicateConfig:
 # One seed
 
 
-def _learn(task: str, seed: int, folder: Path, config: LearnConfig) -> tuple[Skill, dict, list]:
+def task_kwargs(task: str, config: ReplicateConfig) -> dict:
+    """The task settings a replication uses for `task` (its start region)."""
+    return {"wide_start": True} if config.wide_start and task == "docking" else {}
+
+
+def _learn(
+    task: str, seed: int, folder: Path, config: LearnConfig, kwargs: dict
+) -> tuple[Skill, dict, list]:
     from experiments.learn import learn_from_files
     from priamos_mj import demos
     from priamos_mj.recording import record
 
     path = folder / f"{task}.hdf5"
-    list(record(task, DEMONSTRATIONS[task], seed, path))
+    list(record(task, DEMONSTRATIONS[task], seed, path, task_kwargs=kwargs))
     skill, report, _, _ = learn_from_files([path], "auto", config)
     demo_paths = [e.poses[:, :2] for e in demos.load(path).episodes]
     initial = {
@@ -110,7 +120,7 @@ def _learn(task: str, seed: int, folder: Path, config: LearnConfig) -> tuple[Ski
 
 
 def _after(
-    skill: Skill, task: str, seed: int, starts: int, r_min: float, demo_starts: list
+    skill: Skill, task: str, seed: int, config: ReplicateConfig, r_min: float, demo_starts: list
 ) -> dict[str, Any]:
     """The refined skill from fresh starts, exploration off, no refinement.
 
@@ -120,8 +130,9 @@ def _after(
     from experiments.anatomy import count_kinds
     from experiments.learn import apply_in_suite
 
+    starts = config.after_starts
     seeds = [trial_seed(seed, 100 + j) for j in range(starts)]
-    runs = apply_in_suite(skill, task, seeds, r_min=r_min)
+    runs = apply_in_suite(skill, task, seeds, r_min=r_min, task_kwargs=task_kwargs(task, config))
     success = sum(r["success"] for r in runs)
     reached = sum(r["reached"] for r in runs)
     demo = np.asarray(demo_starts, dtype=np.float64).reshape(-1, 2)
@@ -193,7 +204,9 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
         for table in config.tables:
             learned_in, task, _ = TABLES[table]
             if learned_in not in skills:
-                skills[learned_in] = _learn(learned_in, seed, Path(tmp), config.learn)
+                skills[learned_in] = _learn(
+                    learned_in, seed, Path(tmp), config.learn, task_kwargs(learned_in, config)
+                )
             skill, initial, demo_paths = skills[learned_in]
             user = SimulatedUser(UserConfig(teacher=task if config.user_actions else None))
             rcfg = dataclasses.replace(
@@ -211,8 +224,9 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                 if out is not None and config.rerun:
                     _record_trial(Path(out), table, seed, k, task, res, user.poses)
 
+            kwargs = task_kwargs(task, config)
             refined, trials = refine_in_suite(
-                skill, task, config.trials, seed, user, rcfg, after_trial=keep_poses
+                skill, task, config.trials, seed, user, rcfg, keep_poses, kwargs
             )
             result["tables"][table] = {
                 "task": task,
@@ -220,8 +234,8 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                 "trials": [{**t.row(), "end": e} for t, e in zip(trials, ends, strict=True)],
                 # The same fresh starts for the unrefined and the refined skill: what the
                 # evaluations changed, start by start.
-                "before": _after(skill, task, seed, config.after_starts, rcfg.r_min, demo_starts),
-                "after": _after(refined, task, seed, config.after_starts, rcfg.r_min, demo_starts),
+                "before": _after(skill, task, seed, config, rcfg.r_min, demo_starts),
+                "after": _after(refined, task, seed, config, rcfg.r_min, demo_starts),
                 "paths": {
                     "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],
                     "1": poses[0][:, :2].tolist(),
@@ -280,7 +294,9 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
         if all("runs" in row[key] for row in rows):
             out[key]["ends"] = count_columns(e["end"] for row in rows for e in row[key]["runs"])
     if all("end" in t for row in rows for t in row["trials"]):
-        out["ends"] = [count_columns(row["trials"][k]["end"] for row in rows) for k in range(trials)]
+        out["ends"] = [
+            count_columns(row["trials"][k]["end"] for row in rows) for k in range(trials)
+        ]
     outcomes: dict[str, int] = {}
     for row in rows:
         for t in row["trials"]:

@@ -1,4 +1,4 @@
-"""How a run ended, as far as the skill can tell: which criterion fired, why, how new the states were.
+"""How a run ended, as far as the skill can tell: what fired, why, how new the states were.
 
 The failure anatomy of a run has two halves. What only the simulation knows (the true pose inside
 the goal region, the distance to it, a collision, the user's reason for an abort) lives in
@@ -122,6 +122,6 @@ def skill_side(
     }
     if outcome == ERROR:
         cause = error_cause(skill, final_readings) if error is None else error
-        out["step"] = int(len(states))
+        out["step"] = len(states)
         out.update(cause)
     return out

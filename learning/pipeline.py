@@ -13,7 +13,6 @@ from learning.rbf import RBFNetwork
 from learning.regions import ERROR, GOAL, RegionList
 from learning.skill import Skill
 
-
 DEFAULT_GOAL_ACCURACY = 0.1  # [m] where neither the task nor the user gives one
 
 

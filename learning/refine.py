@@ -563,9 +563,7 @@ def refine_trial(
     )
 
 
-def _anatomy(
-    skill: Skill, outcome: str, rec: TrialRecord, known: np.ndarray
-) -> dict[str, Any]:
+def _anatomy(skill: Skill, outcome: str, rec: TrialRecord, known: np.ndarray) -> dict[str, Any]:
     """The skill's half of how the trial ended; novelty counted before any insertion."""
     n_x = known.shape[1]
     return anatomy.skill_side(

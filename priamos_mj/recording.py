@@ -109,9 +109,14 @@ class TeacherPolicy:
         return self.teacher.act(env, self._bounds)
 
 
-def demonstration_env(task: str, seed: int, operator: OperatorConfig | None = None) -> Any:
-    """A suite environment set up for demonstrations: the operator walks beside the robot."""
-    return suite.load(task, {"random": seed, "operator": operator or OperatorConfig()})
+def demonstration_env(
+    task: str, seed: int, operator: OperatorConfig | None = None, task_kwargs: dict | None = None
+) -> Any:
+    """A suite environment set up for demonstrations: the operator walks beside the robot.
+
+    `task_kwargs`: more task settings (e.g. `{"wide_start": True}` for docking)."""
+    kwargs = {**(task_kwargs or {}), "random": seed, "operator": operator or OperatorConfig()}
+    return suite.load(task, kwargs)
 
 
 def record(
@@ -125,6 +130,7 @@ def record(
     operator: OperatorConfig | None = None,
     only_successful: bool = True,
     max_attempts: int | None = None,
+    task_kwargs: dict | None = None,
 ) -> Iterator[demos.Episode]:
     """Record `episodes` scripted demonstrations of `task` into the HDF5 file `out`.
 
@@ -138,7 +144,7 @@ def record(
         raise ValueError(f"episodes: expected an integer >= 1, got {episodes}")
     config = teacher or TEACHERS[task]
     operator = operator or OperatorConfig()
-    layout_env = demonstration_env(task, seed, operator)
+    layout_env = demonstration_env(task, seed, operator, task_kwargs)
     positions, directions = sensor_layout(layout_env.physics)
     # Built here, not in the generator, so that a bad path fails before anything runs.
     writer = demos.DemoWriter(
@@ -149,7 +155,7 @@ def record(
         sensor_positions=positions,
         sensor_directions=directions,
         overwrite=overwrite,
-        env_kwargs={"operator": dataclasses.asdict(operator)},
+        env_kwargs={"operator": dataclasses.asdict(operator), **(task_kwargs or {})},
         extra_attrs={
             "teacher": "scripted",
             "num_sensors": NUM_SENSORS,
@@ -165,6 +171,7 @@ def record(
         operator,
         only_successful,
         max_attempts or 3 * episodes,
+        task_kwargs,
     )
 
 
@@ -177,12 +184,13 @@ def _record(
     operator: OperatorConfig,
     only_successful: bool,
     max_attempts: int,
+    task_kwargs: dict | None = None,
 ) -> Iterator[demos.Episode]:
     with writer:
         kept = 0
         for attempt in range(max_attempts):
             env_seed, teacher_seed = episode_seeds(seed, attempt)
-            env = demonstration_env(task, env_seed, operator)
+            env = demonstration_env(task, env_seed, operator, task_kwargs)
             episode = record_episode(env, TeacherPolicy(config, teacher_seed))
             if only_successful and not episode.success:
                 continue

@@ -37,7 +37,7 @@ def polygon_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Distance between two convex outlines (corners counter-clockwise); 0 if they overlap."""
     if _inside(a, b).any() or _inside(b, a).any():
         return 0.0
-    seg = (lambda o: (o, np.roll(o, -1, axis=0)))  # noqa: E731  # an outline's edges
+    seg = lambda o: (o, np.roll(o, -1, axis=0))  # noqa: E731  # an outline's edges
     d_ab = _point_segment_distance(a, *seg(b)).min()
     d_ba = _point_segment_distance(b, *seg(a)).min()
     return float(min(d_ab, d_ba))

@@ -29,7 +29,12 @@ def test_tiny_comparison_writes_the_files_and_rates_come_from_the_runs(tmp_path)
         rows = run["methods"][method]["runs"]
         assert len(rows) == 2
         for row in rows:
-            assert set(row) == {"success", "reached", "collision", "steps", "outcome"}
+            assert set(row) == {"success", "reached", "collision", "steps", "outcome", "end"}
+            # The anatomy agrees with the row: a collision is the end's kind, a success a t_S
+            # end inside the goal region.
+            assert (row["end"]["kind"] == "collision") == row["collision"]
+            if row["success"]:
+                assert row["end"]["kind"] == "goal" and row["end"]["inside"]
             assert not row["success"] or (row["outcome"] == "goal" and row["reached"])
         s = on_disk["summary"]["corner_t"][method]
         assert s["n"] == 2 and s["successes"] == sum(r["success"] for r in rows)

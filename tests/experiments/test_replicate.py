@@ -64,10 +64,22 @@ def test_replicate_command_writes_results_tables_and_resumes(tmp_path, capsys):
         s = results[table]["summary"]
         assert s["C_S"]["mean"] == [float(trial["C_S"])]
         assert s["success"]["rate"] == [float(trial["success"])]
-    for name in ("table_1.png", "table_3.png", "paths_1.png", "paths_3.png"):
+        # Every trial and every fresh start records how it ended; the counts add up.
+        assert trial["end"]["kind"] in ("goal", "error", "collision", "aborted", "step_limit")
+        assert (trial["end"]["kind"] == "goal") == (trial["outcome"] == "goal")
+        for key in ("before", "after"):
+            (start,) = run[key]["runs"]
+            assert start["end"]["kind"] in {"goal", "error", "collision", "step_limit"}
+            assert run[key]["ends"][start["end"]["kind"]] == 1 == sum(run[key]["ends"].values())
+            assert not start["success"] or start["end"]["inside"]
+            assert start["demo_distance"] >= 0.0  # table 1 and 3: demonstrated in this scene
+        assert sum(s["ends"][0].values()) == 1 and sum(s["after"]["ends"].values()) == 1
+    for name in ("table_1.png", "table_3.png", "paths_1.png", "paths_3.png", "end_1.png"):
         assert (out / name).stat().st_size > 1000, name
+    assert (out / "generalisation_3.png").stat().st_size > 1000
     text = (out / "tables.md").read_text()
     assert "Table 1" in text and "paper 9" in text and "Table 3" in text
+    assert "How the runs ended" in text and "| fresh starts, refined |" in text
     capsys.readouterr()
     with pytest.raises(SystemExit) as again:
         cli.main(argv)
