@@ -12,6 +12,7 @@ _EPILOG = """examples:
   priamos scenes --out outputs/scenes
   priamos demo record --task corner_t --episodes 10 --seed 0 --out demos/corner_t.hdf5
   priamos demo show demos/corner_t.hdf5
+  priamos demo import run1.bag run2.bag --out demos/robot.hdf5   # a robot's ROS bags
   priamos learn demos/corner_t.hdf5 --out skills/corner.safetensors
   priamos apply skills/corner.safetensors --task corner_t --episodes 20
   priamos refine skills/corner.safetensors --task corner_l --trials 4 --out skills/l.safetensors
@@ -66,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     scenes.add_argument("--out", default="outputs/scenes", help="folder for the PNG pictures")
     scenes.add_argument("--seed", type=int, default=0, help="seed of the start poses")
 
-    demo = commands.add_parser("demo", help="record, show or drive demonstrations")
+    demo = commands.add_parser("demo", help="record, show, drive, import or export demonstrations")
     demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
     record = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
     record.add_argument("--task", required=True, choices=ALL_TASKS, help=_TASK_HELP)
@@ -111,6 +112,9 @@ def _parser() -> argparse.ArgumentParser:
         help="first view: a camera following the robot, or the scene's top camera "
         "(the period key switches)",
     )
+    from experiments import demo_bags
+
+    demo_bags.add_parsers(demo_commands)
 
     learn = commands.add_parser("learn", help="learn a skill from demonstration files")
     learn.add_argument("demos", nargs="+", help="HDF5 demonstration files of one skill")
@@ -199,6 +203,10 @@ def _demo(args: argparse.Namespace) -> int:
     if args.demo_command == "show":
         print(demos.summarize(demos.load(args.path)))
         return 0
+    if args.demo_command in ("import", "export"):
+        from experiments import demo_bags
+
+        return demo_bags.run(args)
     if args.demo_command == "record":
         from tqdm import tqdm
 

@@ -373,18 +373,7 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
         topics = reader.topics
         missing = [t for t in roles if t not in topics]
         if missing:
-            have = ", ".join(sorted(topics)) or "none"
-            raise BagError(
-                f"{bag}: no topic {missing[0]} ({roles[missing[0]]})"
-                + (f" nor {len(missing) - 1} more of those expected" if len(missing) > 1 else "")
-                + f"; the bag has: {have}"
-                + (
-                    f". Fewer than {NUM_SENSORS} range topics: name the sensors the robot "
-                    "has with --allowed"
-                    if any(roles[t].startswith("range") for t in missing)
-                    else ""
-                )
-            )
+            raise BagError(_missing_message(bag, missing, roles, sorted(topics)))
         for topic, role in roles.items():
             kind = topics[topic].msgtype
             if kind not in _expected_types(role):
@@ -423,6 +412,22 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
             np.array([items[i][1] for i in order], dtype=np.float64),
         )
     return series
+
+
+def _missing_message(bag: Path, missing: list[str], roles: dict[str, str], have: list[str]) -> str:
+    shown = ", ".join(have[:12]) + (f" and {len(have) - 12} more" if len(have) > 12 else "")
+    text = f"{bag}: no topic {missing[0]} ({roles[missing[0]]})"
+    if len(missing) > 1:
+        text += f", nor {len(missing) - 1} more of the {len(roles)} expected"
+    text += f"; the bag has {shown or 'no topics'}"
+    ranges = [t for t in missing if roles[t].startswith("range")]
+    if ranges:
+        present = sum(1 for t, r in roles.items() if r.startswith("range") and t in have)
+        text += (
+            f". It has {present} of the {present + len(ranges)} range topics: give their names "
+            "with --range-topics, or name the sensors the robot has with --allowed"
+        )
+    return text
 
 
 @dataclass
