@@ -783,7 +783,12 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
         f"   format version: {demo_set.format_version}",
     ]
     n = len(eps)
-    lines.append(f"episodes: {n}   successful: {sum(e.success for e in eps)}/{n}")
+    # Bags carry neither a success judgement nor the operator's true position.
+    imported = demo_set.extra_attrs.get("source") == "rosbag"
+    if imported:
+        lines.append(f"episodes: {n}   successful: not recorded (imported from bags)")
+    else:
+        lines.append(f"episodes: {n}   successful: {sum(e.success for e in eps)}/{n}")
     if not eps:
         return "\n".join(lines)
     counts = np.array([e.num_samples for e in eps])
@@ -803,15 +808,22 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
     truth = sorted({s for e in eps for s in e.operator_sensors})
     varies = len({tuple(e.operator_sensors) for e in eps}) > 1
     lines.append("operator-impaired sensors:")
-    lines.append(
-        f"  recorded (ground truth): {truth}" + ("  (union; varies by episode)" if varies else "")
-    )
+    if imported:
+        lines.append("  recorded (ground truth): none (imported from bags)")
+    else:
+        lines.append(
+            f"  recorded (ground truth): {truth}"
+            + ("  (union; varies by episode)" if varies else "")
+        )
     if detect:
         try:
             found = impairment.detect_impaired_sensors([e.sonar for e in eps])
         except ValueError as exc:
             lines.append(f"  detected from readings:  not available ({exc})")
         else:
+            if imported:
+                lines.append(f"  detected from readings:  {found}")
+                return "\n".join(lines)
             a = impairment.agreement(found, truth)
             lines.append(
                 f"  detected from readings:  {found}   (precision {a['precision']:.2f}, "
