@@ -16,9 +16,10 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 
 install: $(STAMP)
 
-# The optional extras: Ray (priamos sweep --backend ray) and stable-baselines3 (compare's ppo).
+# The optional extras: Ray (priamos sweep --backend ray), stable-baselines3 (compare's ppo) and
+# rosbags (priamos demo import / export).
 install-extras: $(STAMP)
-	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,ray,rl]'
+	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,ray,rl,ros]'
 
 run: $(STAMP)
 	$(BIN)/priamos replicate --out outputs/replication
