@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from priamos_mj import demos
+from priamos_mj import demo_format, demos
 from priamos_mj.demos import DemoFileError, DemoWriter, Episode
 
 REPO = Path(__file__).resolve().parents[2]
@@ -416,7 +416,7 @@ def test_failure_while_writing_leaves_the_previous_file(
         Path(tmp).write_bytes(b"\x89HDF partial")
         raise OSError("disk full")
 
-    monkeypatch.setattr(demos, "_write_tree", half_written)
+    monkeypatch.setattr(demo_format, "_write_tree", half_written)
     with pytest.raises(OSError, match="disk full"):
         w.add(make_episode(rng, 5))
     assert path.read_bytes() == before
@@ -434,19 +434,19 @@ def test_killed_process_leaves_every_finished_episode(tmp_path: Path) -> None:
         import numpy as np
         sys.path.insert(0, {str(REPO)!r})
         sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from priamos_mj import demos
+        from priamos_mj import demo_format, demos
         from test_demos import make_episode, writer
         rng = np.random.default_rng(4)
         from pathlib import Path
         w = writer(Path({str(path)!r}))
         w.add(make_episode(rng, 5))
         w.add(make_episode(rng, 7))
-        real = demos._write_tree
+        real = demo_format._write_tree
         def slow(tmp, tree):
             real(tmp, tree)
             print("writing", flush=True)
             time.sleep(60)
-        demos._write_tree = slow
+        demo_format._write_tree = slow
         w.add(make_episode(rng, 9))
         """
     )
