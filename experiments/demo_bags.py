@@ -46,6 +46,18 @@ def _period(text: str) -> float:
     return value
 
 
+def _written(path: str, wanted: int) -> str:
+    from priamos_mj import demos
+
+    if not Path(path).exists():
+        return "nothing was written"
+    try:
+        n = len(demos.load(path).episodes)
+    except (OSError, ValueError):
+        return f"{path} could not be read back"
+    return f"{n} of {wanted} demonstrations kept in {path}"
+
+
 def add_parsers(demo_commands: argparse._SubParsersAction) -> None:
     """Add `import` and `export` to `priamos demo`."""
     from priamos_mj import rosbag
@@ -139,8 +151,11 @@ def run(args: argparse.Namespace) -> int:
             cmd_topic=args.cmd_topic,
             sensors=args.allowed,
         )
-        replacing = Path(args.out).exists()
-        interrupts.keep(f"{args.out} unchanged" if replacing else "nothing was written")
+        if Path(args.out).exists():
+            interrupts.keep(f"{args.out} unchanged; the new import was discarded")
+        else:
+            # Each demonstration reaches the disk as it is added, after every bag was read.
+            interrupts.keep(lambda: _written(args.out, len(args.bags)))
         imported = rosbag.import_bags(
             args.bags,
             args.out,

@@ -438,7 +438,9 @@ class Imported:
     source: dict[str, Any] = field(default_factory=dict)
 
 
-def to_episode(bag: str | os.PathLike[str], series: dict[str, _Series], config: ImportConfig):
+def to_episode(
+    bag: str | os.PathLike[str], series: dict[str, _Series], config: ImportConfig
+) -> Imported:
     """Sample the topics at t0 + k * period and build the demonstration (see the docstring)."""
     roles = config.topics()
     period = config.period_ns
@@ -477,6 +479,8 @@ def to_episode(bag: str | os.PathLike[str], series: dict[str, _Series], config: 
     for topic, role in roles.items():
         if role == "scan":
             sonar = at_samples(topic)
+            absent = [i for i in range(NUM_SENSORS) if i not in config.sensors]
+            sonar[:, absent] = MAX_RANGE
         elif role.startswith("range"):
             values = at_samples(topic)
             if np.any(values[:, 0] < 0):
@@ -488,21 +492,32 @@ def to_episode(bag: str | os.PathLike[str], series: dict[str, _Series], config: 
             j = int(role.split()[1])
             sonar[:, j] = [sonar_value(r, m) for r, m in values]
     poses = at_samples(config.odom_topic)
+    for topic, values in ((config.odom_topic, poses), (config.cmd_topic, None)):
+        if topic is None:
+            continue
+        values = series[topic].values if values is None else values
+        if not np.all(np.isfinite(values)):
+            k = int(np.flatnonzero(~np.all(np.isfinite(values), axis=1))[0])
+            what = f"the pose at sample {k}" if values is poses else f"message {k}"
+            raise BagError(f"{bag}, topic {topic}: {what} is not finite ({values[k].tolist()})")
     if config.cmd_topic is not None:
         s = series[config.cmd_topic]
         actions = command_offsets(s.stamps, s.values, times)
     else:
         actions = pose_offsets(poses)
-    episode = demos.Episode(
-        sonar=sonar,
-        actions=actions,
-        rewards=np.zeros(n),
-        dones=np.arange(n) == n - 1,
-        poses=poses,
-        timestamps=config.period * np.arange(n),
-        operator_sensors=[],
-        success=False,
-    )
+    try:
+        episode = demos.Episode(
+            sonar=sonar,
+            actions=actions,
+            rewards=np.zeros(n),
+            dones=np.arange(n) == n - 1,
+            poses=poses,
+            timestamps=config.period * np.arange(n),
+            operator_sensors=[],
+            success=False,
+        )
+    except ValueError as exc:  # checked above; this names the bag should anything slip through
+        raise BagError(f"{bag}: not a demonstration: {exc}") from None
     source = {"bag": str(bag), "start_stamp_ns": t0, "samples": int(n)}
     return Imported(episode, source)
 

@@ -417,6 +417,16 @@ def _negative(path: Path) -> Path:
     return path
 
 
+def _nan_odometry(path: Path) -> Path:
+    bag = BagFile(path, "rosbag2")
+    for k in range(4):
+        for i in range(24):
+            bag.range(f"/sonar/{i}", BASE + k * NS, 1.0)
+        bag.odom(BASE + k * NS, math.nan if k == 2 else 0.0, 0.0, 0.0)
+    bag.close()
+    return path
+
+
 BAD_BAGS = {
     "missing odometry": (
         lambda p: synthetic_bag(p, odom=False),
@@ -456,6 +466,11 @@ BAD_BAGS = {
         _negative,
         [],
         r"b, topic /sonar/4: a negative range \(-0.5 m\) at sample 2",
+    ),
+    "odometry not finite": (
+        _nan_odometry,
+        [],
+        r"b, topic /odom: the pose at sample 2 is not finite \(\[nan, 0.0, 0.0\]\)",
     ),
     "missing command topic": (
         lambda p: synthetic_bag(p),
