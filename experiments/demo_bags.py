@@ -65,9 +65,9 @@ def add_parsers(demo_commands: argparse._SubParsersAction) -> None:
     imp = demo_commands.add_parser(
         "import",
         help="turn ROS 1 / ROS 2 bags (one demonstration each) into a demonstration file",
-        description="Read each bag's range (or laser) readings, odometry and optionally "
-        "velocity commands by header stamp, sample them every --period seconds, and write "
-        "the demonstrations to an HDF5 file that `priamos demo show` and `priamos learn` "
+        description="Read each bag's range (or laser) readings, odometry and optionally\n"
+        "velocity commands by header stamp, sample them every --period seconds, and write\n"
+        "the demonstrations to an HDF5 file that `priamos demo show` and `priamos learn`\n"
         "read. Needs the [ros] extra (the rosbags library).",
         epilog=_IMPORT_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
