@@ -20,7 +20,8 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
     ]
     n = len(eps)
     # Bags carry neither a success judgement nor the operator's true position.
-    imported = demo_set.extra_attrs.get("source") == "rosbag"
+    extra = demo_set.extra_attrs
+    imported = isinstance(extra, dict) and extra.get("source") == "rosbag"
     if imported:
         lines.append(f"episodes: {n}   successful: not recorded (imported from bags)")
     else:
