@@ -129,7 +129,8 @@ def add_parsers(demo_commands: argparse._SubParsersAction) -> None:
     exp.add_argument(
         "--task",
         default=None,
-        help="also write this suite scene's walls (/scene/walls, a MarkerArray in frame map)",
+        help="also write this suite scene's walls (/scene/walls, a MarkerArray) and put them "
+        "and the odometry in the scene's frame, map",
     )
 
 

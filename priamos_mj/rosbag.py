@@ -680,12 +680,14 @@ def write_episode_bag(
 ) -> None:
     """One demonstration as a bag: /sonar/<i> (Range), /odom (Odometry from its poses) and
     /cmd_vel (TwistStamped that integrate to its actions); with `walls` ((N, 4, 2) outlines in
-    the poses' frame) also /scene/walls, a MarkerArray in frame `map`."""
+    the poses' frame) also /scene/walls, a MarkerArray, and both in the scene's frame `map`."""
     if fmt not in FORMATS:
         raise ValueError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     stamps = [epoch_ns + round(float(t) * _NS) for t in episode.timestamps]
     with _BagSink(path, fmt) as bag:
         m = bag.message
+        # The poses are the scene's world coordinates: with the walls, say so by the frame.
+        frame = "odom" if walls is None else "map"
         if walls is not None:
             bag.write(EXPORT_WALLS_TOPIC, MARKERS, stamps[0], _wall_markers(bag, walls, stamps[0]))
         for k, stamp in enumerate(stamps):
@@ -710,7 +712,7 @@ def write_episode_bag(
             )
             odom = m(
                 ODOMETRY,
-                header=bag.header(stamp, "odom"),
+                header=bag.header(stamp, frame),
                 child_frame_id="base_link",
                 pose=m("geometry_msgs/msg/PoseWithCovariance", pose=pose),
             )

@@ -241,6 +241,9 @@ def test_export_with_a_task_adds_the_scene_walls(recorded, tmp_path, capsys):
         conns = [c for c in reader.connections if c.topic == rosbag.EXPORT_WALLS_TOPIC]
         [(conn, _, raw)] = list(reader.messages(connections=conns))
         [marker] = reader.deserialize(raw, conn.msgtype).markers
+        odom = [c for c in reader.connections if c.topic == "/odom"]
+        _, _, raw = next(reader.messages(connections=odom))
+        assert reader.deserialize(raw, odom[0].msgtype).header.frame_id == "map"
     assert marker.header.frame_id == "map" and len(marker.points) >= 8
 
 
