@@ -342,13 +342,9 @@ def _expected_types(role: str) -> tuple[str, ...]:
     return (RANGE,) if role.startswith("range") else _EXPECTED[role]
 
 
-def _bag_kind(path: Path) -> str:
-    if path.is_dir():
-        return "a ROS 2 bag folder"
-    if path.suffix == ".bag":
-        return "a ROS 1 bag"
-    if path.suffix in (".mcap", ".db3"):
-        return f"a ROS 2 {path.suffix[1:]} file"
+def _check_bag_kind(path: Path) -> None:
+    if path.is_dir() or path.suffix in (".bag", ".mcap", ".db3"):
+        return
     raise BagError(
         f"{path}: expected a ROS 1 bag (.bag), a ROS 2 bag folder, or a .mcap or .db3 file"
     )
@@ -362,7 +358,7 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
     bag = Path(path)
     if not bag.exists():
         raise FileNotFoundError(f"{bag}: no such bag")
-    _bag_kind(bag)
+    _check_bag_kind(bag)
     roles = config.topics()
     try:
         reader = highlevel.AnyReader([bag], default_typestore=get_typestore(Stores.LATEST))
@@ -375,7 +371,7 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
         if missing:
             raise BagError(_missing_message(bag, missing, roles, sorted(topics)))
         for topic, role in roles.items():
-            kind = topics[topic].msgtype
+            kind = topics[topic].msgtype or "messages of several types"
             if kind not in _expected_types(role):
                 raise BagError(
                     f"{bag}, topic {topic}: expected {' or '.join(_expected_types(role))} "
