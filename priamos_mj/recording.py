@@ -85,12 +85,18 @@ class EpisodeBuffer:
 
 
 def record_episode(env: Any, policy: Callable[[Any], np.ndarray]) -> demos.Episode:
-    """Reset `env` and run `policy(env) -> action` (with an optional `reset(env)`) to the end."""
+    """Reset `env` and run `policy(env) -> action` (with an optional `reset(env)`) to the end.
+
+    The end: the environment's (goal, collision, time limit), or the policy saying it is done
+    (`policy.done`, e.g. a teacher at the goal it aimed for): that state is y(T)."""
     buffer = EpisodeBuffer(env, env.reset())
     if hasattr(policy, "reset"):
         policy.reset(env)
     while not buffer.timestep.last():
-        buffer.step(policy(env))
+        action = policy(env)
+        if getattr(policy, "done", False):
+            break
+        buffer.step(action)
     return buffer.episode()
 
 
@@ -108,6 +114,11 @@ class TeacherPolicy:
     def __call__(self, env: Any) -> np.ndarray:
         return self.teacher.act(env, self._bounds)
 
+    @property
+    def done(self) -> bool:
+        """The person stops here (`TeacherConfig.stop == "aimed"`): at the goal they aimed for."""
+        return self.teacher.config.stop == "aimed" and self.teacher.satisfied
+
 
 def demonstration_env(
     task: str, seed: int, operator: OperatorConfig | None = None, task_kwargs: dict | None = None
@@ -117,6 +128,13 @@ def demonstration_env(
     `task_kwargs`: more task settings (e.g. `{"wide_start": True}` for docking)."""
     kwargs = {**(task_kwargs or {}), "random": seed, "operator": operator or OperatorConfig()}
     return suite.load(task, kwargs)
+
+
+def teacher_env(task: str, seed: int, config: TeacherConfig, operator, task_kwargs) -> Any:
+    """The environment a scripted teacher demonstrates in: with `stop="aimed"` the task does
+    not end the episode at the goal region's edge; the teacher ends it where it meant to stop."""
+    extra = {"end_at_goal": False} if config.stop == "aimed" else {}
+    return demonstration_env(task, seed, operator, {**(task_kwargs or {}), **extra})
 
 
 def record(
@@ -190,7 +208,7 @@ def _record(
         kept = 0
         for attempt in range(max_attempts):
             env_seed, teacher_seed = episode_seeds(seed, attempt)
-            env = demonstration_env(task, env_seed, operator, task_kwargs)
+            env = teacher_env(task, env_seed, config, operator, task_kwargs)
             episode = record_episode(env, TeacherPolicy(config, teacher_seed))
             if only_successful and not episode.success:
                 continue

@@ -45,6 +45,12 @@ class TeacherConfig:
     reaction_time: int = 1  # samples between seeing the pose and acting on it
     # Whether the person allows for the keys pressed since what they saw (an expert does).
     anticipates: bool = False
+    # Where a demonstration ends: "aimed" when the person, at the goal they aim for (the goal
+    # region's centre and heading), would press no key any more (every error within its
+    # deadband), as a person stops where they meant to; "region" at the first sample inside the
+    # task's goal region (the environment ending the episode), the earlier set-up, which leaves
+    # the demonstrated goal states at the region's edge.
+    stop: str = "aimed"
 
     def __post_init__(self) -> None:
         for name in ("translation_steps", "rotation_steps_deg"):
@@ -57,6 +63,11 @@ class TeacherConfig:
                 raise ValueError(f"TeacherConfig.{name} must be in [0, 1), got {p}")
         if self.reaction_time < 0:
             raise ValueError(f"TeacherConfig.reaction_time must be >= 0, got {self.reaction_time}")
+        if self.stop not in STOPS:
+            raise ValueError(f"TeacherConfig.stop must be one of {STOPS}, got {self.stop!r}")
+
+
+STOPS = ("aimed", "region")
 
 
 # Docking is slow and careful: people creep the last metres into a tight bay, with the same
@@ -102,6 +113,8 @@ class ScriptedTeacher:
         self._seen: list[np.ndarray] = []
         self._pending: list[np.ndarray] = []
         self._undo: np.ndarray | None = None
+        # At the final target with nothing left to correct (set by `act`): the person is done.
+        self.satisfied = False
 
     def reset(self, env: Any) -> None:
         """Read the waypoints of the environment's scene; call after `env.reset()`."""
@@ -117,6 +130,7 @@ class ScriptedTeacher:
         self._seen = []
         self._pending = []
         self._undo = None
+        self.satisfied = False
 
     def act(self, env: Any, action_bounds: np.ndarray | None = None) -> np.ndarray:
         """The next offset (Dx, Dy, Dalpha) for the environment's current state."""
@@ -128,6 +142,7 @@ class ScriptedTeacher:
         seen = self._seen[-1 - lag]
         pending = self._pending[len(self._pending) - lag :] if lag and cfg.anticipates else []
         action = self._choose(seen, pending)
+        self.satisfied = self._at_final_target(pose)
         if action_bounds is not None:
             action = np.clip(action, -action_bounds, action_bounds)
         self._pending.append(action)
@@ -170,6 +185,21 @@ class ScriptedTeacher:
             self._undo = -wrong
             return wrong
         return action
+
+    def _at_final_target(self, pose: np.ndarray) -> bool:
+        """Whether the robot, as it stands now, is where the person aims: at the final target
+        within one smallest key step (translation and heading). A person steering on a
+        sample-old view knows where the robot is only to within one key press; asked for more,
+        they dither about the goal until the time runs out. They stop on what they see when the
+        robot stands there."""
+        if self._target_index != len(self._targets) - 1:
+            return False
+        cfg = self.config
+        error = np.abs(self._body_error(pose, self._targets[-1]))
+        return bool(
+            np.hypot(error[0], error[1]) <= min(cfg.translation_steps)
+            and error[2] <= np.deg2rad(min(cfg.rotation_steps_deg))
+        )
 
     def _current_target(self, seen: np.ndarray) -> np.ndarray:
         cfg = self.config
