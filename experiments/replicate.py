@@ -70,6 +70,9 @@ class ReplicateConfig:
     # New units take an action asked of the (simulated) user instead of the nearest unit's:
     # the paper's option beside cloning, reported apart.
     user_actions: bool = False
+    # Also refine each table with the user's actions for new units, from the same skill and
+    # starts, and report it beside the cloned actions (ignored with `user_actions`).
+    user_action_arm: bool = True
     # Docking's demonstrations, trials and fresh starts from the room's whole south half and
     # +-30 degrees, instead of at the mark as in the corners (the earlier set-up, reported apart).
     wide_start: bool = False
@@ -186,6 +189,43 @@ def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, p
     )
 
 
+def _refine_arm(
+    skill: Skill,
+    table: str,
+    task: str,
+    seed: int,
+    config: ReplicateConfig,
+    user_actions: bool,
+    demo_starts: list,
+    out: str | Path | None,
+) -> dict[str, Any]:
+    """The trials of one table from `skill`, then the refined skill from the fresh starts.
+
+    `user_actions`: new units take the simulated user's action (an expert teacher's) instead of
+    the nearest unit's. Returns the trials' rows (with their `end`), `after` and the true paths.
+    """
+    from priamos_mj.user import SimulatedUser, UserConfig
+
+    user = SimulatedUser(UserConfig(teacher=task if user_actions else None))
+    rcfg = dataclasses.replace(config.refine, seed=int(seed), ask_user_action=user_actions)
+    poses: list[np.ndarray] = []
+    ends: list[dict] = []
+
+    def keep(k: int, res: TrialResult) -> None:
+        poses.append(np.asarray(user.poses))  # the true path, for pictures only
+        ends.append(_trial_end(res, user))
+        if out is not None and config.rerun:
+            _record_trial(Path(out), table, seed, k, task, res, user.poses)
+
+    kwargs = task_kwargs(task, config)
+    refined, trials = refine_in_suite(skill, task, config.trials, seed, user, rcfg, keep, kwargs)
+    return {
+        "trials": [{**t.row(), "end": e} for t, e in zip(trials, ends, strict=True)],
+        "after": _after(refined, task, seed, config, rcfg.r_min, demo_starts),
+        "poses": poses,
+    }
+
+
 def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = None) -> dict:
     """One seed of the replication, from scratch; deterministic for (seed, config).
 
@@ -194,8 +234,6 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
     and `config.rerun`, writes one rerun recording per trial under `out/rerun/`.
     """
     import torch
-
-    from priamos_mj.user import SimulatedUser, UserConfig
 
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
     skills: dict[str, tuple[Skill, dict, list]] = {}
@@ -208,40 +246,32 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                     learned_in, seed, Path(tmp), config.learn, task_kwargs(learned_in, config)
                 )
             skill, initial, demo_paths = skills[learned_in]
-            user = SimulatedUser(UserConfig(teacher=task if config.user_actions else None))
-            rcfg = dataclasses.replace(
-                config.refine, seed=int(seed), ask_user_action=config.user_actions
-            )
-            poses: list[np.ndarray] = []
-            ends: list[dict] = []
             demo_starts = [p[0] for p in demo_paths] if learned_in == task else []
-
-            def keep_poses(
-                k: int, res: TrialResult, table=table, task=task, user=user, poses=poses, ends=ends
-            ) -> None:
-                poses.append(np.asarray(user.poses))  # the true path, for pictures only
-                ends.append(_trial_end(res, user))
-                if out is not None and config.rerun:
-                    _record_trial(Path(out), table, seed, k, task, res, user.poses)
-
-            kwargs = task_kwargs(task, config)
-            refined, trials = refine_in_suite(
-                skill, task, config.trials, seed, user, rcfg, keep_poses, kwargs
+            arm = _refine_arm(
+                skill, table, task, seed, config, config.user_actions, demo_starts, out
             )
             result["tables"][table] = {
                 "task": task,
                 "initial": initial,
-                "trials": [{**t.row(), "end": e} for t, e in zip(trials, ends, strict=True)],
+                "trials": arm["trials"],
                 # The same fresh starts for the unrefined and the refined skill: what the
                 # evaluations changed, start by start.
-                "before": _after(skill, task, seed, config, rcfg.r_min, demo_starts),
-                "after": _after(refined, task, seed, config, rcfg.r_min, demo_starts),
+                "before": _after(skill, task, seed, config, config.refine.r_min, demo_starts),
+                "after": arm["after"],
                 "paths": {
                     "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],
-                    "1": poses[0][:, :2].tolist(),
-                    str(config.trials): poses[-1][:, :2].tolist(),
+                    "1": arm["poses"][0][:, :2].tolist(),
+                    str(config.trials): arm["poses"][-1][:, :2].tolist(),
                 },
             }
+            if config.user_action_arm and not config.user_actions:
+                # Section 6's other source of a new unit's action, from the same skill and
+                # starts: the user's instead of the nearest unit's (no recordings).
+                other = _refine_arm(skill, table, task, seed, config, True, demo_starts, None)
+                result["tables"][table]["user_actions"] = {
+                    "trials": other["trials"],
+                    "after": other["after"],
+                }
     return result
 
 
@@ -293,6 +323,8 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
         out[key]["per_seed"] = [row[key]["success"] for row in rows]
         if all("runs" in row[key] for row in rows):
             out[key]["ends"] = count_columns(e["end"] for row in rows for e in row[key]["runs"])
+    if rows and all("user_actions" in row for row in rows):
+        out["user_actions"] = _arm_summary([row["user_actions"] for row in rows], trials)
     if all("end" in t for row in rows for t in row["trials"]):
         out["ends"] = [
             count_columns(row["trials"][k]["end"] for row in rows) for k in range(trials)
@@ -302,6 +334,21 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
         for t in row["trials"]:
             outcomes[t["outcome"]] = outcomes.get(t["outcome"], 0) + 1
     out["outcomes"] = dict(sorted(outcomes.items()))
+    return out
+
+
+def _arm_summary(arms: Sequence[dict], trials: int) -> dict[str, Any]:
+    """Success and C_S insertions per trial, and the fresh starts, of the user-actions arm."""
+    out: dict[str, Any] = {}
+    per_trial = [mean_interval([a["trials"][k]["C_S"] for a in arms]) for k in range(trials)]
+    out["C_S"] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
+    won = [wilson(sum(a["trials"][k]["success"] for a in arms), len(arms)) for k in range(trials)]
+    out["success"] = {key: [t[key] for t in won] for key in ("rate", "lo", "hi")}
+    out["after"] = wilson(
+        sum(a["after"]["success"] for a in arms), sum(a["after"]["starts"] for a in arms)
+    )
+    out["after"]["per_seed"] = [a["after"]["success"] for a in arms]
+    out["after"]["ends"] = count_columns(e["end"] for a in arms for e in a["after"]["runs"])
     return out
 
 
@@ -339,12 +386,27 @@ def table_markdown(
             theirs = paper["success"][k] if name == "success" and k < 4 else "-"
             cells.append(f"{ours} (paper {theirs})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    ua = summary.get("user_actions")
+    if ua is not None:
+        s = ua["C_S"]
+        cells = [_fmt(s["mean"][k], s["lo"][k], s["hi"][k]) for k in range(trials)]
+        lines.append("| C_S, user's actions | " + " | ".join(cells) + " |")
+        s = ua["success"]
+        cells = [f"{s['rate'][k]:.2f} [{s['lo'][k]:.2f}, {s['hi'][k]:.2f}]" for k in range(trials)]
+        lines.append("| success, user's actions | " + " | ".join(cells) + " |")
     a = summary["after"]
     lines += [
         "",
         f"After the trials, from fresh starts with exploration off: success "
         f"{a['rate']:.2f} [{a['lo']:.2f}, {a['hi']:.2f}] (per seed: {a['per_seed']}).",
     ]
+    if ua is not None:
+        u = ua["after"]
+        lines.append(
+            f"With the user's actions for new units (Section 6's other option, same skill and "
+            f"starts): {u['rate']:.2f} [{u['lo']:.2f}, {u['hi']:.2f}] (per seed: "
+            f"{u['per_seed']})."
+        )
     b = summary.get("before")
     if b is not None:
         lines.append(
@@ -366,6 +428,10 @@ def anatomy_markdown(
     for key, label in (("before", "fresh starts, unrefined"), ("after", "fresh starts, refined")):
         if "ends" in summary.get(key, {}):
             rows.append((label, summary[key]["ends"]))
+    if "user_actions" in summary:
+        rows.append(
+            ("fresh starts, refined with user's actions", summary["user_actions"]["after"]["ends"])
+        )
     if not rows:
         return []
     lines = [

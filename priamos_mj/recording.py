@@ -173,7 +173,11 @@ def record(
         sensor_positions=positions,
         sensor_directions=directions,
         overwrite=overwrite,
-        env_kwargs={"operator": dataclasses.asdict(operator), **(task_kwargs or {})},
+        env_kwargs={
+            "operator": dataclasses.asdict(operator),
+            **(task_kwargs or {}),
+            **({"end_at_goal": False} if config.stop == "aimed" else {}),
+        },
         extra_attrs={
             "teacher": "scripted",
             "num_sensors": NUM_SENSORS,

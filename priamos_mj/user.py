@@ -11,7 +11,8 @@ When it aborts:
   teacher itself passes walls at 0.16-0.35 m, and a user aborting there would condemn what was
   demonstrated;
 - leaving the workspace: the robot is `leave_margin` farther from the goal than it started;
-- at the goal while t_S stays silent: the robot's true pose is in the goal region;
+- at the goal while t_S stays silent: the robot's true pose is in the goal region and the next
+  action would take it no nearer the goal's centre (`wait_at_goal`; otherwise at once);
 - taking too long: after `patience` actions.
 Its answers: an abort at the goal labels the state a goal state, an abort for an imminent
 collision or for leaving the workspace an error state, an abort for impatience neither. t_S fired
@@ -56,6 +57,11 @@ class UserConfig:
     leave_margin: float = 1.0  # m farther from the goal than at the start
     look_ahead: bool = True
     noise: float = 0.0
+    # At the goal while t_S stays silent, wait while the robot still closes in on the goal's
+    # centre and stop it where it would next move away (the closest it comes), as a person
+    # watching for t_S does; False stops it at the first sample inside the goal region (its
+    # edge), the earlier set-up, whose rule-1 goal regions then lie at the region's edge.
+    wait_at_goal: bool = True
     # Answer `action_for` (an action for a new situation) with this task's teacher, driving as an
     # expert would (no hesitation, no wrong key, no reaction time). None: the user never drives.
     teacher: str | None = None
@@ -136,7 +142,7 @@ class SimulatedUser:
 
     def _should_abort(self, step: int, action: np.ndarray) -> bool:
         self._reached |= self._in_goal()
-        if self._in_goal():
+        if self._in_goal() and (not self.config.wait_at_goal or self._moving_away(action)):
             self.reason = "at_goal"
         elif self.config.look_ahead and self.would_collide(action):
             self.reason = "collision_imminent"
@@ -212,6 +218,16 @@ class SimulatedUser:
             return 0.25
         progress = 1.0 - self._distance() / max(self._start_distance, 1e-9)
         return -1.0 + float(np.clip(progress, 0.0, 1.0))
+
+    def _moving_away(self, action: np.ndarray) -> bool:
+        """Whether `action` would take the robot no nearer the goal's centre: it has come as
+        close as it will (or stops), so a person waiting for t_S stops it here."""
+        x, y, yaw = self._privileged()["pose"]
+        goal = self._privileged()["goal"][:2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy = float(action[0]), float(action[1])
+        after = np.array([x + c * dx - s * dy, y + s * dx + c * dy])
+        return bool(np.linalg.norm(after - goal) >= np.linalg.norm(np.array([x, y]) - goal))
 
     def would_collide(self, action: np.ndarray) -> bool:
         """Whether executing `action` for one sample period would touch anything."""

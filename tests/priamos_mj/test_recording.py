@@ -32,8 +32,15 @@ def test_replaying_actions_reproduces_observations(corner_file):
     path, _ = corner_file
     loaded = demos.load(path)
     episode = loaded.episodes[0]
+    # The teacher ends a demonstration where it aimed, so the task does not end it at the goal.
+    assert loaded.env_kwargs["end_at_goal"] is False
     env = suite.load(
-        "corner_t", {"random": episode_seeds(loaded.seed, 0)[0], "operator": OperatorConfig()}
+        "corner_t",
+        {
+            "random": episode_seeds(loaded.seed, 0)[0],
+            "operator": OperatorConfig(),
+            "end_at_goal": False,
+        },
     )
     timestep = env.reset()
     np.testing.assert_array_equal(timestep.observation["sonar"], episode.sonar[0])
@@ -41,7 +48,11 @@ def test_replaying_actions_reproduces_observations(corner_file):
         timestep = env.step(action)
         np.testing.assert_array_equal(timestep.observation["sonar"], episode.sonar[t + 1])
         np.testing.assert_allclose(suite.privileged(env)["pose"], episode.poses[t + 1])
-    assert timestep.last()
+    # The last state is where the teacher stopped: in the goal region, within one smallest key
+    # step (6 cm, 5 degrees) of its centre and heading.
+    info = suite.privileged(env)
+    assert info["success"] and not timestep.last()
+    assert np.linalg.norm(info["pose"][:2] - info["goal"][:2]) <= 0.06 + 1e-9
 
 
 def test_record_refuses_to_overwrite(corner_file):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from priamos_mj import suite
-from priamos_mj.recording import TeacherPolicy, demonstration_env, record_episode
+from priamos_mj.recording import TeacherPolicy, record_episode, teacher_env
 from priamos_mj.teacher import TEACHERS, TeacherConfig, bang_bang
 
 SEEDS = range(6)
@@ -17,7 +17,7 @@ def demonstrations(request):
     task = request.param
     episodes = []
     for seed in SEEDS:
-        env = demonstration_env(task, seed)
+        env = teacher_env(task, seed, TEACHERS[task], None, None)
         episodes.append(record_episode(env, TeacherPolicy(TEACHERS[task], seed)))
     return task, episodes
 
@@ -26,6 +26,22 @@ def test_teacher_reaches_goal_in_most_episodes(demonstrations):
     task, episodes = demonstrations
     rate = np.mean([e.success for e in episodes])
     assert rate >= 5 / 6, f"{task}: teacher success rate {rate:.2f}"
+
+
+def test_a_demonstration_ends_where_the_teacher_aimed(demonstrations):
+    """Within one smallest key step of the goal's centre and heading, inside the goal region."""
+    task, episodes = demonstrations
+    config = TEACHERS[task]
+    env = teacher_env(task, 0, config, None, None)
+    goal = env.physics.site_pose("goal_region")
+    for e in episodes:
+        if not e.success:
+            continue
+        x, y, yaw = e.poses[-1]
+        assert np.hypot(x - goal[0], y - goal[1]) <= min(config.translation_steps) + 1e-9
+        heading = abs((yaw - goal[2] + np.pi) % (2 * np.pi) - np.pi)
+        assert heading <= np.deg2rad(min(config.rotation_steps_deg)) + 1e-9
+        assert not e.actions[-1].any()  # y(T) with the null action
 
 
 def test_demonstration_lengths_like_the_paper(demonstrations):

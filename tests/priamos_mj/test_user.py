@@ -79,3 +79,22 @@ def test_it_drives_only_when_asked_to():
     assert action[0] > 0  # at the start of the corridor the expert drives up it
     with pytest.raises(ValueError, match="teacher"):
         UserConfig(teacher="moon")
+
+
+def test_at_the_goal_it_waits_while_the_robot_closes_in_and_stops_it_at_its_closest():
+    env = env_at()
+    gx, gy, gyaw = env.physics.site_pose("goal_region")
+    set_pose(env.physics, gx - 0.3, gy, gyaw)  # inside the region, 0.3 m short of its centre
+    user = SimulatedUser()
+    user.begin(env)
+    assert not user.abort(0, np.array([0.2, 0.0, 0.0]))  # on toward the centre: wait
+    assert user.reason is None and user.reached()
+    assert user.abort(1, np.array([-0.1, 0.0, 0.0])) and user.reason == "at_goal"  # away
+    set_pose(env.physics, gx, gy, gyaw)
+    user.begin(env)
+    assert user.abort(0, np.zeros(3)) and user.reason == "at_goal"  # it stops at the centre
+    # The earlier set-up: stopped at the first sample inside the region.
+    set_pose(env.physics, gx - 0.3, gy, gyaw)
+    eager = SimulatedUser(UserConfig(wait_at_goal=False))
+    eager.begin(env)
+    assert eager.abort(0, np.array([0.2, 0.0, 0.0])) and eager.reason == "at_goal"
