@@ -76,6 +76,9 @@ class ReplicateConfig:
     # Docking's demonstrations, trials and fresh starts from the room's whole south half and
     # +-30 degrees, instead of at the mark as in the corners (the earlier set-up, reported apart).
     wide_start: bool = False
+    # Every task's start region and heading spread scaled by this (1: as the scenes have them),
+    # for demonstrations, trials and fresh starts alike.
+    start_scale: float = 1.0
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -94,7 +97,10 @@ class ReplicateConfig:
 
 def task_kwargs(task: str, config: ReplicateConfig) -> dict:
     """The task settings a replication uses for `task` (its start region)."""
-    return {"wide_start": True} if config.wide_start and task == "docking" else {}
+    kwargs: dict[str, Any] = {"wide_start": True} if config.wide_start and task == "docking" else {}
+    if config.start_scale != 1.0:
+        kwargs["start_scale"] = float(config.start_scale)
+    return kwargs
 
 
 def _learn(

@@ -365,6 +365,7 @@ class Navigate(base.Task):
         yaw_tolerance_deg: float = 35.0,
         start_yaw_spread_deg: float = 10.0,
         start_site: str = "start_region",
+        start_scale: float = 1.0,
         operator: OperatorConfig | None = None,
         sonar_config: sonar_model.SonarConfig | None = None,
         end_at_goal: bool = True,
@@ -378,6 +379,13 @@ class Navigate(base.Task):
         self.yaw_tolerance = np.deg2rad(yaw_tolerance_deg)
         self.start_yaw_spread = np.deg2rad(start_yaw_spread_deg)
         self.start_site = str(start_site)
+        if not (
+            isinstance(start_scale, int | float) and np.isfinite(start_scale) and start_scale > 0
+        ):
+            raise ValueError(f"start_scale: expected a finite factor > 0, got {start_scale!r}")
+        # Scales the start region's half-sizes and the heading spread alike (1: as the scene has
+        # them), to measure how success changes when the start spread halves or doubles.
+        self.start_scale = float(start_scale)
         self.operator = operator or OperatorConfig(enabled=False)
         self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
         self._bounds = omnibase.offset_bounds(self.sample_period)
@@ -394,12 +402,11 @@ class Navigate(base.Task):
         sid = physics.model.name2id(self.start_site, "site")
         centre = physics.data.site_xpos[sid]
         frame = physics.data.site_xmat[sid].reshape(3, 3)
-        half = physics.model.site_size[sid][:2]
+        half = physics.model.site_size[sid][:2] * self.start_scale
         local = self.random.uniform(-half, half)
         x, y = centre[:2] + frame[:2, :2] @ local
-        yaw = physics.site_yaw(self.start_site) + self.random.uniform(
-            -self.start_yaw_spread, self.start_yaw_spread
-        )
+        spread = self.start_yaw_spread * self.start_scale
+        yaw = physics.site_yaw(self.start_site) + self.random.uniform(-spread, spread)
         set_pose(physics, x, y, yaw)
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
         self._pose_before = physics.planar_qpos()
