@@ -1,8 +1,10 @@
 """`priamos refine`: apply a skill trial after trial and refine it from the user's verdicts.
 
 A thin command over `learning.refine.refine` with a suite task and a user: the simulated one
-(`priamos_mj.user.SimulatedUser`, judging from the true pose) or, with `--interactive`, a person
-answering at the terminal (`priamos_mj.user.TerminalUser`).
+(`priamos_mj.user.SimulatedUser`, judging from the true pose) or, with `--interactive`, a person:
+in MuJoCo's viewer window where there is a display (`priamos_mj.window_user.WindowUser`), else at
+the terminal (`priamos_mj.user.TerminalUser`). Both ask the same questions; the report keeps, per
+trial, who answered, every answer and every action the person gave, with its step.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ import argparse
 import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+import numpy as np
 
 from experiments import interrupts
 from experiments.files import check_output, write_json_atomic
@@ -77,13 +81,59 @@ def table(results: Sequence[TrialResult]) -> str:
     return "\n".join(lines)
 
 
-def report(task: str, seed: int, config: RefineConfig, results: Sequence[TrialResult]) -> dict:
-    return {
-        "task": task,
-        "seed": int(seed),
-        "config": dataclasses.asdict(config),
-        "trials": [r.row() for r in results],
-    }
+def report(
+    task: str,
+    seed: int,
+    config: RefineConfig,
+    results: Sequence[TrialResult],
+    answers: Sequence[dict] | None = None,
+) -> dict:
+    """The JSON report; `answers[k]`, where given, is what the person said in trial k."""
+    trials = [r.row() for r in results]
+    for row, said in zip(trials, answers or [], strict=False):
+        row["user"] = said
+    return {"task": task, "seed": int(seed), "config": dataclasses.asdict(config), "trials": trials}
+
+
+def person_record(user) -> dict:
+    """Who answered in the trial that just ended, every answer, and the actions they gave."""
+    answers = [dict(a) for a in user.answers]
+    actions = [{"step": a["step"], "action": a["action"]} for a in answers if "action" in a]
+    return {"who": user.who, "answers": answers, "actions": actions}
+
+
+def rerun_path(path: Path, trial: int) -> Path:
+    """Trial `trial` (1-based) of `--rerun FILE.rrd`: FILE_trial_<k>.rrd beside it."""
+    return path.with_name(f"{path.stem}_trial_{trial}{path.suffix or '.rrd'}")
+
+
+def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -> Path:
+    """The trial in rerun, the person's answers among its events."""
+    from priamos_mj.rerun_log import log_trial
+
+    rec = result.record.arrays()
+    last = len(rec["readings"]) - 1
+    said = [
+        {
+            "step": min(int(a["step"]), last),
+            "kind": "answer",
+            "question": a["question"],
+            "answer": a["answer"],
+            "how": a["how"],
+        }
+        for a in getattr(user, "answers", [])
+    ]
+    return log_trial(
+        path,
+        task,
+        np.asarray(user.poses),
+        rec["readings"],
+        activation_max=rec["activation_max"],
+        expected=rec["expected"],
+        evaluation=result.evaluation,
+        events=[*result.record.events, *said],
+        title=f"refine in {task}, trial {trial}",
+    )
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -103,7 +153,22 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--interactive",
         action="store_true",
-        help="you are the user: follow the run as text, abort with Ctrl-C, answer the questions",
+        help="you are the user: in the viewer window where there is a display (Delete stops the "
+        "robot, keys answer), else at the terminal (Ctrl-C stops it, answers are typed)",
+    )
+    p.add_argument(
+        "--pace",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with --interactive in the window: seconds the window takes to show one step "
+        "(default: the sample period, real time)",
+    )
+    p.add_argument(
+        "--rerun",
+        default=None,
+        metavar="FILE.rrd",
+        help="write each trial as a rerun recording, FILE_trial_<k>.rrd, answers as events",
     )
     p.add_argument("--no-explore", action="store_true", help="execute C_S's action as it is")
     p.add_argument("--r-min", type=float, default=RefineConfig.r_min, help="novelty threshold")
@@ -116,7 +181,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from priamos_mj.user import SimulatedUser, TerminalUser, UserConfig
+    from priamos_mj.user import SimulatedUser, UserConfig
 
     if args.trials < 1:
         raise ValueError(f"--trials: expected an integer >= 1, got {args.trials}")
@@ -135,19 +200,31 @@ def run(args: argparse.Namespace) -> int:
         ask_user_action=args.user_actions,
     )
     if args.interactive:
-        user = TerminalUser()
+        user = _person(args.pace)
     else:
         user = SimulatedUser(UserConfig(teacher=args.task if args.user_actions else None))
     print(f"refining a skill learned for {skill.info.get('task', '?')} in {args.task}")
+    answers: list[dict] = []
+    rerun = None if args.rerun is None else Path(args.rerun)
+
+    def after_trial(k: int, result: TrialResult) -> None:
+        if args.interactive:
+            answers.append(person_record(user))
+        if rerun is not None:
+            print(f"wrote {record_trial(rerun_path(rerun, k + 1), args.task, k + 1, result, user)}")
+
     if args.interactive:
         import signal
 
         previous = signal.signal(signal.SIGINT, lambda *_: user.interrupt())
     try:
-        refined, results = refine_in_suite(skill, args.task, args.trials, args.seed, user, config)
+        refined, results = refine_in_suite(
+            skill, args.task, args.trials, args.seed, user, config, after_trial
+        )
     finally:
         if args.interactive:
             signal.signal(signal.SIGINT, previous)
+            getattr(user, "close", lambda: None)()
     for k, r in enumerate(results):
         print(
             f"trial {k + 1}: {r.outcome} after {r.steps} steps, evaluation {r.evaluation:+.2f}, "
@@ -158,6 +235,20 @@ def run(args: argparse.Namespace) -> int:
     refined.save(out, overwrite=args.overwrite)
     print(f"wrote {out}")
     if args.report is not None:
-        write_json_atomic(Path(args.report), report(args.task, args.seed, config, results))
+        data = report(args.task, args.seed, config, results, answers if args.interactive else None)
+        write_json_atomic(Path(args.report), data)
         print(f"wrote {args.report}")
     return 0
+
+
+def _person(pace: float | None):
+    """The person as the user: at the window where there is a display, else at the terminal."""
+    import os
+
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        from priamos_mj.window_user import WindowConfig, WindowUser
+
+        return WindowUser(WindowConfig(pace=pace))
+    from priamos_mj.user import TerminalUser
+
+    return TerminalUser()

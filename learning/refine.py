@@ -155,6 +155,14 @@ class User(Protocol):
     criterion fired `criterion_correct(criterion, action)` (the action C_S would take next) and,
     if it was wrong, `resume(criterion)`; at the end `evaluate()` in [-1, 1], `reached()` and
     `succeeded(outcome)`; `action_for(state)` only when a new unit's action is asked for.
+
+    Optional, called only on users that have them (a person, who sees and drives):
+    `new_situation(state, cloned)` replaces `action_for` and is asked only where `state` is new
+    (every activation of C_S below r_min), `cloned` being the action cloning would give; None
+    keeps it. `follow(step, action, expected)` before each action: what is executed next and
+    r_S's expectation. `correction(criterion)` after a criterion was called wrong: an action at
+    that state (rule 2's additional feedback) or None; C_S is adapted toward it there and, if
+    the run goes on, it is the next action executed.
     """
 
     def begin(self, env: dm_env.Environment) -> None: ...
@@ -395,6 +403,7 @@ def _run(
     a_hi = np.broadcast_to(np.asarray(spec.maximum, np.float64), (skill.n_actions,))
     critic_bounds = (float(skill.critic.out_lo[0]), float(skill.critic.out_hi[0]))
     resumes = 0
+    corrective = None  # rule 2's additional feedback: the next action, driven by the user
     while True:
         y = rec.readings[-1]
         p = skill.perception(y)
@@ -408,6 +417,7 @@ def _run(
             )
             if not right:
                 _correct(skill, fired, p, config, counts, rec)
+                corrective = _corrective_step(skill, user, fired, x, greedy, config, rec)
             if right or resumes >= config.max_resumes or not user.resume(fired):
                 return fired, resumes
             resumes += 1
@@ -417,7 +427,9 @@ def _run(
         if len(rec.actions) >= config.max_steps:
             return STEP_LIMIT, resumes
         if config.extend:  # toward new situations, C_S and r_S each by its own activations
-            asked = user.action_for(x) if config.ask_user_action else None
+            asked = corrective
+            if asked is None and config.ask_user_action:
+                asked = _ask_action(skill, user, x, config)
             out = None if asked is None else np.asarray(asked, np.float64)[skill.actions]
             if extend_if_novel(skill.control, x, config.r_min, config.delta, out):
                 counts["C_S"] += 1
@@ -428,10 +440,14 @@ def _run(
                 rec.events.append({"step": len(rec.actions), "kind": "unit_r_S"})
         expected = skill.evaluate(x)
         s = exploration_spread(expected, config, critic_bounds, skill.actions)
-        u = greedy.copy()
-        if s.any():
+        u = greedy.copy() if corrective is None else corrective
+        if s.any() and corrective is None:
             u[skill.actions] = u[skill.actions] + rng.normal(0.0, 1.0, len(s)) * s
+        corrective = None
         u = np.clip(np.clip(u, skill.action_lo, skill.action_hi), a_lo, a_hi)
+        follow = getattr(user, "follow", None)
+        if follow is not None:
+            follow(len(rec.actions), u, expected)
         if user.abort(len(rec.actions), u):
             return ABORTED, resumes
         with torch.no_grad():
@@ -443,6 +459,51 @@ def _run(
         rec.activation_max.append(act_max)
         ts = env.step(u.astype(np.dtype(spec.dtype)))
         rec.readings.append(_reading(ts, skill, observation_key))
+
+
+def _ask_action(skill: Skill, user: User, x: np.ndarray, config: RefineConfig) -> Any:
+    """A new unit's action from the user: `action_for` at every step, or, from a user who has
+    it, `new_situation` only where x is new, told the action cloning would give."""
+    ask_new = getattr(user, "new_situation", None)
+    if ask_new is None:
+        return user.action_for(x)
+    if not bool(skill.control.is_novel(x, config.r_min)[0]):
+        return None
+    cloned = np.zeros(skill.n_actions)
+    cloned[skill.actions] = _nearest_output(skill.control, x)
+    return ask_new(x, np.clip(cloned, skill.action_lo, skill.action_hi))
+
+
+def _corrective_step(
+    skill: Skill,
+    user: User,
+    fired: str,
+    x: np.ndarray,
+    greedy: np.ndarray,
+    config: RefineConfig,
+    rec: TrialRecord,
+) -> np.ndarray | None:
+    """Rule 2's additional feedback: an action the user gives where a criterion was wrong.
+
+    C_S moves toward it at x at the rate of the last step of a run (eta0), measured from what
+    C_S proposed there, as the end-of-run adaptation does; the action is returned so that the
+    run, if it goes on, executes it next.
+    """
+    ask = getattr(user, "correction", None)
+    given = None if ask is None else ask(fired)
+    if given is None:
+        return None
+    u = np.asarray(given, dtype=np.float64).reshape(-1)
+    if u.shape != (skill.n_actions,) or not np.isfinite(u).all():
+        raise ValueError(
+            f"user.correction(): expected {skill.n_actions} finite action components, got {given!r}"
+        )
+    U = skill.actions
+    adapt_network(skill.control, x[None], u[None, U], np.array([config.eta0]), greedy[None, U])
+    rec.events.append(
+        {"step": len(rec.actions), "kind": "correction", "action": [float(v) for v in u]}
+    )
+    return u
 
 
 def _rule_1(

@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import signal
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +107,13 @@ class KeyConfig:
             raise ValueError(
                 f"KeyConfig.initial_speed must be in 0..{n - 1}, got {self.initial_speed}"
             )
+
+
+def key_offset(direction: tuple[int, int, int], keys: KeyConfig, speed: int) -> np.ndarray:
+    """The offset (Dx, Dy, Dalpha) a movement key's unit direction asks for at step size `speed`."""
+    t = keys.translation_steps[speed]
+    r = np.deg2rad(keys.rotation_steps_deg[speed])
+    return np.asarray(direction, dtype=float) * np.array([t, t, r])
 
 
 def describe_action(action: np.ndarray) -> str:
@@ -196,9 +204,7 @@ class TeleopSession:
         """The offset that the last movement key asks for (zeros if none)."""
         if self._pending is None:
             return np.zeros(3)
-        t = self.keys.translation_steps[self.speed]
-        r = np.deg2rad(self.keys.rotation_steps_deg[self.speed])
-        return np.asarray(self._pending, dtype=float) * np.array([t, t, r])
+        return key_offset(self._pending, self.keys, self.speed)
 
     def due(self) -> bool:
         """Whether `tick` has anything to do before the run has started: a key to act on."""
@@ -251,11 +257,7 @@ class TeleopSession:
 
     def overlay(self, view: str = "follow") -> list[OverlayText]:
         """What the window shows: the keys, and the state of the session."""
-        step = (
-            f"{self.keys.translation_steps[self.speed]:.2f} m, "
-            f"{self.keys.rotation_steps_deg[self.speed]:.0f} deg "
-            f"(size {self.speed + 1} of {len(self.keys.translation_steps)})"
-        )
+        step = step_size(self.keys, self.speed)
         if self.recording:
             state = f"RECORDING run {self.runs}: {self.samples} samples"
         else:
@@ -271,11 +273,20 @@ class TeleopSession:
         )
         if self.message:
             status = (*status, ("", self.message))
-        keys = OverlayText("top left", *_columns(KEY_HELP))
-        return [keys, OverlayText("bottom left", *_columns(status))]
+        keys = OverlayText("top left", *columns(KEY_HELP))
+        return [keys, OverlayText("bottom left", *columns(status))]
 
 
-def _columns(rows: tuple[tuple[str, str], ...]) -> tuple[str, str]:
+def step_size(keys: KeyConfig, speed: int) -> str:
+    """The step size `speed` in words: "0.10 m, 10 deg (size 2 of 3)"."""
+    return (
+        f"{keys.translation_steps[speed]:.2f} m, {keys.rotation_steps_deg[speed]:.0f} deg "
+        f"(size {speed + 1} of {len(keys.translation_steps)})"
+    )
+
+
+def columns(rows: Sequence[tuple[str, str]]) -> tuple[str, str]:
+    """Rows of (left, right) as the two columns of one `OverlayText`."""
     return "\n".join(r[0] for r in rows), "\n".join(r[1] for r in rows)
 
 

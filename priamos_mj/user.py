@@ -31,10 +31,8 @@ The evaluation, in [-1, 1]:
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import os
 from typing import Any
 
 import mujoco
@@ -237,109 +235,230 @@ class SimulatedUser:
         return bool(hit)
 
 
-class TerminalUser(SimulatedUser):
-    """A person as the user: the run as a text trace, the questions asked at the terminal.
+@dataclasses.dataclass(frozen=True)
+class Option:
+    """One answer to a question: what the protocol gets, the words shown, the letter typed."""
 
-    The same protocol and code path as the simulated user; only the answers come from the
-    person (`ask`, `input` by default, so that tests can script them). Ctrl-C during a run
-    aborts it, as the stop button would. The true pose is shown because the person sees the
-    robot; nothing of it reaches the learner.
+    value: Any
+    label: str
+    letter: str
+
+
+# The questions of rules 1 and 2, the same wherever the person answers them.
+ABORT_LABEL = (
+    "you stopped the robot: is this",
+    (
+        Option(GOAL, "a goal state", "g"),
+        Option(ERROR, "an error state", "e"),
+        Option(None, "neither", "n"),
+    ),
+)
+YES_NO = (Option(True, "yes", "y"), Option(False, "no", "n"))
+EVALUATION = "how well did it do, from -1 (bad) to 1 (perfect)?"
+NEW_SITUATION = "new situation: show me"
+CORRECTION = "show me a corrective step from here"
+
+
+def criterion_question(criterion: str) -> str:
+    what = "it reached the goal" if criterion == GOAL else "something is wrong"
+    return f"the skill stopped: it thinks {what}. Is that right?"
+
+
+class PersonUser(SimulatedUser):
+    """A person as the user: the protocol's questions put to a person, their answers kept.
+
+    Where the answers come from is three primitives that a subclass gives: `choose` (one of a
+    few options), `scale` (a number in [-1, 1]) and `drive` (a movement key, or none to keep
+    what the skill would do). Everything else, the order of the questions, what each answer
+    means to refinement and the record of them (`answers`, per trial: every answer and every
+    action the person gave, with the step), is shared, so a person at the terminal and one at
+    the window meet the same protocol. The true pose is noted for recordings because the person
+    sees the robot; nothing of it reaches the learner.
     """
 
-    KEY_ABORT = 256  # Escape (GLFW code): stop the robot from the window
+    who = "person"
 
-    def __init__(self, ask=input, say=print, watch: bool | None = None) -> None:
+    def __init__(self, keys: Any = None) -> None:
+        from priamos_mj.teleop import KeyConfig
+
         super().__init__(UserConfig(look_ahead=False))
-        self._ask, self._say = ask, say
+        self.keys = keys or KeyConfig()
+        self.trial = 0
+        self.step = 0  # actions executed so far in this trial
+        self.answers: list[dict[str, Any]] = []
         self._interrupted = False
-        # Watch the run in MuJoCo's viewer where a display exists (None: detect it).
-        has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-        self.watch = has_display if watch is None else bool(watch)
-        self._window: contextlib.ExitStack | None = None
-        self._viewer: Any = None
 
-    def on_key(self, keycode: int) -> None:
-        """The window's key callback: Escape stops the robot, like Ctrl-C at the terminal."""
-        if keycode == self.KEY_ABORT:
-            self.interrupt()
+    # -- where the answers come from ----------------------------------------------------------
+    def choose(self, question: str, options: tuple[Option, ...]) -> tuple[Any, str]:
+        """One of `options`' values, and how it was given."""
+        raise NotImplementedError
 
-    def _open_window(self, env: Any) -> None:
-        from priamos_mj.viewer import OverlayText, open_viewer
+    def scale(self, question: str) -> tuple[float, str]:
+        """A value in [-1, 1], and how it was given."""
+        raise NotImplementedError
 
-        self._window = contextlib.ExitStack()
-        self._viewer = self._window.enter_context(open_viewer(env, key_callback=self.on_key))
-        self._viewer.set_overlay([OverlayText("top left", "Escape", "stop the robot")])
-        env.physics.substep_callback = self._viewer.sync
+    def drive(self, question: str, kept: np.ndarray | None) -> tuple[np.ndarray | None, str]:
+        """An offset (Dx, Dy, Dalpha) the person shows, or None to keep `kept` (what the skill
+        would do; None: do nothing), and how it was given."""
+        raise NotImplementedError
 
-    def _close_window(self) -> None:
-        if self._window is not None:
-            self.env.physics.substep_callback = None
-            self._window.close()
-        self._window = self._viewer = None
-
-    def _yes(self, question: str) -> bool:
-        while True:
-            answer = self._ask(f"{question} [y/n] ").strip().lower()
-            if answer in ("y", "yes", "n", "no"):
-                return answer.startswith("y")
-            self._say("please answer y or n")
+    # -- the protocol ---------------------------------------------------------------------------
+    def interrupt(self) -> None:
+        """Stop the robot: the next `abort` ends the run (Ctrl-C, or the window's stop key)."""
+        self._interrupted = True
 
     def begin(self, env: Any) -> None:
         super().begin(env)
-        if self.watch:
-            self._open_window(env)
-        where = "Escape in the window or Ctrl-C here" if self.watch else "Ctrl-C"
-        self._say(f"new run: press {where} to stop the robot")
+        self.trial += 1
+        self.step = 0
+        self.answers = []
+        self._interrupted = False
 
     def abort(self, step: int, action: np.ndarray) -> bool:
-        self._steps = step
+        self._steps = self.step = step
         self._note_pose(step)
-        self._stopped = False
+        self._stopped = self._interrupted
+        self._interrupted = False
+        if self._stopped:
+            self.reason = "person"
+            self._record("stop", "stop the robot", "stopped")
+        else:
+            self.step = step + 1  # the action is executed next
+        return self._stopped
+
+    def abort_label(self) -> str | None:
+        question, options = ABORT_LABEL
+        label, how = self.choose(question, options)
+        self._record("abort_label", label, how)
+        return label
+
+    def criterion_correct(self, criterion: str, action: np.ndarray) -> bool:
+        right, how = self.choose(criterion_question(criterion), YES_NO)
+        self._record(f"{criterion}_correct", bool(right), how)
+        return bool(right)
+
+    def resume(self, criterion: str) -> bool:
+        go_on, how = self.choose("go on from here?", YES_NO)
+        self._record("resume", bool(go_on), how)
+        return bool(go_on)
+
+    def correction(self, criterion: str) -> np.ndarray | None:
+        """Rule 2's additional feedback: a corrective step where the criterion was wrong."""
+        action, how = self.drive(CORRECTION, None)
+        self._record("correction", _listed(action), how, action=action)
+        return action
+
+    def new_situation(self, state: np.ndarray, cloned: np.ndarray) -> np.ndarray | None:
+        """The action for a new unit: the person's movement, or None for the cloned one."""
+        action, how = self.drive(NEW_SITUATION, cloned)
+        self._record("new_situation", _listed(action), how, action=action)
+        return action
+
+    def action_for(self, state: np.ndarray) -> np.ndarray | None:
+        return None  # a person is asked only in a new situation (`new_situation`)
+
+    def evaluate(self) -> float:
+        if not self._stopped and self._asked:  # a criterion ended the run after an action
+            self._note_pose(len(self.poses))
+        value, how = self.scale(EVALUATION)
+        self._record("evaluation", float(value), how)
+        return float(value)
+
+    def _record(self, question: str, answer: Any, how: str, action: Any = None) -> None:
+        entry = {"step": int(self.step), "question": question, "answer": answer, "how": how}
+        if action is not None:
+            entry["action"] = _listed(action)
+        self.answers.append(entry)
+
+
+def _listed(action: np.ndarray | None) -> list[float] | None:
+    return None if action is None else [float(v) for v in np.asarray(action).reshape(-1)]
+
+
+# Typed movements at the terminal, as the window's movement keys: letters and unit directions.
+TYPED_MOVES = {
+    "f": (1, 0, 0),
+    "b": (-1, 0, 0),
+    "l": (0, 1, 0),
+    "r": (0, -1, 0),
+    "tl": (0, 0, 1),
+    "tr": (0, 0, -1),
+    "w": (0, 0, 0),
+}
+
+
+class TerminalUser(PersonUser):
+    """A person as the user at the terminal: the run as a text trace, the questions typed.
+
+    The same protocol and code path as the window's person (`PersonUser`); only the answers
+    come from `ask` (`input` by default, so that tests can script them). Ctrl-C during a run
+    aborts it, as the stop button would. A movement is typed as a letter (f, b, l, r, tl, tr,
+    w) with an optional step size 1 to 3 (f3: the largest forward step).
+    """
+
+    who = "person at the terminal"
+
+    def __init__(self, ask=input, say=print, keys: Any = None) -> None:
+        super().__init__(keys)
+        self._ask, self._say = ask, say
+        self._expected: float | None = None
+
+    def begin(self, env: Any) -> None:
+        super().begin(env)
+        self._say(f"trial {self.trial}: press Ctrl-C to stop the robot")
+
+    def follow(self, step: int, action: np.ndarray, expected: float) -> None:
+        self._expected = float(expected)
+
+    def abort(self, step: int, action: np.ndarray) -> bool:
         x, y, yaw = self._privileged()["pose"]
+        expects = "" if self._expected is None else f"; r_S expects {self._expected:+.2f}"
         self._say(
             f"  step {step:3d}: robot at ({x:+.2f}, {y:+.2f}) m, heading {math.degrees(yaw):+.0f} "
             f"deg, {self._distance():.2f} m from the goal; next action {np.round(action, 3)}"
+            f"{expects}"
         )
-        if self._viewer is not None:
-            self._viewer.sync()
-        if self._interrupted:
-            self._interrupted = False
-            self.reason = "person"
-            self._stopped = True
-        return self._stopped
+        return super().abort(step, action)
 
-    def interrupt(self) -> None:
-        """Called from a Ctrl-C handler: the next `abort` stops the run."""
-        self._interrupted = True
+    def choose(self, question: str, options: tuple[Option, ...]) -> tuple[Any, str]:
+        if options == YES_NO:
+            prompt = f"{question} [y/n] "
+        else:
+            words = [o.label.replace(o.letter, f"[{o.letter}]", 1) for o in options]
+            prompt = f"{question} {', '.join(words[:-1])}, or {words[-1]}? "
+        letters = ", ".join(o.letter for o in options)
+        while True:
+            answer = self._ask(prompt).strip().lower()
+            for o in options:
+                if answer in (o.letter, o.label, o.label.removeprefix("a ").removeprefix("an ")):
+                    return o.value, "typed"
+            self._say(f"please answer {letters}")
 
-    def abort_label(self) -> str | None:
-        answer = ""
-        while answer not in ("g", "e", "n"):
-            answer = (
-                self._ask(
-                    "you stopped the robot: is this a [g]oal state, an [e]rror "
-                    "state, or [n]either? "
-                )
-                .strip()
-                .lower()[:1]
-            )
-        return {"g": GOAL, "e": ERROR, "n": None}[answer]
-
-    def criterion_correct(self, criterion: str, action: np.ndarray) -> bool:
-        what = "it reached the goal" if criterion == GOAL else "something is wrong"
-        return self._yes(f"the skill stopped: it thinks {what}. Is that right?")
-
-    def resume(self, criterion: str) -> bool:
-        return self._yes("go on from here?")
-
-    def evaluate(self) -> float:
-        self._close_window()
+    def scale(self, question: str) -> tuple[float, str]:
         while True:
             try:
-                value = float(self._ask("how well did it do, from -1 (bad) to 1 (perfect)? "))
+                value = float(self._ask(f"{question} "))
             except ValueError:
-                self._say("please give a number between -1 and 1")
-                continue
+                value = math.nan
             if math.isfinite(value) and -1.0 <= value <= 1.0:
-                return value
+                return value, "typed"
             self._say("please give a number between -1 and 1")
+
+    def drive(self, question: str, kept: np.ndarray | None) -> tuple[np.ndarray | None, str]:
+        from priamos_mj.teleop import describe_action, key_offset
+
+        keep = "nothing" if kept is None else describe_action(kept)
+        prompt = (
+            f"{question}: f(orward), b(ack), l(eft), r(ight), tl/tr (turn), w(ait), with a size "
+            f"1-3 (f3), or Enter to keep {keep}: "
+        )
+        while True:
+            answer = self._ask(prompt).strip().lower()
+            if not answer:
+                return None, "kept"
+            move, size = answer.rstrip("123"), answer[len(answer.rstrip("123")) :]
+            n = len(self.keys.translation_steps)
+            speed = int(size) - 1 if size else self.keys.initial_speed
+            if move in TYPED_MOVES and len(size) <= 1 and 0 <= speed < n:
+                return key_offset(TYPED_MOVES[move], self.keys, speed), "typed"
+            self._say(f"please type one of {', '.join(TYPED_MOVES)} (a size 1-{n} may follow)")

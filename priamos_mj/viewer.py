@@ -70,6 +70,7 @@ class OverlayText:
     corner: str
     left: str
     right: str = ""
+    big: bool = False  # MuJoCo's big font, for what the person must read at a glance
 
     def __post_init__(self) -> None:
         if self.corner not in CORNERS:
@@ -108,8 +109,8 @@ class TaskViewer:
 
     def set_overlay(self, texts: Sequence[OverlayText]) -> None:
         """Text to show from the next `sync` on (replaces what was shown)."""
-        font = mujoco.mjtFont.mjFONT_NORMAL
-        self._texts = [(font, CORNERS[t.corner], t.left, t.right) for t in texts]
+        font = mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtFont.mjFONT_BIG
+        self._texts = [(font[t.big], CORNERS[t.corner], t.left, t.right) for t in texts]
 
     def set_readings(self, readings: np.ndarray | None) -> None:
         """Sonar readings (24,) to draw as beams from the next `sync` on; None draws none."""
@@ -140,9 +141,11 @@ class TaskViewer:
                 cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
                 cam.fixedcamid = self._top
         else:
-            if self._view_changed:
+            # MuJoCo's Escape frees the camera: follow again at once, keeping the person's zoom.
+            if self._view_changed or cam.type != mujoco.mjtCamera.mjCAMERA_TRACKING:
                 cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
                 cam.trackbodyid = self._robot
+            if self._view_changed:
                 cam.distance = self.follow.distance
                 cam.elevation = self.follow.elevation_deg
             # Behind the robot, turning with it: "forward" stays up the screen.
