@@ -142,7 +142,7 @@ class WindowUser(PersonUser):
         open_window: Callable[..., AbstractContextManager[TaskViewer]] = open_viewer,
     ) -> None:
         super().__init__(keys)
-        self.config = config or WindowConfig()
+        self.window = config or WindowConfig()
         self.speed = self.keys.initial_speed
         self._say = say or functools.partial(print, flush=True)
         self._open_window = open_window
@@ -225,7 +225,7 @@ class WindowUser(PersonUser):
     def _frame(self) -> None:
         """The physics' sub-step callback: one frame of the moving robot, at the run's pace."""
         period = self.env.control_timestep()
-        pace = period if self.config.pace is None else self.config.pace
+        pace = period if self.window.pace is None else self.window.pace
         wall0, sim0 = self._pace_from
         delay = wall0 + (self.env.physics.data.time - sim0) * pace / period - time.monotonic()
         if delay > 0:
@@ -242,7 +242,7 @@ class WindowUser(PersonUser):
             if deadline is not None and time.monotonic() >= deadline:
                 return None
             self._refresh()
-            time.sleep(self.config.frame)
+            time.sleep(self.window.frame)
 
     def _prompt(self, mode: str, question: str) -> None:
         self.mode, self.question = mode, question
@@ -337,7 +337,7 @@ class WindowUser(PersonUser):
 
     def scale(self, question: str) -> tuple[float, str]:
         self._prompt("scale", question)
-        values = scale_values(self.config.scale_steps)
+        values = scale_values(self.window.scale_steps)
         index = len(values) // 2
         self._say(f"evaluation: {question} [{' | '.join(f'{v:+.2f}' for v in values)}]")
         while True:
@@ -353,7 +353,7 @@ class WindowUser(PersonUser):
 
     def drive(self, question: str, kept: np.ndarray | None) -> tuple[np.ndarray | None, str]:
         self._prompt("drive", question)
-        timeout = self.config.answer_timeout if kept is not None else None
+        timeout = self.window.answer_timeout if kept is not None else None
         deadline = None if timeout is None else time.monotonic() + timeout
         what = "no corrective step" if kept is None else f"the skill's {describe_action(kept)}"
         self._say(f"drive: {question} (Enter: {what})")
