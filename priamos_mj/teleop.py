@@ -226,6 +226,8 @@ class TeleopSession:
         timestep = self.buffer.step(action)
         self.last_action = self.buffer.actions[-1]
         self.message = ""
+        # One line per sample: a log of the drive, and the state a test of the window waits for.
+        print(f"run {self.runs} sample {len(self.buffer.actions)}: {describe_action(action)}")
         if timestep.last():
             # A run the task ended (goal or collision) is kept only if it reached the goal.
             success = bool(self.buffer.episode().success)

@@ -3,72 +3,13 @@ keys sent with xdotool, then the recorded file and screenshots checked."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
-import sys
-import time
-
 import numpy as np
 import pytest
+from _window import App, screenshot, until
 
 from priamos_mj import demos
 
 pytestmark = pytest.mark.slow
-
-_MISSING = [tool for tool in ("Xvfb", "xdotool") if shutil.which(tool) is None]
-_SCREEN = (1280, 900)  # smaller than MIN_WINDOW's height allows at MuJoCo's two thirds
-
-
-@pytest.fixture
-def display():
-    """A fresh virtual display (its number chosen by Xvfb); yields ":N"."""
-    if _MISSING:
-        pytest.skip(
-            f"the window test needs {' and '.join(_MISSING)} "
-            "(Debian: apt-get install xvfb xdotool; .ci/run installs them)"
-        )
-    read, write = os.pipe()
-    server = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(write), "-screen", "0", f"{_SCREEN[0]}x{_SCREEN[1]}x24"],
-        pass_fds=(write,),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    os.close(write)
-    with os.fdopen(read) as pipe:
-        number = pipe.readline().strip()
-    if not number:
-        server.kill()
-        pytest.fail("Xvfb did not start")
-    yield f":{number}"
-    server.terminate()
-    server.wait(timeout=10)
-
-
-def _xdotool(display: str, *args: str) -> str:
-    result = subprocess.run(
-        ["xdotool", *args],
-        env={**os.environ, "DISPLAY": display},
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
-    return result.stdout.strip()
-
-
-def _screenshot(display: str, window: str, path) -> np.ndarray:
-    """The window's pixels (height, width, 3) as the X server shows them, also saved to `path`."""
-    from PIL import ImageGrab
-
-    geometry = dict(
-        line.split("=")
-        for line in _xdotool(display, "getwindowgeometry", "--shell", window).split()
-    )
-    x, y, w, h = (int(geometry[k]) for k in ("X", "Y", "WIDTH", "HEIGHT"))
-    image = ImageGrab.grab(bbox=(x, y, x + w, y + h), xdisplay=display)
-    image.save(path)
-    return np.asarray(image.convert("RGB"))
 
 
 def _robot_pixels(image: np.ndarray) -> tuple[int, int]:
@@ -84,70 +25,73 @@ def _centre(image: np.ndarray) -> np.ndarray:
     return image[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3]
 
 
-def _teleop(display: str, out, *extra: str) -> subprocess.Popen:
+def _teleop(display: str, out, *extra: str) -> App:
     """`priamos demo teleop --task corner_t` on the virtual display, as on a person's desktop."""
-    env = {**os.environ, "DISPLAY": display}
-    env.pop("MUJOCO_GL", None)  # a desktop has a GL of its own
-    command = ["demo", "teleop", "--task", "corner_t", *extra, "--out", str(out)]
-    return subprocess.Popen(
-        [sys.executable, "-m", "experiments.cli", *command],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    return App(display, "demo", "teleop", "--task", "corner_t", *extra, "--out", str(out))
+
+
+def _overlay_shown(image: np.ndarray) -> bool:
+    """The overlay: a dark box with light text in the top left corner."""
+    corner = image[10:230, 10:300].mean(axis=2)
+    return bool(np.median(corner) < 150 and np.mean(corner > 200) > 0.03)
 
 
 def test_a_person_drives_and_records_in_the_window(display, tmp_path):
     out = tmp_path / "keys.hdf5"
     app = _teleop(display, out, "--seed", "0")
     try:
-        window = _xdotool(display, "search", "--sync", "--name", "MuJoCo")
-        assert window, "no MuJoCo window appeared"
-        window = window.split()[0]
+        window = app.find_window()
 
-        def press(key: str, wait: float = 2.5) -> None:
-            # Well over a sample period (1 s) apart, so that no key replaces another even when
-            # a busy machine makes the viewer lag.
-            _xdotool(display, "key", "--window", window, key)
-            time.sleep(wait)
+        def shot(name: str) -> np.ndarray:
+            return screenshot(display, window, tmp_path / name)
 
-        time.sleep(4.0)  # the person getting ready: nothing may be recorded meanwhile
-        start = _screenshot(display, window, tmp_path / "start.png")
-        height, width = start.shape[:2]
-        assert (width, height) == (1280, 800), "the window grows to 1280 x 800 on this screen"
+        def drive(key: str, run: int, does: str) -> None:
+            # The next key only once this one was executed, so that no key replaces another.
+            app.press(key)
+            app.wait_for(rf"^run {run} sample \d+: {does}$")
+
+        def first_frame() -> np.ndarray | None:
+            image = shot("start.png")
+            drawn = np.mean(image[-100:, -100:]) > 30  # rendered at the grown size, not black
+            sized = image.shape[:2] == (800, 1280)
+            top, marker = _robot_pixels(_centre(image))  # the camera has come round behind it
+            centred = top > 1500 and marker > 100
+            return image if sized and drawn and centred and _overlay_shown(image) else None
+
+        start = until(first_frame, "the window at 1280 x 800, the robot centred, the overlay")
         # Side panels hidden: the left and right quarters show the scene, not MuJoCo's dark UI.
         for side in (start[300:600, :250], start[300:600, -250:]):
             assert np.mean(side) > 110, "the scene, not a panel, fills the sides"
-        top, marker = _robot_pixels(_centre(start))
-        assert top > 1500 and marker > 100, f"robot in the centre: {top} top, {marker} marker px"
-        # The overlay: a dark box with light text in the top left corner.
-        corner = start[10:230, 10:300].mean(axis=2)
-        assert np.median(corner) < 150 and np.mean(corner > 200) > 0.03
 
-        for key in ("Up", "Up", "Up", "Home", "KP_8"):
-            press(key)
-        driving = _screenshot(display, window, tmp_path / "driving.png")
+        for key, does in [("Up", "forward 0.10 m")] * 3 + [
+            ("Home", "turn left 10 deg"),
+            ("KP_8", "forward 0.10 m"),
+        ]:
+            drive(key, 1, does)
+        driving = shot("driving.png")
         follow_top, marker = _robot_pixels(_centre(driving))
         assert follow_top > 1500 and marker > 100, "the camera follows the robot"
-        press("period", 1.0)
-        overview = _screenshot(display, window, tmp_path / "overview.png")
-        top, _ = _robot_pixels(overview)  # the top camera's light washes the marker out
-        assert 1000 < top < 0.75 * follow_top, "the top view: all of the scene, a smaller robot"
-        assert np.mean(np.abs(overview.astype(int) - driving.astype(int))) > 20
-        press("Return", 3.0)  # keep; the next run waits for its first key
-        for key in ("Right", "Down"):
-            press(key)
-        press("Return")
-        press("Escape", 0.5)
-        output, _ = app.communicate(timeout=30)
-    finally:
-        if app.poll() is None:
-            app.kill()
-            app.wait()
-    assert app.returncode == 0, output
-    assert "kept 2 runs, discarded 0" in output
+        app.press("period")
 
+        def top_view():
+            image = shot("overview.png")
+            top, _ = _robot_pixels(image)  # the top camera's light washes the marker out
+            changed = np.mean(np.abs(image.astype(int) - driving.astype(int))) > 20
+            return 1000 < top < 0.75 * follow_top and changed
+
+        until(top_view, "the top view: all of the scene, a smaller robot")
+        app.press("Return")  # keep; the next run waits for its first key
+        app.wait_for(r"^run 1 kept \(\d+ samples\)$")
+        drive("Right", 2, "right 0.10 m")
+        drive("Down", 2, "backward 0.10 m")
+        app.press("Return")
+        app.wait_for(r"^run 2 kept")
+        app.press("Escape")
+        output = app.finish()
+    finally:
+        app.kill()
+    assert app.process.returncode == 0, output
+    assert "kept 2 runs, discarded 0" in output
     recorded = demos.load(out)
     first, second = recorded.episodes
     step, turn = 0.1, np.deg2rad(10)
@@ -170,16 +114,14 @@ def test_sigterm_ends_the_session_with_one_line_and_status_130(display, tmp_path
     out = tmp_path / "keys.hdf5"
     app = _teleop(display, out)
     try:
-        window = _xdotool(display, "search", "--sync", "--name", "MuJoCo").split()[0]
-        _xdotool(display, "key", "--window", window, "Up")  # a run under way
-        time.sleep(2.0)
-        app.terminate()
-        output, _ = app.communicate(timeout=30)
+        app.find_window()
+        app.press("Up")
+        app.wait_for(r"^run 1 sample 1: forward")  # a run under way
+        app.process.terminate()
+        output = app.finish()
     finally:
-        if app.poll() is None:
-            app.kill()
-            app.wait()
-    assert app.returncode == 130, output
+        app.kill()
+    assert app.process.returncode == 130, output
     assert "Traceback" not in output
     assert output.strip().splitlines()[-1].startswith("interrupted: kept 0 runs")
     assert not out.exists()  # nothing was kept, so no file
