@@ -111,8 +111,8 @@ def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -
     """The trial in rerun, the person's answers among its events."""
     from priamos_mj.rerun_log import log_trial
 
-    rec = result.record.arrays()
-    last = len(rec["readings"]) - 1
+    rec = result.record
+    last = len(rec.readings) - 1
     said = [
         {
             "step": min(int(a["step"]), last),
@@ -127,11 +127,12 @@ def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -
         path,
         task,
         np.asarray(user.poses),
-        rec["readings"],
-        activation_max=rec["activation_max"],
-        expected=rec["expected"],
+        np.asarray(rec.readings),
+        # From the lists: a trial stopped before its first action has none of them.
+        activation_max=np.asarray(rec.activation_max, dtype=float),
+        expected=np.asarray(rec.expected, dtype=float),
         evaluation=result.evaluation,
-        events=[*result.record.events, *said],
+        events=[*rec.events, *said],
         title=f"refine in {task}, trial {trial}",
     )
 

@@ -58,6 +58,7 @@ from priamos_mj.user import Option, PersonUser
 from priamos_mj.viewer import OverlayText, TaskViewer, open_viewer
 
 KEY_STOP = (KEY_DELETE, KEY_KP_MULTIPLY)
+_MAX_FRAME_GAP = 0.25  # s: a run behind its pace still shows a frame this often
 PREVIOUS = (KEY_LEFT, KEY_KP_4)
 NEXT = (KEY_RIGHT, KEY_KP_6)
 
@@ -158,6 +159,7 @@ class WindowUser(PersonUser):
         self._next: np.ndarray | None = None
         self._expected: float | None = None
         self._pace_from = (0.0, 0.0)  # (wall clock, simulated time) where the current step began
+        self._last_frame = 0.0
 
     # -- the window -----------------------------------------------------------------------------
     def on_key(self, keycode: int) -> None:
@@ -227,10 +229,14 @@ class WindowUser(PersonUser):
         period = self.env.control_timestep()
         pace = period if self.window.pace is None else self.window.pace
         wall0, sim0 = self._pace_from
-        delay = wall0 + (self.env.physics.data.time - sim0) * pace / period - time.monotonic()
+        now = time.monotonic()
+        delay = wall0 + (self.env.physics.data.time - sim0) * pace / period - now
         if delay > 0:
             time.sleep(delay)
+        elif now - self._last_frame < _MAX_FRAME_GAP:
+            return  # behind the pace (a slow display): drop this frame, not the pace
         self._refresh()
+        self._last_frame = time.monotonic()
 
     def _wait_key(self, deadline: float | None = None) -> int | None:
         """The next key pressed in the window (None at the deadline), the window kept live."""
@@ -254,7 +260,7 @@ class WindowUser(PersonUser):
 
     def _answered(self, text: str) -> None:
         self.mode, self.question, self.lines = "run", "", ()
-        self.message = text
+        self.message = f"you answered: {text}"
         self._say(f"answer: {text}")
         if self.viewer is not None:
             self._refresh()
@@ -313,6 +319,10 @@ class WindowUser(PersonUser):
         self._pace_from = (time.monotonic(), self.env.physics.data.time)
         self._refresh()
         return stopped
+
+    def criterion_correct(self, criterion: str, action: np.ndarray) -> bool:
+        self._next = np.asarray(action, dtype=float)  # what C_S would do if it went on
+        return super().criterion_correct(criterion, action)
 
     def evaluate(self) -> float:
         value = super().evaluate()
