@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from experiments import cli
 from experiments.learn import allowed_sensors, apply_in_suite, learn_from_files
@@ -143,14 +144,196 @@ def test_interactive_user_answers_through_the_same_code_path(corner_skill):
     skill, _ = corner_skill
     answers = iter(["maybe", "n", "two", "0.5"])  # a wrong answer is asked again
     said = []
-    user = TerminalUser(
-        ask=lambda q: (said.append(q), next(answers))[1], say=said.append, watch=False
-    )
+    user = TerminalUser(ask=lambda q: (said.append(q), next(answers))[1], say=said.append)
     config = RefineConfig(max_steps=3, explore=False)
     _, (result,) = refine_in_suite(skill, "corner_t", 1, 0, user, config)
     assert result.outcome == STEP_LIMIT and result.steps == 3 and result.evaluation == 0.5
     assert any("[g]oal state" in s for s in said) and any("-1 (bad)" in s for s in said)
     assert sum("step" in s for s in said) == 3  # the text trace, one line per step
-    # Escape in the window stops the robot as Ctrl-C does: the next question is an abort.
-    user.on_key(TerminalUser.KEY_ABORT)
+    # Ctrl-C stops the robot: the next question is an abort.
+    user.interrupt()
     assert user.abort(0, np.zeros(3)) and user.reason == "person"
+
+
+class _Policy:
+    """One person's answers, abstractly: shown to the window as keys, to the terminal as text.
+
+    In a new situation: forward at the first, keep the cloned action after, and stop the robot
+    at the third; the first criterion is wrong (a step sideways corrects it, then go on), later
+    ones right; a stop is "neither"; the evaluation +0.5."""
+
+    def __init__(self) -> None:
+        self.new = self.criteria = 0
+
+    def answer(self, kind: str) -> str:
+        if kind == "new":
+            self.new += 1
+            return "forward" if self.new == 1 else "keep+stop" if self.new == 3 else "keep"
+        if kind == "criterion":
+            self.criteria += 1
+            return "no" if self.criteria == 1 else "yes"
+        return {"correction": "left", "resume": "yes", "label": "neither", "evaluation": "+0.5"}[
+            kind
+        ]
+
+
+def _kind(text: str) -> str:
+    for start, kind in (
+        ("new situation", "new"),
+        ("show me a corrective", "correction"),
+        ("the skill stopped", "criterion"),
+        ("go on", "resume"),
+        ("you stopped", "label"),
+        ("how well", "evaluation"),
+    ):
+        if text.startswith(start):
+            return kind
+    raise AssertionError(f"unexpected question {text!r}")
+
+
+def _window_person(policy: _Policy):
+    import contextlib
+
+    from priamos_mj import teleop, viewer
+    from priamos_mj.window_user import WindowConfig, WindowUser
+
+    keys = {
+        "forward": [teleop.KEY_UP],
+        "keep": [teleop.KEY_ENTER],
+        "keep+stop": [teleop.KEY_ENTER, teleop.KEY_DELETE],
+        "left": [teleop.KEY_LEFT],
+        "yes": [teleop.KEY_ENTER],
+        "no": [teleop.KEY_RIGHT, teleop.KEY_ENTER],
+        "neither": [teleop.KEY_RIGHT, teleop.KEY_RIGHT, teleop.KEY_ENTER],
+        "+0.5": [teleop.KEY_RIGHT, teleop.KEY_RIGHT, teleop.KEY_ENTER],
+    }
+
+    class Handle:
+        cam = None
+
+        def __init__(self, model):
+            import mujoco
+
+            self.cam, self.user_scn = mujoco.MjvCamera(), mujoco.MjvScene(model, 1000)
+
+        def is_running(self):
+            return True
+
+        def lock(self):
+            return contextlib.nullcontext()
+
+        def set_texts(self, texts):
+            pass
+
+        def sync(self):
+            pass
+
+    @contextlib.contextmanager
+    def window(env, key_callback=None):
+        shown = viewer.TaskViewer(env.physics, "follow", viewer.FollowCamera())
+        shown.handle = Handle(env.physics.model.ptr)
+        yield shown
+
+    def say(line: str) -> None:
+        prefix, _, text = line.partition(": ")
+        if prefix in ("question", "evaluation", "drive"):
+            for key in keys[policy.answer(_kind(text))]:
+                user.on_key(key)
+
+    user = WindowUser(WindowConfig(pace=0.0, frame=0.01), say=say, open_window=window)
+    return user
+
+
+def _terminal_person(policy: _Policy):
+    from priamos_mj.user import TerminalUser
+
+    typed = {"forward": "f", "keep": "", "left": "l", "yes": "y", "no": "n", "neither": "n"}
+
+    def ask(prompt: str) -> str:
+        answer = policy.answer(_kind(prompt))
+        if answer == "keep+stop":
+            user.interrupt()  # Ctrl-C
+            answer = "keep"
+        return typed.get(answer, answer)
+
+    user = TerminalUser(ask=ask, say=lambda line: None)
+    return user
+
+
+def test_window_and_terminal_share_one_protocol(corner_skill):
+    """The same answers, given by keys in the window or typed at the terminal, refine the skill
+    the same way and are recorded the same way: only where they come from differs."""
+    from experiments.refine import person_record, refine_in_suite
+    from learning.refine import RefineConfig
+
+    skill, _ = corner_skill
+    config = RefineConfig(seed=8, ask_user_action=True)
+    runs = {}
+    for name, make in (("window", _window_person), ("terminal", _terminal_person)):
+        user = make(_Policy())
+        refined, (result,) = refine_in_suite(skill, "corner_l", 1, 8, user, config)
+        getattr(user, "close", lambda: None)()
+        runs[name] = (refined, result, person_record(user))
+    (w_skill, w_result, w_said), (t_skill, t_result, t_said) = runs["window"], runs["terminal"]
+    assert w_said["who"] == "person in the window" and t_said["who"] == "person at the terminal"
+
+    def answers(said):
+        return [(a["step"], a["question"], a["answer"]) for a in said["answers"]]
+
+    assert answers(w_said) == answers(t_said)
+    assert w_said["actions"] == t_said["actions"]
+    assert w_result.row() == t_result.row()
+    assert torch.equal(w_skill.control.weights, t_skill.control.weights)
+    # What this person said in corner_l: a forward step for the first new situation, e_S wrong
+    # once (then a sideways step and on), then right.
+    questions = [q for _, q, _ in answers(w_said)]
+    assert questions[0] == "new_situation" and w_said["actions"][0]["action"] == [0.1, 0.0, 0.0]
+    assert questions.count("error_correct") == 2 and "correction" in questions
+    # The corrective step is the next action executed, at the step it was given.
+    step = next(a["step"] for a in w_said["actions"] if a["action"] == [0.0, 0.1, 0.0])
+    np.testing.assert_allclose(w_result.record.actions[step], [0.0, 0.1, 0.0])
+    events = [e["kind"] for e in w_result.record.events]
+    assert events.index("error_corrected") < events.index("correction")
+
+
+def test_a_corrective_step_moves_the_control_function_toward_it_at_that_state(corner_skill):
+    import copy
+
+    from learning import refine
+    from learning.refine import RefineConfig, TrialRecord
+
+    skill, _ = corner_skill
+    skill = copy.deepcopy(skill)
+    env = suite.load("corner_l", {"random": 0})
+    y = np.asarray(env.reset().observation["sonar"])
+    x = skill.state([y])
+    greedy = skill.act(x)
+    wanted = np.clip(greedy + np.array([0.0, 0.08, 0.0]), skill.action_lo, skill.action_hi)
+
+    class Corrects:
+        def correction(self, criterion):
+            return wanted
+
+    rec = TrialRecord()
+    config = RefineConfig()
+    out = refine._corrective_step(skill, Corrects(), "error", x, greedy, config, rec)
+    np.testing.assert_array_equal(out, wanted)
+    after = skill.act(x)
+    assert np.linalg.norm(after - wanted) < np.linalg.norm(greedy - wanted)
+    assert rec.events == [{"step": 0, "kind": "correction", "action": list(wanted)}]
+    # A user without the method is asked nothing and nothing changes.
+    assert refine._corrective_step(skill, object(), "error", x, after, config, rec) is None
+    np.testing.assert_array_equal(skill.act(x), after)
+
+
+def test_interactive_means_the_window_where_there_is_a_display(monkeypatch):
+    from experiments.refine import _person
+    from priamos_mj.user import TerminalUser
+    from priamos_mj.window_user import WindowUser
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert type(_person(None)) is TerminalUser
+    monkeypatch.setenv("DISPLAY", ":99")
+    user = _person(0.5)
+    assert isinstance(user, WindowUser) and user.window.pace == 0.5
