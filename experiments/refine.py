@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -104,7 +105,7 @@ def person_record(user) -> dict:
 
 def rerun_path(path: Path, trial: int) -> Path:
     """Trial `trial` (1-based) of `--rerun FILE.rrd`: FILE_trial_<k>.rrd beside it."""
-    return path.with_name(f"{path.stem}_trial_{trial}{path.suffix or '.rrd'}")
+    return path.with_name(f"{path.stem}_trial_{trial}{path.suffix}")
 
 
 def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -> Path:
@@ -192,6 +193,9 @@ def run(args: argparse.Namespace) -> int:
     check_output(out, "skill", args.overwrite, "--out")
     if args.report is not None:
         check_output(args.report, "JSON", args.overwrite, "--report")
+    rerun = None if args.rerun is None else _check_rerun(Path(args.rerun), args)
+    if args.pace is not None and not (math.isfinite(args.pace) and args.pace >= 0):
+        raise ValueError(f"--pace: expected seconds >= 0, got {args.pace}")
     interrupts.keep(f"nothing was written; {args.skill} is unchanged")
     skill = Skill.load(args.skill)
     config = RefineConfig(
@@ -206,13 +210,16 @@ def run(args: argparse.Namespace) -> int:
         user = SimulatedUser(UserConfig(teacher=args.task if args.user_actions else None))
     print(f"refining a skill learned for {skill.info.get('task', '?')} in {args.task}")
     answers: list[dict] = []
-    rerun = None if args.rerun is None else Path(args.rerun)
 
     def after_trial(k: int, result: TrialResult) -> None:
         if args.interactive:
             answers.append(person_record(user))
         if rerun is not None:
             print(f"wrote {record_trial(rerun_path(rerun, k + 1), args.task, k + 1, result, user)}")
+            interrupts.keep(
+                f"the recordings of trials 1-{k + 1} ({rerun_path(rerun, 1)}, ...); no skill "
+                f"or report was written, {args.skill} is unchanged"
+            )
 
     if args.interactive:
         import signal
@@ -240,6 +247,18 @@ def run(args: argparse.Namespace) -> int:
         write_json_atomic(Path(args.report), data)
         print(f"wrote {args.report}")
     return 0
+
+
+def _check_rerun(path: Path, args: argparse.Namespace) -> Path:
+    """`--rerun FILE.rrd`, refused before any work if a trial's recording would replace one."""
+    if path.suffix.lower() != ".rrd" or path.is_dir():
+        raise ValueError(f"--rerun: expected a file name ending in .rrd, got {path}")
+    for k in range(1, args.trials + 1):
+        if rerun_path(path, k).exists() and not args.overwrite:
+            raise FileExistsError(
+                f"--rerun: {rerun_path(path, k)} exists; pass --overwrite to replace it"
+            )
+    return path
 
 
 def _person(pace: float | None):

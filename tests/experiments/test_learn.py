@@ -337,3 +337,27 @@ def test_interactive_means_the_window_where_there_is_a_display(monkeypatch):
     monkeypatch.setenv("DISPLAY", ":99")
     user = _person(0.5)
     assert isinstance(user, WindowUser) and user.window.pace == 0.5
+
+
+def test_refine_writes_each_trial_to_rerun_and_refuses_to_replace_one(
+    corner_skill, tmp_path, capsys
+):
+    skill, _ = corner_skill
+    path = tmp_path / "corner.safetensors"
+    skill.save(path)
+    rerun = tmp_path / "run.rrd"
+    argv = ["refine", str(path), "--task", "corner_t", "--trials", "1", "--rerun", str(rerun)]
+    with pytest.raises(SystemExit) as ok:
+        cli.main([*argv, "--out", str(tmp_path / "a.safetensors")])
+    assert ok.value.code == 0
+    assert (tmp_path / "run_trial_1.rrd").stat().st_size > 0
+    assert f"wrote {tmp_path / 'run_trial_1.rrd'}" in capsys.readouterr().out
+    for extra, named in (
+        ([], "run_trial_1.rrd exists"),
+        (["--rerun", str(tmp_path / "run.txt")], "ending in .rrd"),
+        (["--pace", "-1", "--rerun", str(tmp_path / "other.rrd")], "--pace"),
+    ):
+        with pytest.raises(SystemExit) as failed:
+            cli.main([*argv, *extra, "--out", str(tmp_path / "b.safetensors")])
+        assert failed.value.code == 1 and named in capsys.readouterr().err
+        assert not (tmp_path / "b.safetensors").exists()
