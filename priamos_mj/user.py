@@ -27,6 +27,10 @@ The evaluation, in [-1, 1]:
   run that got nearly there is less bad than one that went nowhere;
 - any collision: -1.
 `noise` adds N(0, noise) (clipped to [-1, 1]) for a less consistent person.
+
+A real person is the user through `PersonUser`: the same questions, put to them in words, their
+answers recorded with the step; `TerminalUser` asks at the terminal, and
+`priamos_mj.window_user.WindowUser` in MuJoCo's viewer window.
 """
 
 from __future__ import annotations

@@ -110,9 +110,6 @@ class ScriptedPerson:
                 self.choose(options, "neither")
                 self.note("abort_label", None)
         elif line.startswith("evaluation: "):
-            screenshot(
-                self.app.display, self.app.window, self.shots / f"evaluation_{self.trial}.png"
-            )
             keys, value = (["Right", "Right"], 0.5) if self.trial == 1 else (["Left"], -0.25)
             self.app.press(*keys, "Return")
             self.note("evaluation", value)
