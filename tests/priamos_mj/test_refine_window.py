@@ -180,3 +180,24 @@ def test_a_person_refines_a_skill_from_the_window(display, tmp_path, corner_skil
         answers = data["trials"][k - 1]["user"]["answers"]
         assert events.count("answer (question=") == len(answers)
         assert "answer (question=evaluation" in events
+
+
+def test_sigterm_during_a_question_ends_with_one_line_and_writes_nothing(
+    display, tmp_path, corner_skill
+):
+    out, report = tmp_path / "refined.safetensors", tmp_path / "report.json"
+    app = App(
+        display,
+        *("refine", str(corner_skill), "--task", "corner_l", "--trials", "2", "--seed", "8"),
+        *("--interactive", "--user-actions", "--out", str(out), "--report", str(report)),
+    )
+    try:
+        app.wait_for(r"^drive: new situation: show me")  # the robot waits for the person
+        app.process.terminate()
+        output = app.finish()
+    finally:
+        app.kill()
+    assert app.process.returncode == 130, output
+    assert "Traceback" not in output
+    assert output.strip().splitlines()[-1].startswith("interrupted: nothing was written")
+    assert not out.exists() and not report.exists()
