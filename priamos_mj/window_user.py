@@ -36,6 +36,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from priamos_mj import sonar
 from priamos_mj._physics import raw
 from priamos_mj.teleop import (
     FASTER,
@@ -160,6 +161,8 @@ class WindowUser(PersonUser):
         self._expected: float | None = None
         self._pace_from = (0.0, 0.0)  # (wall clock, simulated time) where the current step began
         self._last_frame = 0.0
+        self._readings: np.ndarray | None = None
+        self._readings_at: float | None = None  # the simulated time they were read at
 
     # -- the window -----------------------------------------------------------------------------
     def on_key(self, keycode: int) -> None:
@@ -214,12 +217,9 @@ class WindowUser(PersonUser):
         if not self.viewer.is_running():
             raise WindowClosed("the window was closed")
         self._copy_state()
-        obs = self.env.physics
-        from priamos_mj.sonar import read
-
-        if getattr(self, "_readings_at", None) != obs.data.time:
-            self._readings = read(obs)
-            self._readings_at = obs.data.time
+        physics = self.env.physics
+        if self._readings_at != physics.data.time:  # the beams where the robot is now
+            self._readings, self._readings_at = sonar.read(physics), physics.data.time
         self.viewer.set_readings(self._readings)
         self.viewer.set_overlay(self.overlay())
         self.viewer.sync()
