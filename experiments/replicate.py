@@ -79,12 +79,21 @@ class ReplicateConfig:
     # Every task's start region and heading spread scaled by this (1: as the scenes have them),
     # for demonstrations, trials and fresh starts alike.
     start_scale: float = 1.0
+    # Where the scripted teacher ends a demonstration ("aimed": where it meant to stop;
+    # "region": at the goal region's edge, the earlier set-up) and whether the simulated user
+    # waits at the goal while the robot closes in on its centre (False: stops it at the edge).
+    teacher_stop: str = "aimed"
+    user_waits_at_goal: bool = True
     rerun: bool = True
 
     def __post_init__(self) -> None:
         bad = [t for t in self.tables if t not in TABLES]
         if bad or not self.tables:
             raise ValueError(f"tables: expected some of {sorted(TABLES)}, got {list(self.tables)}")
+        if self.teacher_stop not in ("aimed", "region"):
+            raise ValueError(
+                f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
+            )
         for name in ("trials", "after_starts"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -104,14 +113,16 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
 
 
 def _learn(
-    task: str, seed: int, folder: Path, config: LearnConfig, kwargs: dict
+    task: str, seed: int, folder: Path, config: LearnConfig, kwargs: dict, teacher_stop: str
 ) -> tuple[Skill, dict, list]:
     from experiments.learn import learn_from_files
     from priamos_mj import demos
     from priamos_mj.recording import record
+    from priamos_mj.teacher import TEACHERS
 
     path = folder / f"{task}.hdf5"
-    list(record(task, DEMONSTRATIONS[task], seed, path, task_kwargs=kwargs))
+    teacher = dataclasses.replace(TEACHERS[task], stop=teacher_stop)
+    list(record(task, DEMONSTRATIONS[task], seed, path, teacher=teacher, task_kwargs=kwargs))
     skill, report, _, _ = learn_from_files([path], "auto", config)
     demo_paths = [e.poses[:, :2] for e in demos.load(path).episodes]
     initial = {
@@ -212,7 +223,9 @@ def _refine_arm(
     """
     from priamos_mj.user import SimulatedUser, UserConfig
 
-    user = SimulatedUser(UserConfig(teacher=task if user_actions else None))
+    user = SimulatedUser(
+        UserConfig(teacher=task if user_actions else None, wait_at_goal=config.user_waits_at_goal)
+    )
     rcfg = dataclasses.replace(config.refine, seed=int(seed), ask_user_action=user_actions)
     poses: list[np.ndarray] = []
     ends: list[dict] = []
@@ -249,7 +262,12 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
             learned_in, task, _ = TABLES[table]
             if learned_in not in skills:
                 skills[learned_in] = _learn(
-                    learned_in, seed, Path(tmp), config.learn, task_kwargs(learned_in, config)
+                    learned_in,
+                    seed,
+                    Path(tmp),
+                    config.learn,
+                    task_kwargs(learned_in, config),
+                    config.teacher_stop,
                 )
             skill, initial, demo_paths = skills[learned_in]
             demo_starts = [p[0] for p in demo_paths] if learned_in == task else []

@@ -119,6 +119,10 @@ class RefineConfig:
     exclusion_half_width: float = 0.05
     known_margin: float | None = None
     goal_from_run: bool = False
+    # What a region t_S gains in refinement (a rule-1 goal region, an exclusion) bounds: "goal",
+    # the dimensions t_S describes goals by (the terms of its initial cubes); "all", every
+    # selected sensor, a region around the final state as a whole.
+    region_dims: str = "goal"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -144,6 +148,8 @@ class RefineConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name}: expected an integer >= 0, got {v!r}")
+        if self.region_dims not in ("goal", "all"):
+            raise ValueError(f"region_dims: expected 'goal' or 'all', got {self.region_dims!r}")
         for name in ("goal_half_width", "error_half_width", "exclusion_half_width", "known_margin"):
             v = getattr(self, name)
             if v is None and name != "exclusion_half_width":
@@ -409,6 +415,11 @@ def goal_dimensions(skill: Skill) -> list[int]:
     return [int(i) for i in np.flatnonzero(bounded)] or list(range(skill.goal.dim))
 
 
+def _region_dims(skill: Skill, config: RefineConfig) -> list[int] | None:
+    """The dimensions a region t_S gains bounds: t_S's goal dimensions, or all (None)."""
+    return goal_dimensions(skill) if config.region_dims == "goal" else None
+
+
 def _run(
     skill: Skill,
     env: dm_env.Environment,
@@ -555,7 +566,7 @@ def _rule_1(
             g = goal_region([percepts], resolution=widths["goal"], accuracy=0.0)
             lo, hi = g.lo[0], g.hi[0]
         else:
-            lo, hi = _cube(final, widths["goal"], goal_dimensions(skill))
+            lo, hi = _cube(final, widths["goal"], _region_dims(skill, config))
         skill.goal.insert(lo, hi, GOAL_LABEL)
         counts["t_S"] += 1
     elif label == ERROR_LABEL:
@@ -648,7 +659,7 @@ def _correct(
 ) -> None:
     """Rule 2, criterion wrong: exclude the state from t_S, or make it known to e_S."""
     if fired == GOAL:
-        dims = goal_dimensions(skill)
+        dims = _region_dims(skill, config)
         skill.goal.insert(*_cube(p, config.widths(skill)["exclusion"], dims), None)
         counts["t_S"] += 1
     else:

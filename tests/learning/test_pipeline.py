@@ -120,3 +120,25 @@ def test_bad_demonstrations_are_named(corridor_demos):
         learn_skill([(y, u), (y, still)], config=FAST)
     with pytest.raises(pp.UnresolvableSamplesError, match="what would help"):
         learn_skill([(y, u)], config=dataclasses.replace(FAST, min_valid=20))
+
+
+def test_error_margin_is_the_resolution_plus_the_longest_demonstrated_step(corridor_demos):
+    from learning.pipeline import LearnConfig, learn_skill, training_set
+
+    cfg = LearnConfig(rbf=RBFConfig(epochs=5))
+    data = training_set(corridor_demos, config=cfg)
+    longest = max(float(np.linalg.norm(u[:, :2], axis=1).max()) for _, u in corridor_demos)
+    assert data.translation == pytest.approx(longest)
+    skill, _ = learn_skill(corridor_demos, config=cfg)
+    margin = skill.info["criteria"]["error_margin"]
+    assert margin == pytest.approx(cfg.sensor_resolution + longest)
+    known = skill.error.labels.index(None)
+    seen = np.concatenate(data.percepts)
+    np.testing.assert_allclose(skill.error.lo[known], seen.min(axis=0) - margin)
+    fixed, _ = learn_skill(
+        corridor_demos, config=LearnConfig(rbf=RBFConfig(epochs=5), error_margin=0.1)
+    )
+    np.testing.assert_allclose(fixed.error.hi[known], seen.max(axis=0) + 0.1)
+    assert skill.info["criteria"]["goal_half_width"] == pytest.approx(0.05 + 0.1)  # no task
+    with pytest.raises(ValueError, match="error_margin"):
+        LearnConfig(error_margin=-1.0)

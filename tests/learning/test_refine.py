@@ -305,3 +305,27 @@ def test_goal_region_from_the_run_tells_the_goal_from_the_run(corridor_skill):
     inside = [bool(np.all((p >= newest[0]) & (p <= newest[1]))) for p in percepts]
     assert inside[-1]  # the state the user called a goal
     assert not any(inside[:-2])  # the run's earlier states, a noise step aside, are not
+
+
+def test_regions_t_s_gains_bound_the_goal_dimensions_or_all(corridor_skill):
+    import copy
+
+    from learning.refine import RefineConfig, _region_dims, goal_dimensions
+
+    skill = copy.deepcopy(corridor_skill[0])
+    assert _region_dims(skill, RefineConfig()) == goal_dimensions(skill)
+    assert _region_dims(skill, RefineConfig(region_dims="all")) is None
+    with pytest.raises(ValueError, match="region_dims"):
+        RefineConfig(region_dims="some")
+
+
+def test_widths_come_from_the_skill_unless_set(corridor_skill):
+    from learning.refine import RefineConfig
+
+    skill = corridor_skill[0]
+    built = skill.info["criteria"]
+    w = RefineConfig().widths(skill)
+    assert w["goal"] == built["goal_half_width"] and w["known"] == built["error_margin"]
+    assert w["error"] == built["sensor_resolution"]  # the state the user named, and no more
+    w = RefineConfig(goal_half_width=0.3, error_half_width=0.2, known_margin=0.4).widths(skill)
+    assert (w["goal"], w["error"], w["known"]) == (0.3, 0.2, 0.4)

@@ -329,3 +329,37 @@ def test_long_bang_bang_rollout_stays_sound(task) -> None:
             episodes += 1
             env.reset()
     assert episodes >= 5
+
+
+def _starts(task: str, n: int, **kwargs) -> np.ndarray:
+    poses = []
+    for seed in range(n):
+        env = suite.load(task, {"random": seed, **kwargs})
+        env.reset()
+        poses.append(suite.privileged(env)["pose"])
+    return np.asarray(poses)
+
+
+def test_docking_starts_at_the_mark_unless_wide_and_start_scale_scales_the_spread() -> None:
+    mark = _starts("docking", 40)
+    wide = _starts("docking", 40, wide_start=True)
+    # At the mark: 0.5 m across, 0.7 m along, +-10 degrees, as in the corners.
+    assert np.ptp(mark[:, 0]) <= 0.5 and np.ptp(mark[:, 1]) <= 0.7
+    assert np.abs(mark[:, 2] - np.pi / 2).max() <= np.deg2rad(10.0) + 1e-9
+    # Wide: the south half of the room, +-30 degrees.
+    assert np.ptp(wide[:, 0]) > 1.0 and np.abs(wide[:, 2] - np.pi / 2).max() > np.deg2rad(10.0)
+    half = _starts("corner_t", 40, start_scale=0.5)
+    full = _starts("corner_t", 40)
+    for k in range(3):  # the same draws, half as far from the region's centre
+        centre = 1.2 if k == 1 else (0.0 if k == 0 else np.pi / 2)
+        np.testing.assert_allclose(half[:, k] - centre, 0.5 * (full[:, k] - centre), atol=1e-6)
+    with pytest.raises(ValueError, match="start_scale"):
+        suite.load("corner_t", {"start_scale": 0.0})
+    with pytest.raises(ValueError, match="wide_start"):
+        suite.load("docking", {"wide_start": "yes"})
+
+
+def test_positioning_accuracy_is_the_goal_regions_smaller_half_extent() -> None:
+    assert suite.positioning_accuracy("docking") == pytest.approx(0.05)
+    assert suite.positioning_accuracy("corner_t") == pytest.approx(0.35)
+    assert suite.positioning_accuracy("corner_l") == pytest.approx(0.3)
