@@ -134,6 +134,51 @@ def add_contact_sensor(spec: mujoco.MjSpec) -> None:
     sensor.intprm[:3] = [1, 0, 1]  # data "found" (how many contacts match), no reduction, 1 slot
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """`indices` as a slice where they are consecutive (basic indexing copies nothing)."""
+    indices = np.asarray(indices)
+    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
+
+
+@dataclasses.dataclass(frozen=True)
+class DataViews:
+    """Views of one MjData's arrays that `Physics.step` reads every control step.
+
+    An MjData's arrays never move, but each attribute access builds a new view; these are
+    built once per MjData.
+    """
+
+    data: mujoco.MjData
+    warnings: np.ndarray  # data.warning.number
+    qfrc_applied: np.ndarray
+    xfrc_applied: np.ndarray
+    qacc_warmstart: np.ndarray
+
+    @classmethod
+    def of(cls, data: mujoco.MjData) -> DataViews:
+        return cls(
+            data=data,
+            warnings=data.warning.number,
+            qfrc_applied=data.qfrc_applied,
+            xfrc_applied=data.xfrc_applied,
+            qacc_warmstart=data.qacc_warmstart,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutBuffers:
+    """The arrays one rollout of `nstep` sub-steps fills, allocated once and reused."""
+
+    control: np.ndarray
+    initial: np.ndarray
+    warmstart: np.ndarray
+    warnings: np.ndarray
+    state: np.ndarray
+    sensordata: np.ndarray
+
+
 @dataclasses.dataclass(frozen=True)
 class StepLayout:
     """What `Physics.step` looks up once per model."""
@@ -146,6 +191,9 @@ class StepLayout:
     state_size: int
     control_size: int
     qvel_columns: np.ndarray  # the robot's dofs within a rollout state row
+    actuator_columns: slice | np.ndarray  # the actuators within a control row
+    qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
+    _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> StepLayout:
@@ -154,13 +202,48 @@ class StepLayout:
         before_qvel = mujoco.mj_stateSize(
             model, mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
         )
+        actuators = actuator_ids(model)
+        # CONTROL_SPEC's row starts with ctrl, one column per actuator.
         return cls(
             model=model,
-            actuators=actuator_ids(model),
+            actuators=actuators,
             dofs=dofs,
             robot=name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY),
             contact_sensor=int(model.sensor_adr[sensor]) if sensor >= 0 else -1,
             state_size=mujoco.mj_stateSize(model, STATE_SPEC),
             control_size=mujoco.mj_stateSize(model, CONTROL_SPEC),
             qvel_columns=before_qvel + dofs,
+            actuator_columns=_as_slice(actuators),
+            qvel_slice=_as_slice(before_qvel + dofs),
         )
+
+    def views(self, data: mujoco.MjData) -> DataViews:
+        """The views of `data` (built on first use, and again for another MjData)."""
+        views = self._cache.get("views")
+        if views is None or views.data is not data:
+            views = self._cache["views"] = DataViews.of(data)
+        return views
+
+    def substep_times(self, nstep: int) -> np.ndarray:
+        """`timestep * [1, ..., nstep]`: the sub-steps' times after the period's start."""
+        key = ("times", nstep)
+        times = self._cache.get(key)
+        if times is None:
+            times = self._cache[key] = self.model.opt.timestep * np.arange(1, nstep + 1)
+            times.flags.writeable = False
+        return times
+
+    def rollout_buffers(self, nstep: int) -> RolloutBuffers:
+        """Buffers for a rollout of `nstep` sub-steps (one set per length, reused)."""
+        key = ("rollout", nstep)
+        buffers = self._cache.get(key)
+        if buffers is None:
+            buffers = self._cache[key] = RolloutBuffers(
+                control=np.empty((1, nstep, self.control_size)),
+                initial=np.empty((1, self.state_size)),
+                warmstart=np.empty((1, self.model.nv)),
+                warnings=np.empty(mujoco.MjData(self.model).warning.number.shape, dtype=np.int32),
+                state=np.empty((1, nstep, self.state_size)),
+                sensordata=np.empty((1, nstep, self.model.nsensordata)),
+            )
+        return buffers

@@ -20,6 +20,7 @@ from priamos_mj import sonar as sonar_model
 from priamos_mj._physics import (
     CONTROL_SPEC,
     STATE_SPEC,
+    DataViews,
     StepLayout,
     add_contact_sensor,
     joint_qpos_addresses,
@@ -191,18 +192,23 @@ class Physics(mujoco.Physics):
             return
         model, data = self.model.ptr, self.data.ptr
         ids = self._ids()
-        saved = self.get_state()
-        bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
+        views = ids.views(data)
+        bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
         if self._command is None:
             setpoints = np.tile(data.ctrl[ids.actuators], (nstep, 1))
         else:
-            times = data.time + model.opt.timestep * np.arange(1, nstep + 1)
-            setpoints = self._command.setpoint(times)
+            setpoints = self._command.setpoint(data.time + ids.substep_times(nstep))
         outcome = None
         if self.substep_callback is None and ids.contact_sensor >= 0:
-            outcome = self._rollout(setpoints, ids)
-        touched, too_fast = outcome or self._substeps(setpoints, ids)
-        if too_fast or data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
+            outcome = self._rollout(setpoints, ids, views)
+        saved = None
+        if outcome is None:
+            # Only the sub-step loop can stop mid-period; the rollout leaves the state as it
+            # found it whenever it declines, so this is the period's starting state either way.
+            saved = self.get_state()
+            outcome = self._substeps(setpoints, ids)
+        touched, too_fast = outcome
+        if too_fast or views.warnings[mj.mjtWarning.mjWARN_BADQACC] > bad_before:
             self.set_state(saved)
             self.forward()
             self.diverged = True
@@ -210,7 +216,9 @@ class Physics(mujoco.Physics):
         mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
         self._touched = touched
 
-    def _rollout(self, setpoints: np.ndarray, ids: StepLayout) -> tuple[bool, bool] | None:
+    def _rollout(
+        self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
+    ) -> tuple[bool, bool] | None:
         """Run the sub-steps in one call: (robot touched anything, robot too fast).
 
         None, with the state as it was, where the rollout would not do what `_substeps` does:
@@ -219,23 +227,25 @@ class Physics(mujoco.Physics):
         None where the period diverged, so that `_substeps` rolls back from the same step.
         """
         model, data = self.model.ptr, self.data.ptr
-        if data.qfrc_applied.any() or data.xfrc_applied.any():
+        if views.qfrc_applied.any() or views.xfrc_applied.any():
             return None
         if model.neq and not np.array_equal(data.eq_active, model.eq_active0):
             return None
         nstep = len(setpoints)
+        buffers = ids.rollout_buffers(nstep)
         # The operator's mocap pose is passed as a constant control column (the rollout would
         # otherwise reset it to the model's).
-        control = np.empty((1, nstep, ids.control_size))
+        control = buffers.control
         mj.mj_getState(model, data, control[0, 0], CONTROL_SPEC)
         control[0, 1:] = control[0, 0]
-        control[0][:, ids.actuators] = setpoints
-        initial = np.empty((1, ids.state_size))
+        control[0, :, ids.actuator_columns] = setpoints
+        initial = buffers.initial
         mj.mj_getState(model, data, initial[0], STATE_SPEC)
-        warmstart = data.qacc_warmstart.reshape(1, -1).copy()
-        warnings = data.warning.number.copy()  # the rollout clears the counters
-        state = np.empty((1, nstep, ids.state_size))
-        sensordata = np.empty((1, nstep, model.nsensordata))
+        warmstart = buffers.warmstart
+        warmstart[0] = views.qacc_warmstart
+        warnings = buffers.warnings
+        warnings[:] = views.warnings  # the rollout clears the counters
+        state, sensordata = buffers.state, buffers.sensordata
         rollout_runner().rollout(
             [model],
             [data],
@@ -248,15 +258,15 @@ class Physics(mujoco.Physics):
             state=state,
             sensordata=sensordata,
         )
-        diverging = data.warning.number.any()
-        data.warning.number[:] = warnings
+        diverging = views.warnings.any()
+        views.warnings[:] = warnings
         # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.
-        if diverging or np.abs(state[0][:, ids.qvel_columns]).max() > _DIVERGED_SPEED:
+        if diverging or np.abs(state[0, :, ids.qvel_slice]).max() > _DIVERGED_SPEED:
             # Rare: back to the period's start, and the sub-step loop finds the step where it
             # went wrong, so that the state rolled back to is the same as ever.
             mj.mj_setState(model, data, initial[0], STATE_SPEC)
             mj.mj_setState(model, data, control[0, 0], CONTROL_SPEC)
-            data.qacc_warmstart[:] = warmstart[0]
+            views.qacc_warmstart[:] = warmstart[0]
             return None
         return bool(sensordata[0, :, ids.contact_sensor].any()), False
 
