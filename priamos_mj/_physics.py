@@ -82,6 +82,12 @@ def require_finite(name: str, values: Any, size: int) -> np.ndarray:
 
     Numbers only: strings and booleans are refused, not converted.
     """
+    if isinstance(values, np.ndarray) and values.dtype == np.float64 and values.size == size:
+        # The common case (an action, every control step): already what is asked for.
+        arr = values.reshape(-1)
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+        return arr
     raw = np.asarray(values, dtype=object if isinstance(values, list | tuple) else None)
     items = raw.reshape(-1) if raw.dtype == object else None
     if (items is not None and any(isinstance(v, bool | str | bytes | np.bool_) for v in items)) or (
@@ -193,6 +199,7 @@ class StepLayout:
     qvel_columns: np.ndarray  # the robot's dofs within a rollout state row
     actuator_columns: slice | np.ndarray  # the actuators within a control row
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
+    qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -215,6 +222,7 @@ class StepLayout:
             qvel_columns=before_qvel + dofs,
             actuator_columns=_as_slice(actuators),
             qvel_slice=_as_slice(before_qvel + dofs),
+            qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
         )
 
     def views(self, data: mujoco.MjData) -> DataViews:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import weakref
 from typing import Any
 
 import mujoco
@@ -52,12 +53,26 @@ def has_operator(physics: Any) -> bool:
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY) >= 0
 
 
+_MOCAP_IDS: weakref.WeakKeyDictionary[mujoco.MjModel, int] = weakref.WeakKeyDictionary()
+
+
 def _mocap_id(model: mujoco.MjModel) -> int:
-    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY)
-    mocap = int(model.body_mocapid[body])
-    if mocap < 0:
-        raise ValueError(f"body {OPERATOR_BODY!r} must be a mocap body")
+    """The operator's mocap index, looked up once per model (`follow` runs every step)."""
+    mocap = _MOCAP_IDS.get(model)
+    if mocap is None:
+        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY)
+        mocap = int(model.body_mocapid[body])
+        if mocap < 0:
+            raise ValueError(f"body {OPERATOR_BODY!r} must be a mocap body")
+        _MOCAP_IDS[model] = mocap
     return mocap
+
+
+def is_parked(physics: Any) -> bool:
+    """Whether the operator stands where `park` puts it (so parking it again changes nothing)."""
+    model, data = raw(physics)
+    pos = data.mocap_pos[_mocap_id(model)]
+    return pos[0] == _PARKED[0] and pos[1] == _PARKED[1] and pos[2] == _PARKED[2]
 
 
 def follow(physics: Any, config: OperatorConfig) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -12,7 +13,7 @@ from dm_control import mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
-from dm_control.utils import containers, rewards
+from dm_control.utils import containers
 from dm_env import specs
 
 from priamos_mj import base as omnibase
@@ -29,8 +30,8 @@ from priamos_mj._physics import (
     rollout_runner,
 )
 from priamos_mj.models import MODELS_DIR, SCENES
-from priamos_mj.operator import OperatorConfig, follow, operator_geoms
-from priamos_mj.pose import get_pose, set_pose, wrap_angle
+from priamos_mj.operator import OperatorConfig, follow, is_parked, operator_geoms
+from priamos_mj.pose import get_pose, set_pose
 
 _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
@@ -42,6 +43,24 @@ _INCLUDED = ("priamos.xml", "operator.xml")
 _DIVERGED_SPEED = 10.0
 
 SUITE = containers.TaggedTasks()
+
+# dm_control's `rewards.tolerance(..., sigmoid="gaussian", value_at_margin=0.1)` scale.
+_GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))
+
+
+def gaussian_tolerance(x: float, lower: float, upper: float, margin: float) -> float:
+    """`rewards.tolerance(x, (lower, upper), margin, "gaussian", 0.1)` for a scalar `x`, with
+    the same operations in the same order (so the same bits), without its argument checks
+    and array round trips: a reward is two of these per control step."""
+    if lower <= x <= upper:
+        return 1.0
+    d = np.float64(lower - x if x < lower else x - upper) / margin
+    return float(np.exp(-0.5 * (d * _GAUSSIAN_SCALE) ** 2))
+
+
+def _wrap(angle: float) -> float:
+    """`pose.wrap_angle` on one float: Python's float modulo is numpy's (both floor-mod)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def get_model_and_assets(scene: str) -> tuple[str, dict[str, bytes]]:
@@ -297,37 +316,62 @@ class Physics(mujoco.Physics):
             ids = self._ids_cache = StepLayout.of(self.model.ptr)
         return ids
 
+    def _site_id(self, site: str) -> int:
+        """The id of a named site, looked up once per model (several calls per control step)."""
+        model = self.model.ptr
+        cache = getattr(self, "_site_ids", None)
+        if cache is None or cache[0] is not model:
+            cache = self._site_ids = (model, {})
+        sid = cache[1].get(site)
+        if sid is None:
+            sid = cache[1][site] = name_id(model, mj.mjtObj.mjOBJ_SITE, site)
+        return sid
+
+    def _xy_yaw(self) -> tuple[float, float, float]:
+        """`get_pose(self)`, with the qpos addresses looked up once per model."""
+        qpos = self.data.ptr.qpos
+        ix, iy, ith = self._ids().qpos_addresses
+        x, y, th = qpos[ix], qpos[iy], qpos[ith]
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise FloatingPointError(f"the robot's pose is not finite: {(x, y, th)}")
+        return float(x), float(y), _wrap(float(th))
+
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
         """Whether the robot's centre lies in the box site `site` (and its heading within
         `yaw_tolerance` rad of the site's x axis, if given)."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        x, y, _ = get_pose(self)
-        centre = self.data.site_xpos[sid]
-        frame = self.data.site_xmat[sid].reshape(3, 3)
+        sid = self._site_id(site)
+        x, y, yaw = self._xy_yaw()
+        data = self.data.ptr
+        centre = data.site_xpos[sid]
+        frame = data.site_xmat[sid].reshape(3, 3)
         local = frame.T @ (np.array([x, y, centre[2]]) - centre)
-        half = self.model.site_size[sid]
-        if np.any(np.abs(local[:2]) > half[:2]):
+        half = self.model.ptr.site_size[sid]
+        if abs(local[0]) > half[0] or abs(local[1]) > half[1]:
             return False
-        return yaw_tolerance is None or abs(self.yaw_error(site)) <= yaw_tolerance
+        return yaw_tolerance is None or abs(_wrap(yaw - self._site_yaw(sid))) <= yaw_tolerance
 
     def yaw_error(self, site: str) -> float:
         """The robot's heading minus the site's x-axis heading, wrapped (rad)."""
-        return float(wrap_angle(get_pose(self)[2] - self.site_yaw(site)))
+        return _wrap(self._xy_yaw()[2] - self._site_yaw(self._site_id(site)))
 
     def site_yaw(self, site: str) -> float:
         """Heading (rad) of the x axis of a site."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        frame = self.data.site_xmat[sid].reshape(3, 3)
-        return float(np.arctan2(frame[1, 0], frame[0, 0]))
+        return self._site_yaw(self._site_id(site))
+
+    def _site_yaw(self, sid: int) -> float:
+        frame = self.data.ptr.site_xmat[sid]  # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
+        return float(np.arctan2(frame[3], frame[0]))
 
     def site_pose(self, site: str) -> np.ndarray:
         """(x, y, yaw) of a site."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        return np.array([*self.data.site_xpos[sid][:2], self.site_yaw(site)])
+        sid = self._site_id(site)
+        return np.array([*self.data.ptr.site_xpos[sid][:2], self._site_yaw(sid)])
 
     def distance_to(self, site: str) -> float:
         """Planar distance (m) from the robot's centre to a site's centre."""
-        return float(np.linalg.norm(self.pose()[:2] - self.site_pose(site)[:2]))
+        x, y, _ = self._xy_yaw()
+        centre = self.data.ptr.site_xpos[self._site_id(site)]
+        return float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
 
     def collided(self) -> bool:
         """Whether any geom of the robot is in contact with anything, or was at any sub-step
@@ -412,7 +456,8 @@ class Navigate(base.Task):
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
-        follow(physics, self.operator)
+        if self.operator.enabled or not is_parked(physics):
+            follow(physics, self.operator)
         delta = physics.planar_qpos() - self._pose_before
         c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
         self._odometry = np.array(
@@ -462,21 +507,12 @@ class Navigate(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         """1 in the goal region with the right heading, decaying smoothly with distance."""
-        near = rewards.tolerance(
-            physics.distance_to("goal_region"),
-            bounds=(0.0, 0.1),
-            margin=5.0,
-            sigmoid="gaussian",
-            value_at_margin=0.1,
-        )
-        aligned = rewards.tolerance(
-            abs(physics.yaw_error("goal_region")),
-            bounds=(0.0, self.yaw_tolerance),
-            margin=np.pi,
-            sigmoid="gaussian",
-            value_at_margin=0.1,
-        )
-        return 1.0 if self.success(physics) else float(near * (0.5 + 0.5 * aligned)) * 0.99
+        if self.success(physics):
+            return 1.0
+        near = gaussian_tolerance(physics.distance_to("goal_region"), 0.0, 0.1, 5.0)
+        yaw_error = abs(physics.yaw_error("goal_region"))
+        aligned = gaussian_tolerance(yaw_error, 0.0, self.yaw_tolerance, np.pi)
+        return float(near * (0.5 + 0.5 * aligned)) * 0.99
 
     def get_termination(self, physics: Physics) -> float | None:
         """0 on success (if `end_at_goal`), collision or divergence; None otherwise (time limit:
