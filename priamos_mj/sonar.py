@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from priamos_mj._physics import ROBOT_BODY, name_id, raw
+from priamos_mj.wall_rays import WallSet
 
 NUM_SENSORS = 24
 MAX_RANGE = 5.0
@@ -111,40 +112,32 @@ def read(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 
 
 def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> Scan:
-    """Like `read`, and also says which geom each sensor's echo came from."""
+    """Like `read`, and also says which geom each sensor's echo came from.
+
+    The rays' hits are computed on arrays (`priamos_mj.wall_rays`) where every geom they could
+    reach is an upright static wall, which gives MuJoCo's own distances and normals; anywhere
+    else (the operator walking in the sensors' plane, a scene of other shapes) MuJoCo casts
+    them (`priamos_mj.sonar_reference`). Both give the same readings bit for bit.
+    """
     model, data = raw(physics)
     layout = _layout(model)
-    n = config.rays_per_sensor
+    origins = data.site_xpos[layout.sites]
+    walls = layout.walls(model, data, origins)
+    if walls is None:
+        from priamos_mj import sonar_reference
+
+        return sonar_reference.scan(physics, random, config)
     cos_fan, sin_fan = _fan(config)
     cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
 
     # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
-    origins = data.site_xpos[layout.sites]
     axes = data.site_xmat[layout.sites].reshape(-1, 3, 3)[:, :, 2]
     sides = np.cross([0.0, 0.0, 1.0], axes)
     sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
-    geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
-    dist = np.empty((NUM_SENSORS, n))
-    normal = np.empty((NUM_SENSORS, n * 3))
-    flat_rays = rays.reshape(NUM_SENSORS, -1)
-    for k in range(NUM_SENSORS):  # mj_multiRay casts from one origin
-        mujoco.mj_multiRay(
-            model,
-            data,
-            origins[k],
-            flat_rays[k],
-            None,
-            1,
-            layout.body,
-            geom_id[k],
-            dist[k],
-            normal[k],
-            n,
-            config.max_range,
-        )
+    geom_id, dist, normal = walls.cast(origins[:, None, :], rays, config.max_range)
     hit = dist >= 0
-    cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal.reshape(NUM_SENSORS, n, 3)))
+    cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal))
     direct = hit & (cos_inc >= cos_crit)
     echo = np.where(direct, dist, np.inf)
     if config.corner_echoes:
@@ -154,14 +147,12 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         ks, rs = np.nonzero(hit & ~direct & (dist < best_direct))
         if len(ks):
             echo[ks, rs] = _corner_echoes(
-                model,
-                data,
-                layout.body,
+                walls.cast,
                 origins[ks],
                 axes[ks],
                 rays[ks, rs],
                 dist[ks, rs],
-                normal.reshape(NUM_SENSORS, n, 3)[ks, rs],
+                normal[ks, rs],
                 config,
             )
     first = echo.argmin(axis=1)
@@ -185,6 +176,16 @@ class _Layout:
 
     body: int
     sites: np.ndarray
+    _walls: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    def walls(self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray):
+        """The `WallSet` that gives MuJoCo's hits for rays from `origins` in this state, or
+        None where MuJoCo must cast them (built once per sensor height band)."""
+        heights = (float(origins[:, 2].min()), float(origins[:, 2].max()))
+        if heights not in self._walls:
+            self._walls[heights] = WallSet.build(model, data, self.body, origins[:, 2])
+        walls = self._walls[heights]
+        return walls if walls is not None and walls.covers(data, heights) else None
 
 
 _LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
@@ -222,9 +223,7 @@ def _norm(a: np.ndarray) -> np.ndarray:
 
 
 def _corner_echoes(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    body: int,
+    cast: Any,
     origin: np.ndarray,
     axis: np.ndarray,
     ray: np.ndarray,
@@ -239,18 +238,14 @@ def _corner_echoes(
     transducer's image in the two walls, and it is heard when the ray that reaches the
     transducer from that image left it within the beam (for a right-angled corner: when the
     corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
-    the transducer is heard as well. Only the second legs' ray casts run one by one (they
-    start from different points, which `mj_multiRay` cannot take); the rest is array work.
+    the transducer is heard as well. `cast(starts, directions)` gives the second legs' hits
+    as `mj_ray` would (`WallSet.cast` without a cutoff).
     """
     d = dist[:, None]
     hit1 = origin + d * ray
     out1 = ray - (2.0 * _dot(ray, normal))[:, None] * normal
     starts = hit1 + 1e-6 * out1
-    dist2 = np.empty(len(dist))
-    normal2 = np.zeros_like(out1)
-    geom = np.empty(1, dtype=np.int32)
-    for m in range(len(dist)):
-        dist2[m] = mujoco.mj_ray(model, data, starts[m], out1[m], None, 1, body, geom, normal2[m])
+    _, dist2, normal2 = cast(starts, out1)
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
     heard = (dist2 >= 0) & (_dot(out1, normal2) < 0) & (dist + dist2 < 2.0 * config.max_range)
     hit2 = hit1 + dist2[:, None] * out1

@@ -1,0 +1,231 @@
+"""MuJoCo's ray casts against a scene's upright walls, many rays per numpy operation.
+
+A scan of the sonar casts 168 rays from 24 origins, then one more from every point where a
+ray reflected specularly (a corner-echo candidate). `mj_multiRay` takes one origin per call
+and `mj_ray` one ray, so a scan costs about a hundred calls, each a few microseconds of call
+overhead around a few hundred nanoseconds of geometry. `WallSet.cast` does the geometry of all
+of them at once, with the arithmetic of MuJoCo's `ray_box` (src/engine/engine_ray.c: the
+ray mapped into the box's frame, each face's `(side * size - lpnt) / lvec`, the other
+coordinates checked against the face, the nearest face, then the nearest geom; ties to the
+first, as MuJoCo's strict `<` gives), operation for operation, so its distances, normals and
+geom ids are MuJoCo's bit for bit (`tests/priamos_mj/test_wall_rays.py` holds it to that).
+
+It is exact only where every geom a ray could reach is such a wall, and `WallSet.covers`
+says, for the current state, whether that holds:
+
+* a wall is a static box (welded to the world, not mocap) standing upright (its frame a
+  rotation about z, entries exactly 0 and 1 where MuJoCo's arithmetic then adds exact zeros)
+  that the sensors' horizontal plane crosses at least `_MARGIN` from its top and bottom;
+* every other geom MuJoCo would test (visible, not on the excluded body) is either a finite
+  horizontal plane, or a geom whose bounding sphere lies at least `_MARGIN` above or below the
+  sensors' plane, where a horizontal ray cannot reach it: the parked operator, the floor;
+* the rays are horizontal to within `_MAX_SLOPE`.
+
+Why the omitted parts of `ray_box` cannot change a result under those conditions: an
+accepted face point lies inside the box, so it is within the box's bounding sphere (its
+sphere test passes) and at most `|origin - centre| + rbound` away, where a slope of
+`_MAX_SLOPE` moves a ray less than `_MARGIN` vertically: the top and bottom faces are never
+the nearest and the vertical coordinate is always within the face. Anything else the caller
+casts with MuJoCo itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+_MINVAL = 1e-15  # MuJoCo's mjMINVAL: an axis the ray runs parallel to has no faces to hit
+_MARGIN = 1e-3  # m between the sensors' plane and anything it must clear or cross
+_MAX_SLOPE = 1e-9  # |vertical component| of a unit ray that still counts as horizontal
+_MAX_EXTENT = 1e4  # m: scenes larger than this fall back to MuJoCo (see the module docstring)
+
+
+@dataclasses.dataclass(frozen=True)
+class WallSet:
+    """The walls of one model as seen from one sensor height band, ready for `cast`."""
+
+    geoms: np.ndarray  # (W,) geom ids, in MuJoCo's order
+    heights: tuple[float, float]  # the sensor heights (lowest, highest) this set is for
+    # Per wall: centre x, y; xmat entries 0, 1, 3, 4 (the others are exactly 0, 0, 0, 0, 1).
+    px: np.ndarray
+    py: np.ndarray
+    m0: np.ndarray
+    m1: np.ndarray
+    m3: np.ndarray
+    m4: np.ndarray
+    s0: np.ndarray  # half sizes along the box's x and y
+    s1: np.ndarray
+    sides0: np.ndarray  # (W, 2): -size, +size, as `side * size[i]` in ray_box
+    sides1: np.ndarray
+    reach: np.ndarray  # (W,) rbound: multiRay skips a geom beyond cutoff + rbound
+    pz: np.ndarray  # (W,) centre z, for the cutoff distance
+    normals: np.ndarray  # (4W, 3): each face's world normal, as ray_box computes it
+    # Static geoms whose pose the set was built from (walls and the ones proved unreachable),
+    # to notice a model edited in place; and the moving ones to check every scan.
+    static: np.ndarray
+    static_xpos: np.ndarray
+    static_xmat: np.ndarray
+    moving: np.ndarray
+    moving_reach: np.ndarray
+
+    @classmethod
+    def build(
+        cls, model: mujoco.MjModel, data: mujoco.MjData, exclude_body: int, heights: np.ndarray
+    ) -> WallSet | None:
+        """The walls MuJoCo's ray casts would meet from `heights` (sensor origins' z), or None
+        where some geom is neither a wall nor provably out of reach (then cast with MuJoCo)."""
+        lo, hi = float(np.min(heights)), float(np.max(heights))
+        walls, static, moving = [], [], []
+        for g in range(model.ngeom):
+            body = int(model.geom_bodyid[g])
+            if body == exclude_body or _invisible(model, g):
+                continue  # ray_eliminate's exclusions (no geomgroup, static geoms included)
+            pos, mat = data.geom_xpos[g], data.geom_xmat[g]
+            fixed = model.body_weldid[body] == 0  # mocap bodies are welded to themselves
+            kind = model.geom_type[g]
+            if not fixed:
+                if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+                    return None  # no bounding sphere to keep clear of the sensors' plane
+                moving.append(g)
+                continue
+            static.append(g)
+            if np.any(np.abs(pos) > _MAX_EXTENT) or model.geom_rbound[g] > _MAX_EXTENT:
+                return None
+            upright = mat[2] == 0 and mat[5] == 0 and mat[6] == 0 and mat[7] == 0
+            if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+                # A finite horizontal plane: a ray this flat would meet its plane far outside it.
+                size = model.geom_size[g]
+                if not (upright and 0 < size[0] < _MAX_EXTENT and 0 < size[1] < _MAX_EXTENT):
+                    return None
+                if min(abs(lo - pos[2]), abs(hi - pos[2])) < _MARGIN or lo <= pos[2] <= hi:
+                    return None
+                continue
+            if _clear_of_plane(pos[2], model.geom_rbound[g], lo, hi):
+                continue
+            half = model.geom_size[g]
+            crosses = pos[2] - half[2] + _MARGIN <= lo and hi <= pos[2] + half[2] - _MARGIN
+            if kind != mujoco.mjtGeom.mjGEOM_BOX or not (upright and mat[8] == 1) or not crosses:
+                return None
+            walls.append(g)
+        if not walls:
+            return None
+        ids = np.array(walls)
+        xmat = data.geom_xmat[ids]
+        size = model.geom_size[ids]
+        normals = np.array([_face_normals(data.geom_xmat[g]) for g in walls]).reshape(-1, 3)
+        static_ids = np.array(static)
+        moving_ids = np.array(moving, dtype=int)
+        return cls(
+            geoms=ids,
+            heights=(lo, hi),
+            px=data.geom_xpos[ids, 0].copy(),
+            py=data.geom_xpos[ids, 1].copy(),
+            m0=xmat[:, 0].copy(),
+            m1=xmat[:, 1].copy(),
+            m3=xmat[:, 3].copy(),
+            m4=xmat[:, 4].copy(),
+            s0=size[:, 0].copy(),
+            s1=size[:, 1].copy(),
+            sides0=np.stack([-size[:, 0], size[:, 0]], axis=1),
+            sides1=np.stack([-size[:, 1], size[:, 1]], axis=1),
+            reach=model.geom_rbound[ids].copy(),
+            pz=data.geom_xpos[ids, 2].copy(),
+            normals=normals,
+            static=static_ids,
+            static_xpos=data.geom_xpos[static_ids].copy(),
+            static_xmat=data.geom_xmat[static_ids].copy(),
+            moving=moving_ids,
+            moving_reach=model.geom_rbound[moving_ids] + _MARGIN,
+        )
+
+    def covers(self, data: mujoco.MjData, heights: tuple[float, float]) -> bool:
+        """Whether `cast` gives MuJoCo's results in this state: the same sensor heights, the
+        static geoms where they were, and every moving geom clear of the sensors' plane."""
+        if heights != self.heights:
+            return False
+        if not (
+            np.array_equal(data.geom_xpos[self.static], self.static_xpos)
+            and np.array_equal(data.geom_xmat[self.static], self.static_xmat)
+        ):
+            return False
+        if len(self.moving):
+            z = data.geom_xpos[self.moving, 2]
+            lo, hi = heights
+            clear = (z + self.moving_reach < lo) | (z - self.moving_reach > hi)
+            if not clear.all():
+                return False
+        return True
+
+    def cast(
+        self, pnt: np.ndarray, vec: np.ndarray, cutoff: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(geom id, distance, normal) of the nearest wall along each ray, -1, -1 and zeros
+        where none is hit: what `mj_multiRay` (with `cutoff`) or `mj_ray` (without) returns.
+
+        `pnt` (..., 3) broadcasts against `vec` (..., 3), e.g. (24, 1, 3) origins for (24, 7, 3)
+        rays. The rays must be horizontal (see `covers` and the module docstring).
+        """
+        # ray_map: lpnt = mat' (pnt - pos), lvec = mat' vec, in MuJoCo's order of operations;
+        # the terms with mat[2], mat[5], mat[6], mat[7] are exact zeros and left out.
+        d0 = pnt[..., 0, None] - self.px
+        d1 = pnt[..., 1, None] - self.py
+        lp0 = self.m0 * d0 + self.m3 * d1
+        lp1 = self.m1 * d0 + self.m4 * d1
+        v0 = vec[..., 0, None]
+        v1 = vec[..., 1, None]
+        lv0 = self.m0 * v0 + self.m3 * v1
+        lv1 = self.m1 * v0 + self.m4 * v1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Faces across the box's x axis (sides -1, +1), then across its y axis.
+            sol0 = (self.sides0 - lp0[..., None]) / lv0[..., None]
+            sol1 = (self.sides1 - lp1[..., None]) / lv1[..., None]
+            p1 = lp1[..., None] + sol0 * lv1[..., None]
+            p0 = lp0[..., None] + sol1 * lv0[..., None]
+        ok0 = (sol0 >= 0) & (np.abs(p1) <= self.s1[:, None]) & (np.abs(lv0) > _MINVAL)[..., None]
+        ok1 = (sol1 >= 0) & (np.abs(p0) <= self.s0[:, None]) & (np.abs(lv1) > _MINVAL)[..., None]
+        sol = np.concatenate([sol0, sol1], axis=-1)
+        ok = np.concatenate([ok0, ok1], axis=-1)
+        if cutoff is not None:
+            # mj_multiRay leaves out a geom whose bounding sphere lies beyond the cutoff.
+            d2 = pnt[..., 2, None] - self.pz
+            far = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) > cutoff + self.reach
+            ok &= ~far[..., None]
+        shape = sol.shape[:-2]
+        x = np.where(ok, sol, np.inf).reshape(*shape, -1)
+        face = x.argmin(axis=-1)
+        best = np.take_along_axis(x, face[..., None], axis=-1)[..., 0]
+        hit = best < np.inf
+        dist = np.where(hit, best, -1.0)
+        geom = np.where(hit, self.geoms[face // 4], -1).astype(np.int32)
+        normal = np.where(hit[..., None], self.normals[face], 0.0)
+        return geom, dist, normal
+
+
+def _invisible(model: mujoco.MjModel, g: int) -> bool:
+    """ray_eliminate's invisibility: alpha 0 in the geom's rgba, or in its material's."""
+    mat = model.geom_matid[g]
+    if mat < 0:
+        return model.geom_rgba[g, 3] == 0
+    return model.mat_rgba[mat, 3] == 0
+
+
+def _clear_of_plane(z: float, reach: float, lo: float, hi: float) -> bool:
+    """Whether a bounding sphere at height z lies at least _MARGIN above or below [lo, hi]."""
+    return z + reach + _MARGIN < lo or z - reach - _MARGIN > hi
+
+
+def _face_normals(xmat: np.ndarray) -> np.ndarray:
+    """(4, 3): `mju_mulMatVec3(normal, mat, n_local)` for the faces -x, +x, -y, +y, in
+    MuJoCo's order of operations (Python floats are IEEE doubles, as mjtNum is)."""
+    m = [float(v) for v in xmat]
+    faces = []
+    for axis in (0, 1):
+        for side in (-1.0, 1.0):
+            n = [0.0, 0.0, 0.0]
+            n[axis] = side
+            faces.append(
+                [m[3 * j] * n[0] + m[3 * j + 1] * n[1] + m[3 * j + 2] * n[2] for j in range(3)]
+            )
+    return np.array(faces)
