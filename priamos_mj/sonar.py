@@ -135,7 +135,10 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     sides = np.cross([0.0, 0.0, 1.0], axes)
     sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
-    geom_id, dist, normal = walls.cast(origins[:, None, :], rays, config.max_range)
+    n = rays.shape[1]
+    geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
+    geom_id, dist = geom_id.reshape(NUM_SENSORS, n), dist.reshape(NUM_SENSORS, n)
+    normal = normal.reshape(NUM_SENSORS, n, 3)
     hit = dist >= 0
     cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal))
     direct = hit & (cos_inc >= cos_crit)

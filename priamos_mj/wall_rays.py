@@ -48,7 +48,8 @@ class WallSet:
 
     geoms: np.ndarray  # (W,) geom ids, in MuJoCo's order
     heights: tuple[float, float]  # the sensor heights (lowest, highest) this set is for
-    # Per wall: centre x, y; xmat entries 0, 1, 3, 4 (the others are exactly 0, 0, 0, 0, 1).
+    # Per wall, as (W, 1) columns against (N,) rays: centre x, y; xmat entries 0, 1, 3, 4
+    # (the others are exactly 0, 0, 0, 0, 1).
     px: np.ndarray
     py: np.ndarray
     m0: np.ndarray
@@ -57,10 +58,10 @@ class WallSet:
     m4: np.ndarray
     s0: np.ndarray  # half sizes along the box's x and y
     s1: np.ndarray
-    sides0: np.ndarray  # (W, 2): -size, +size, as `side * size[i]` in ray_box
-    sides1: np.ndarray
-    reach: np.ndarray  # (W,) rbound: multiRay skips a geom beyond cutoff + rbound
-    pz: np.ndarray  # (W,) centre z, for the cutoff distance
+    neg0: np.ndarray  # -size, as `side * size[i]` in ray_box for side -1
+    neg1: np.ndarray
+    reach: np.ndarray  # rbound: multiRay skips a geom beyond cutoff + rbound
+    pz: np.ndarray  # centre z, for the cutoff distance
     normals: np.ndarray  # (4W, 3): each face's world normal, as ray_box computes it
     # Static geoms whose pose the set was built from (walls and the ones proved unreachable),
     # to notice a model edited in place; and the moving ones to check every scan.
@@ -120,18 +121,18 @@ class WallSet:
         return cls(
             geoms=ids,
             heights=(lo, hi),
-            px=data.geom_xpos[ids, 0].copy(),
-            py=data.geom_xpos[ids, 1].copy(),
-            m0=xmat[:, 0].copy(),
-            m1=xmat[:, 1].copy(),
-            m3=xmat[:, 3].copy(),
-            m4=xmat[:, 4].copy(),
-            s0=size[:, 0].copy(),
-            s1=size[:, 1].copy(),
-            sides0=np.stack([-size[:, 0], size[:, 0]], axis=1),
-            sides1=np.stack([-size[:, 1], size[:, 1]], axis=1),
-            reach=model.geom_rbound[ids].copy(),
-            pz=data.geom_xpos[ids, 2].copy(),
+            px=data.geom_xpos[ids, 0, None].copy(),
+            py=data.geom_xpos[ids, 1, None].copy(),
+            m0=xmat[:, 0, None].copy(),
+            m1=xmat[:, 1, None].copy(),
+            m3=xmat[:, 3, None].copy(),
+            m4=xmat[:, 4, None].copy(),
+            s0=size[:, 0, None].copy(),
+            s1=size[:, 1, None].copy(),
+            neg0=-size[:, 0, None],
+            neg1=-size[:, 1, None],
+            reach=model.geom_rbound[ids, None].copy(),
+            pz=data.geom_xpos[ids, 2, None].copy(),
             normals=normals,
             static=static_ids,
             static_xpos=data.geom_xpos[static_ids].copy(),
@@ -159,47 +160,71 @@ class WallSet:
         return True
 
     def cast(
-        self, pnt: np.ndarray, vec: np.ndarray, cutoff: float | None = None
+        self, pnt: np.ndarray, vec: np.ndarray, cutoff: float | None = None, repeat: int = 1
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(geom id, distance, normal) of the nearest wall along each ray, -1, -1 and zeros
         where none is hit: what `mj_multiRay` (with `cutoff`) or `mj_ray` (without) returns.
 
-        `pnt` (..., 3) broadcasts against `vec` (..., 3), e.g. (24, 1, 3) origins for (24, 7, 3)
-        rays. The rays must be horizontal (see `covers` and the module docstring).
+        `vec` is (N, 3), the rays' directions; `pnt` is (N / repeat, 3), their origins, each
+        shared by `repeat` consecutive rays (a sensor's fan). The rays must be horizontal (see
+        `covers` and the module docstring). The work runs on (walls, rays) arrays, rays
+        innermost, so that each numpy operation covers many elements at once.
         """
         # ray_map: lpnt = mat' (pnt - pos), lvec = mat' vec, in MuJoCo's order of operations;
         # the terms with mat[2], mat[5], mat[6], mat[7] are exact zeros and left out.
-        d0 = pnt[..., 0, None] - self.px
-        d1 = pnt[..., 1, None] - self.py
+        d0 = pnt[:, 0] - self.px
+        d1 = pnt[:, 1] - self.py
         lp0 = self.m0 * d0 + self.m3 * d1
         lp1 = self.m1 * d0 + self.m4 * d1
-        v0 = vec[..., 0, None]
-        v1 = vec[..., 1, None]
-        lv0 = self.m0 * v0 + self.m3 * v1
-        lv1 = self.m1 * v0 + self.m4 * v1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # Faces across the box's x axis (sides -1, +1), then across its y axis.
-            sol0 = (self.sides0 - lp0[..., None]) / lv0[..., None]
-            sol1 = (self.sides1 - lp1[..., None]) / lv1[..., None]
-            p1 = lp1[..., None] + sol0 * lv1[..., None]
-            p0 = lp0[..., None] + sol1 * lv0[..., None]
-        ok0 = (sol0 >= 0) & (np.abs(p1) <= self.s1[:, None]) & (np.abs(lv0) > _MINVAL)[..., None]
-        ok1 = (sol1 >= 0) & (np.abs(p0) <= self.s0[:, None]) & (np.abs(lv1) > _MINVAL)[..., None]
-        sol = np.concatenate([sol0, sol1], axis=-1)
-        ok = np.concatenate([ok0, ok1], axis=-1)
+        near = None
         if cutoff is not None:
             # mj_multiRay leaves out a geom whose bounding sphere lies beyond the cutoff.
-            d2 = pnt[..., 2, None] - self.pz
-            far = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) > cutoff + self.reach
-            ok &= ~far[..., None]
-        shape = sol.shape[:-2]
-        x = np.where(ok, sol, np.inf).reshape(*shape, -1)
-        face = x.argmin(axis=-1)
-        best = np.take_along_axis(x, face[..., None], axis=-1)[..., 0]
-        hit = best < np.inf
-        dist = np.where(hit, best, -1.0)
-        geom = np.where(hit, self.geoms[face // 4], -1).astype(np.int32)
-        normal = np.where(hit[..., None], self.normals[face], 0.0)
+            d2 = pnt[:, 2] - self.pz
+            near = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + self.reach
+        if repeat > 1:
+            lp0, lp1 = np.repeat(lp0, repeat, axis=1), np.repeat(lp1, repeat, axis=1)
+            near = None if near is None else np.repeat(near, repeat, axis=1)
+        v0, v1 = vec[:, 0], vec[:, 1]
+        lv0 = self.m0 * v0 + self.m3 * v1
+        lv1 = self.m1 * v0 + self.m4 * v1
+        along0 = np.abs(lv0) > _MINVAL  # ray_box skips an axis the ray runs parallel to
+        along1 = np.abs(lv1) > _MINVAL
+        if near is not None:
+            along0 &= near
+            along1 &= near
+        # Faces across the box's x axis (sides -1, +1), then across its y axis: per face
+        # `sol = (side * size - lpnt) / lvec`, kept where it is ahead and the crossing lies
+        # within the face. Per wall, the nearest face so far and its index.
+        best = np.full(lp0.shape, np.inf)
+        which = np.zeros(lp0.shape, dtype=np.intp)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for face, (num, lv, lp_o, lv_o, size_o, along) in enumerate(
+                (
+                    (self.neg0 - lp0, lv0, lp1, lv1, self.s1, along0),
+                    (self.s0 - lp0, lv0, lp1, lv1, self.s1, along0),
+                    (self.neg1 - lp1, lv1, lp0, lv0, self.s0, along1),
+                    (self.s1 - lp1, lv1, lp0, lv0, self.s0, along1),
+                )
+            ):
+                sol = num / lv
+                cross = sol * lv_o
+                cross += lp_o
+                ok = np.abs(cross, out=cross) <= size_o
+                ok &= sol >= 0
+                ok &= along
+                ok &= sol < best  # strict, as ray_box's `sol < x`: the first face wins ties
+                np.copyto(best, sol, where=ok)
+                np.copyto(which, face, where=ok)
+        # Then the nearest wall, the first of equals as mj_ray's strict `<` keeps it.
+        wall = best.argmin(axis=0)
+        columns = np.arange(best.shape[1])
+        dist = best[wall, columns]
+        hit = dist < np.inf
+        face = 4 * wall + which[wall, columns]
+        dist[~hit] = -1.0
+        geom = np.where(hit, self.geoms[wall], -1).astype(np.int32)
+        normal = self.normals[face]
+        normal[~hit] = 0.0
         return geom, dist, normal
 
 
