@@ -128,12 +128,11 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 
         return sonar_reference.scan(physics, random, config)
     cos_fan, sin_fan = _fan(config)
-    cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
+    cos_crit, _ = _cosines(config)
 
     # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
-    axes = data.site_xmat[layout.sites].reshape(-1, 3, 3)[:, :, 2]
-    sides = np.cross([0.0, 0.0, 1.0], axes)
-    sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
+    axes = data.site_xmat[layout.sites][:, 2::3]  # each site's z axis: xmat column 2
+    sides = _side_directions(axes)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
     n = rays.shape[1]
     geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
@@ -215,6 +214,30 @@ def _fan(config: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
     return cos_fan, sin_fan
 
 
+@functools.lru_cache(maxsize=32)
+def _cosines(config: SonarConfig) -> tuple[float, float]:
+    """Cosines of the critical angle and of the beam's half angle."""
+    return (
+        np.cos(np.deg2rad(config.critical_angle_deg)),
+        np.cos(np.deg2rad(config.beam_half_angle_deg)),
+    )
+
+
+def _side_directions(axes: np.ndarray) -> np.ndarray:
+    """`z x axis`, normalised, per row: what `np.cross([0, 0, 1], axes)` divided by its norm
+    (at least 1e-12) gives, with the same operations, without their array round trips."""
+    a0, a1, a2 = axes[:, 0], axes[:, 1], axes[:, 2]
+    # np.cross(a, b) computes a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0; here a = (0, 0, 1).
+    sides = np.empty_like(axes)
+    s0 = np.subtract(0.0 * a2, 1.0 * a1, out=sides[:, 0])
+    s1 = np.subtract(1.0 * a0, 0.0 * a2, out=sides[:, 1])
+    s2 = np.subtract(0.0 * a1, 0.0 * a0, out=sides[:, 2])
+    # np.linalg.norm(axis=1) sums the squares in order: (s0^2 + s1^2) + s2^2.
+    norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    sides /= np.maximum(norm, 1e-12)[:, None]
+    return sides
+
+
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products, computed as `a[i] @ b[i]` is (so results match it bit for bit)."""
     return np.vecdot(a, b)
@@ -250,9 +273,10 @@ def _corner_echoes(
     starts = hit1 + 1e-6 * out1
     _, dist2, normal2 = cast(starts, out1)
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
-    heard = (dist2 >= 0) & (_dot(out1, normal2) < 0) & (dist + dist2 < 2.0 * config.max_range)
+    facing = _dot(out1, normal2)
+    heard = (dist2 >= 0) & (facing < 0) & (dist + dist2 < 2.0 * config.max_range)
     hit2 = hit1 + dist2[:, None] * out1
-    out2 = out1 - (2.0 * _dot(out1, normal2))[:, None] * normal2
+    out2 = out1 - (2.0 * facing)[:, None] * normal2
     back = origin - hit2
     along = _dot(back, out2)
     heard &= along > 0
@@ -270,7 +294,7 @@ def _corner_echoes(
     # Undo the two reflections (in reverse order) to find the direction it was emitted in.
     emitted = arriving - (2.0 * _dot(arriving, normal2))[:, None] * normal2
     emitted = emitted - (2.0 * _dot(emitted, normal))[:, None] * normal
-    cos_beam = np.cos(np.deg2rad(config.beam_half_angle_deg))
+    _, cos_beam = _cosines(config)
     imaged &= ~(_dot(emitted, axis) < cos_beam - 1e-9)
     echoes[imaged] = 0.5 * path[imaged]
     return echoes

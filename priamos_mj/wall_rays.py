@@ -62,7 +62,8 @@ class WallSet:
     neg1: np.ndarray
     reach: np.ndarray  # rbound: multiRay skips a geom beyond cutoff + rbound
     pz: np.ndarray  # centre z, for the cutoff distance
-    normals: np.ndarray  # (4W, 3): each face's world normal, as ray_box computes it
+    normals: np.ndarray  # (4W + 1, 3): each face's world normal, as ray_box computes it; zeros
+    face_geoms: np.ndarray  # (4W + 1,) int32: each face's geom id; -1
     # Static geoms whose pose the set was built from (walls and the ones proved unreachable),
     # to notice a model edited in place; and the moving ones to check every scan.
     static: np.ndarray
@@ -70,6 +71,7 @@ class WallSet:
     static_xmat: np.ndarray
     moving: np.ndarray
     moving_reach: np.ndarray
+    workspaces: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def build(
@@ -116,6 +118,8 @@ class WallSet:
         xmat = data.geom_xmat[ids]
         size = model.geom_size[ids]
         normals = np.array([_face_normals(data.geom_xmat[g]) for g in walls]).reshape(-1, 3)
+        normals = np.concatenate([normals, np.zeros((1, 3))])
+        face_geoms = np.append(np.repeat(ids, 4), -1).astype(np.int32)
         static_ids = np.array(static)
         moving_ids = np.array(moving, dtype=int)
         return cls(
@@ -134,6 +138,7 @@ class WallSet:
             reach=model.geom_rbound[ids, None].copy(),
             pz=data.geom_xpos[ids, 2, None].copy(),
             normals=normals,
+            face_geoms=face_geoms,
             static=static_ids,
             static_xpos=data.geom_xpos[static_ids].copy(),
             static_xmat=data.geom_xmat[static_ids].copy(),
@@ -146,16 +151,15 @@ class WallSet:
         static geoms where they were, and every moving geom clear of the sensors' plane."""
         if heights != self.heights:
             return False
-        if not (
-            np.array_equal(data.geom_xpos[self.static], self.static_xpos)
-            and np.array_equal(data.geom_xmat[self.static], self.static_xmat)
-        ):
+        # Static geoms move only if the model is edited in place; checked all the same.
+        if not (data.geom_xpos[self.static] == self.static_xpos).all():
+            return False
+        if not (data.geom_xmat[self.static] == self.static_xmat).all():
             return False
         if len(self.moving):
             z = data.geom_xpos[self.moving, 2]
             lo, hi = heights
-            clear = (z + self.moving_reach < lo) | (z - self.moving_reach > hi)
-            if not clear.all():
+            if not ((z + self.moving_reach < lo) | (z - self.moving_reach > hi)).all():
                 return False
         return True
 
@@ -167,65 +171,145 @@ class WallSet:
 
         `vec` is (N, 3), the rays' directions; `pnt` is (N / repeat, 3), their origins, each
         shared by `repeat` consecutive rays (a sensor's fan). The rays must be horizontal (see
-        `covers` and the module docstring). The work runs on (walls, rays) arrays, rays
-        innermost, so that each numpy operation covers many elements at once.
+        `covers` and the module docstring).
         """
+        n = len(vec)
+        # Each operation runs on whole (walls, rays) arrays, rays innermost, mostly of one
+        # shape and into buffers kept between scans: at this size numpy's cost is per call,
+        # and broadcasting or allocating costs about as much again.
+        at = self._workspace(len(pnt))  # terms of the origins alone, per (wall, origin)
+        ws = self._workspace(n)
+        b = ws.buffers
         # ray_map: lpnt = mat' (pnt - pos), lvec = mat' vec, in MuJoCo's order of operations;
         # the terms with mat[2], mat[5], mat[6], mat[7] are exact zeros and left out.
-        d0 = pnt[:, 0] - self.px
-        d1 = pnt[:, 1] - self.py
-        lp0 = self.m0 * d0 + self.m3 * d1
-        lp1 = self.m1 * d0 + self.m4 * d1
-        near = None
+        d0 = np.subtract(at.row(0, pnt[:, 0]), at.px, out=at.buffers[0])
+        d1 = np.subtract(at.row(1, pnt[:, 1]), at.py, out=at.buffers[1])
+        lp0 = at.m0 * d0
+        lp0 += at.m3 * d1
+        lp1 = at.m1 * d0
+        lp1 += at.m4 * d1
+        far = None
         if cutoff is not None:
             # mj_multiRay leaves out a geom whose bounding sphere lies beyond the cutoff.
-            d2 = pnt[:, 2] - self.pz
-            near = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= cutoff + self.reach
+            d2 = np.subtract(at.row(2, pnt[:, 2]), at.pz, out=at.buffers[2])
+            dist2 = d0 * d0
+            dist2 += d1 * d1
+            dist2 += d2 * d2
+            far = np.sqrt(dist2, out=dist2) > at.reach + cutoff
         if repeat > 1:
             lp0, lp1 = np.repeat(lp0, repeat, axis=1), np.repeat(lp1, repeat, axis=1)
-            near = None if near is None else np.repeat(near, repeat, axis=1)
-        v0, v1 = vec[:, 0], vec[:, 1]
-        lv0 = self.m0 * v0 + self.m3 * v1
-        lv1 = self.m1 * v0 + self.m4 * v1
-        along0 = np.abs(lv0) > _MINVAL  # ray_box skips an axis the ray runs parallel to
-        along1 = np.abs(lv1) > _MINVAL
-        if near is not None:
-            along0 &= near
-            along1 &= near
+            far = None if far is None else np.repeat(far, repeat, axis=1)
+        v0, v1 = ws.row(0, vec[:, 0]), ws.row(1, vec[:, 1])
+        tmp = b[2]
+        lv0 = np.multiply(ws.m0, v0, out=b[5])
+        lv0 += np.multiply(ws.m3, v1, out=tmp)
+        lv1 = np.multiply(ws.m1, v0, out=b[6])
+        lv1 += np.multiply(ws.m4, v1, out=tmp)
+        # ray_box skips an axis the ray runs parallel to: NaN in place of lvec fails every
+        # test below, as skipping does; so does a geom the cutoff leaves out.
+        skip0 = np.abs(lv0) <= _MINVAL
+        skip1 = np.abs(lv1) <= _MINVAL
+        if far is not None:
+            skip0 |= far
+            skip1 |= far
+        lv0n = np.where(skip0, np.nan, lv0)
+        lv1n = np.where(skip1, np.nan, lv1)
         # Faces across the box's x axis (sides -1, +1), then across its y axis: per face
         # `sol = (side * size - lpnt) / lvec`, kept where it is ahead and the crossing lies
-        # within the face. Per wall, the nearest face so far and its index.
-        best = np.full(lp0.shape, np.inf)
-        which = np.zeros(lp0.shape, dtype=np.intp)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for face, (num, lv, lp_o, lv_o, size_o, along) in enumerate(
-                (
-                    (self.neg0 - lp0, lv0, lp1, lv1, self.s1, along0),
-                    (self.s0 - lp0, lv0, lp1, lv1, self.s1, along0),
-                    (self.neg1 - lp1, lv1, lp0, lv0, self.s0, along1),
-                    (self.s1 - lp1, lv1, lp0, lv0, self.s0, along1),
-                )
-            ):
-                sol = num / lv
-                cross = sol * lv_o
+        # within the face. Per wall, the nearest face so far and its index (ray_box's `sol < x`
+        # is strict: the first face wins ties).
+        best = ws.best
+        best.fill(np.inf)
+        which = ws.which
+        which.fill(0)
+        num, sol, cross = b[11], b[12], b[13]
+        ok, ahead = ws.flags[3], ws.flags[4]
+        faces = (
+            (ws.neg0, lp0, lv0n, lp1, lv1, ws.s1),
+            (ws.s0, lp0, lv0n, lp1, lv1, ws.s1),
+            (ws.neg1, lp1, lv1n, lp0, lv0, ws.s0),
+            (ws.s1, lp1, lv1n, lp0, lv0, ws.s0),
+        )
+        with np.errstate(invalid="ignore"):
+            for face, (side_size, lp, lv, lp_o, lv_o, size_o) in enumerate(faces):
+                np.subtract(side_size, lp, out=num)
+                np.divide(num, lv, out=sol)
+                np.multiply(sol, lv_o, out=cross)
                 cross += lp_o
-                ok = np.abs(cross, out=cross) <= size_o
-                ok &= sol >= 0
-                ok &= along
-                ok &= sol < best  # strict, as ray_box's `sol < x`: the first face wins ties
+                np.less_equal(np.abs(cross, out=cross), size_o, out=ok)
+                ok &= np.greater_equal(sol, 0.0, out=ahead)
+                ok &= np.less(sol, best, out=ahead)
                 np.copyto(best, sol, where=ok)
                 np.copyto(which, face, where=ok)
-        # Then the nearest wall, the first of equals as mj_ray's strict `<` keeps it.
+        # Then the nearest wall, the first of equals as mj_ray's strict `<` keeps it; a ray
+        # that hits nothing takes the last rows of the tables: geom -1, a zero normal.
         wall = best.argmin(axis=0)
-        columns = np.arange(best.shape[1])
-        dist = best[wall, columns]
+        dist = best[wall, ws.columns]
         hit = dist < np.inf
-        face = 4 * wall + which[wall, columns]
-        dist[~hit] = -1.0
-        geom = np.where(hit, self.geoms[wall], -1).astype(np.int32)
-        normal = self.normals[face]
-        normal[~hit] = 0.0
-        return geom, dist, normal
+        face = np.where(hit, 4 * wall + which[wall, ws.columns], len(self.normals) - 1)
+        return (
+            self.face_geoms[face],
+            np.where(hit, dist, -1.0),
+            self.normals[face],
+        )
+
+    def _workspace(self, n: int) -> _Workspace:
+        workspace = self.workspaces.get(n)
+        if workspace is None:
+            if len(self.workspaces) >= _MAX_WORKSPACES:
+                self.workspaces.clear()
+            workspace = self.workspaces[n] = _Workspace.of(self, n)
+        return workspace
+
+
+_MAX_WORKSPACES = 64  # ray counts with buffers kept (corner candidates vary scan to scan)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Workspace:
+    """A WallSet's per-wall numbers tiled to (W, n), and scratch arrays, for n rays."""
+
+    px: np.ndarray
+    py: np.ndarray
+    pz: np.ndarray
+    m0: np.ndarray
+    m1: np.ndarray
+    m3: np.ndarray
+    m4: np.ndarray
+    s0: np.ndarray
+    s1: np.ndarray
+    neg0: np.ndarray
+    neg1: np.ndarray
+    reach: np.ndarray
+    rows: np.ndarray  # (3, W, n): numbers of the rays, repeated for every wall
+    buffers: np.ndarray  # (14, W, n)
+    flags: np.ndarray  # (5, W, n) booleans
+    best: np.ndarray
+    which: np.ndarray
+    columns: np.ndarray
+
+    @classmethod
+    def of(cls, walls: WallSet, n: int) -> _Workspace:
+        w = len(walls.geoms)
+        names = ("px", "py", "pz", "m0", "m1", "m3", "m4", "s0", "s1", "neg0", "neg1", "reach")
+        tiles = {
+            name: np.ascontiguousarray(np.broadcast_to(getattr(walls, name), (w, n)))
+            for name in names
+        }
+        return cls(
+            rows=np.empty((3, w, n)),
+            buffers=np.empty((14, w, n)),
+            flags=np.empty((5, w, n), dtype=bool),
+            best=np.empty((w, n)),
+            which=np.empty((w, n), dtype=np.intp),
+            columns=np.arange(n),
+            **tiles,
+        )
+
+    def row(self, k: int, values: np.ndarray) -> np.ndarray:
+        """`values` (n,) repeated for every wall, in the k-th row buffer."""
+        np.copyto(self.rows[k], values)
+        return self.rows[k]
 
 
 def _invisible(model: mujoco.MjModel, g: int) -> bool:
