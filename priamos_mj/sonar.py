@@ -30,7 +30,6 @@ import mujoco
 import numpy as np
 
 from priamos_mj._physics import ROBOT_BODY, name_id, raw
-from priamos_mj.wall_rays import WallSet
 
 NUM_SENSORS = 24
 MAX_RANGE = 5.0
@@ -114,30 +113,33 @@ def read(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> Scan:
     """Like `read`, and also says which geom each sensor's echo came from.
 
-    The rays' hits are computed on arrays (`priamos_mj.wall_rays`) where every geom they could
-    reach is an upright static wall, which gives MuJoCo's own distances and normals; anywhere
-    else (the operator walking in the sensors' plane, a scene of other shapes) MuJoCo casts
-    them (`priamos_mj.sonar_reference`). Both give the same readings bit for bit.
+    The same readings, bit for bit, as `priamos_mj.sonar_reference.scan` (the scan as first
+    written, which the tests hold this one to): the same MuJoCo ray casts and the same
+    arithmetic, with the ids, constants and output buffers prepared once.
     """
     model, data = raw(physics)
     layout = _layout(model)
-    origins = data.site_xpos[layout.sites]
-    walls = layout.walls(model, data, origins)
-    if walls is None:
-        from priamos_mj import sonar_reference
-
-        return sonar_reference.scan(physics, random, config)
+    n = config.rays_per_sensor
     cos_fan, sin_fan = _fan(config)
     cos_crit, _ = _cosines(config)
 
     # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
+    origins = data.site_xpos[layout.sites]
     axes = data.site_xmat[layout.sites][:, 2::3]  # each site's z axis: xmat column 2
     sides = _side_directions(axes)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
-    n = rays.shape[1]
-    geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
-    geom_id, dist = geom_id.reshape(NUM_SENSORS, n), dist.reshape(NUM_SENSORS, n)
-    normal = normal.reshape(NUM_SENSORS, n, 3)
+    out = layout.ray_buffers(n)
+    body, cutoff, multi_ray = layout.body, config.max_range, mujoco.mj_multiRay
+    for origin, fan, geoms, dists, normals in zip(
+        origins,
+        rays.reshape(NUM_SENSORS, -1),
+        out.geom_rows,
+        out.dist_rows,
+        out.normal_rows,
+        strict=True,
+    ):  # mj_multiRay casts from one origin
+        multi_ray(model, data, origin, fan, None, 1, body, geoms, dists, normals, n, cutoff)
+    geom_id, dist, normal = out.geom_id, out.dist, out.normal.reshape(NUM_SENSORS, n, 3)
     hit = dist >= 0
     cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal))
     direct = hit & (cos_inc >= cos_crit)
@@ -149,7 +151,9 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         ks, rs = np.nonzero(hit & ~direct & (dist < best_direct))
         if len(ks):
             echo[ks, rs] = _corner_echoes(
-                walls.cast,
+                model,
+                data,
+                body,
                 origins[ks],
                 axes[ks],
                 rays[ks, rs],
@@ -158,10 +162,10 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
                 config,
             )
     first = echo.argmin(axis=1)
-    best = echo[np.arange(NUM_SENSORS), first]
+    best = echo[_SENSORS, first]
     heard = best < config.max_range
     readings = np.where(heard, best, config.max_range)
-    echo_geoms = np.where(heard, geom_id[np.arange(NUM_SENSORS), first], _NO_GEOM).astype(np.int64)
+    echo_geoms = np.where(heard, geom_id[_SENSORS, first], _NO_GEOM).astype(np.int64)
 
     if random is not None and config.noise_std > 0:
         # Draw for every sensor, echo or not, so the random stream does not depend on the scene.
@@ -172,22 +176,42 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     return Scan(readings=readings, echo_geoms=echo_geoms)
 
 
+_SENSORS = np.arange(NUM_SENSORS)
+
+
+@dataclasses.dataclass(frozen=True)
+class _RayBuffers:
+    """`mj_multiRay`'s outputs for one scan of n rays per sensor, and their per-sensor rows
+    (filled anew by every scan; `scan` copies out what it keeps)."""
+
+    geom_id: np.ndarray
+    dist: np.ndarray
+    normal: np.ndarray
+    geom_rows: list
+    dist_rows: list
+    normal_rows: list
+
+    @classmethod
+    def of(cls, n: int) -> _RayBuffers:
+        geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
+        dist = np.empty((NUM_SENSORS, n))
+        normal = np.empty((NUM_SENSORS, n * 3))
+        return cls(geom_id, dist, normal, list(geom_id), list(dist), list(normal))
+
+
 @dataclasses.dataclass(frozen=True)
 class _Layout:
     """Ids `scan` needs, looked up once per model."""
 
     body: int
     sites: np.ndarray
-    _walls: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    _buffers: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
-    def walls(self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray):
-        """The `WallSet` that gives MuJoCo's hits for rays from `origins` in this state, or
-        None where MuJoCo must cast them (built once per sensor height band)."""
-        heights = (float(origins[:, 2].min()), float(origins[:, 2].max()))
-        if heights not in self._walls:
-            self._walls[heights] = WallSet.build(model, data, self.body, origins[:, 2])
-        walls = self._walls[heights]
-        return walls if walls is not None and walls.covers(data, heights) else None
+    def ray_buffers(self, n: int) -> _RayBuffers:
+        buffers = self._buffers.get(n)
+        if buffers is None:
+            buffers = self._buffers[n] = _RayBuffers.of(n)
+        return buffers
 
 
 _LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
@@ -249,7 +273,9 @@ def _norm(a: np.ndarray) -> np.ndarray:
 
 
 def _corner_echoes(
-    cast: Any,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    body: int,
     origin: np.ndarray,
     axis: np.ndarray,
     ray: np.ndarray,
@@ -264,14 +290,19 @@ def _corner_echoes(
     transducer's image in the two walls, and it is heard when the ray that reaches the
     transducer from that image left it within the beam (for a right-angled corner: when the
     corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
-    the transducer is heard as well. `cast(starts, directions)` gives the second legs' hits
-    as `mj_ray` would (`WallSet.cast` without a cutoff).
+    the transducer is heard as well. Only the second legs' ray casts run one by one (they
+    start from different points, which `mj_multiRay` cannot take); the rest is array work.
     """
     d = dist[:, None]
     hit1 = origin + d * ray
     out1 = ray - (2.0 * _dot(ray, normal))[:, None] * normal
     starts = hit1 + 1e-6 * out1
-    _, dist2, normal2 = cast(starts, out1)
+    dist2 = np.empty(len(dist))
+    normal2 = np.zeros_like(out1)
+    geom = np.empty(1, dtype=np.int32)
+    cast = mujoco.mj_ray
+    for m, (start, direction, normal_out) in enumerate(zip(starts, out1, normal2, strict=True)):
+        dist2[m] = cast(model, data, start, direction, None, 1, body, geom, normal_out)
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
     facing = _dot(out1, normal2)
     heard = (dist2 >= 0) & (facing < 0) & (dist + dist2 < 2.0 * config.max_range)
