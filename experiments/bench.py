@@ -7,7 +7,13 @@ Absolute times are reported too, labelled as this machine's: they say nothing ab
 - `env_step_over_physics` (per task): one control step (set-points, physics, operator, sonar,
   reward, termination) over the bare `mj_step` calls of one control period, run on a copy of the
   same state of the same model. Target: at most 1.25.
-- `sonar_over_physics`: one `priamos_mj.sonar.read` over those bare physics. Target: at most 0.15.
+- `sonar_over_physics`: one `priamos_mj.sonar.scan` over those bare physics. Target: at most 0.15.
+
+Those two, and `replicate_over_physics`, are also timed "before": the control step as it was
+before the second speed step (`experiments.bench_reference`, which gives the same trajectories
+bit for bit) and the sonar scan as first written (`priamos_mj.sonar_reference`), interleaved
+with the current ones repeat by repeat on the same states, so that both columns come from one
+run.
 - `rbf_forward_batch_over_loop`: the corner skill's C_S on a batch of states, over one forward
   per state.
 - `learn_over_physics`: `learning.pipeline.learn_skill` on the corner_t demonstrations over the
@@ -31,9 +37,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from priamos_mj import sonar, suite
+from experiments import bench_reference
+from priamos_mj import sonar, sonar_reference, suite
 
-SCHEMA = "priamos-bench/1"
+SCHEMA = "priamos-bench/2"
 MIN_REPEATS = 5
 TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}
 REPLICATION_FIGURES = ("replicate_over_physics", "parallel_speedup")
@@ -60,22 +67,34 @@ def _timed(fn: Callable[[], Any]) -> float:
     return time.perf_counter() - start
 
 
-def _figure(numerator: Sequence[float], denominator: Sequence[float]) -> dict[str, float]:
-    """Median of the per-repeat ratios, and the medians of both times."""
+def _figure(
+    numerator: Sequence[float],
+    denominator: Sequence[float],
+    before: Sequence[float] | None = None,
+) -> dict[str, float]:
+    """Median of the per-repeat ratios, and the medians of both times; with `before` (the old
+    implementation's times, taken in the same repeats), its ratio and time too."""
     a, b = np.asarray(numerator), np.asarray(denominator)
-    return {
+    figure = {
         "ratio": float(np.median(a / b)),
         "numerator_s": float(np.median(a)),
         "denominator_s": float(np.median(b)),
     }
+    if before is not None:
+        old = np.asarray(before)
+        figure["before_ratio"] = float(np.median(old / b))
+        figure["before_numerator_s"] = float(np.median(old))
+    return figure
 
 
 class _Stepper:
     """A suite environment driven by seeded random actions, reset (untimed) when an episode
     ends, with a scratch MjData for timing the bare physics from the same state."""
 
-    def __init__(self, task: str, seed: int = 0) -> None:
+    def __init__(self, task: str, seed: int = 0, before: bool = False) -> None:
         self.env = suite.load(task, {"random": seed})
+        if before:
+            bench_reference.before(self.env)
         self.rng = np.random.default_rng(seed)
         spec = self.env.action_spec()
         self.lo, self.hi = spec.minimum, spec.maximum
@@ -102,36 +121,50 @@ class _Stepper:
 
 
 def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
-    """One control step of `task` over the bare physics of one period from the same state."""
-    s = _Stepper(task)
-    steps, physics = [], []
+    """One control step of `task` over the bare physics of one period from the same state;
+    and the step as it was, in the same repeats (an environment of its own in lockstep: both
+    follow the same trajectory, bit for bit)."""
+    s, old = _Stepper(task), _Stepper(task, before=True)
+    steps, old_steps, physics = [], [], []
     for k in range(_WARMUP + repeats):
         action = s.action()
+        if old.timestep.last():
+            old.timestep = old.env.reset()
         s.copy_state()
-        t_step = _timed(lambda a=action: s.step(a))
+        # Alternate which goes first, so that neither always finds the caches warm.
+        if k % 2:
+            t_old = _timed(lambda a=action: old.step(a))
+            t_step = _timed(lambda a=action: s.step(a))
+        else:
+            t_step = _timed(lambda a=action: s.step(a))
+            t_old = _timed(lambda a=action: old.step(a))
         # The period's last set-point drives the bare physics, so the robot moves there too.
         s.scratch.ctrl[:] = s.data.ctrl
         t_physics = _timed(s.bare_physics)
         if k >= _WARMUP:
             steps.append(t_step)
+            old_steps.append(t_old)
             physics.append(t_physics)
-    return {**_figure(steps, physics), "sub_steps": s.n_sub}
+    return {**_figure(steps, physics, old_steps), "sub_steps": s.n_sub}
 
 
 def sonar_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]:
-    """One sonar read over the bare physics of one period, at the poses of a random run."""
+    """One sonar scan over the bare physics of one period, at the poses of a random run; and
+    the scan as first written, at the same poses with the same noise."""
     s = _Stepper(task)
-    rng = np.random.RandomState(1)
-    reads, physics = [], []
+    rng, old_rng = np.random.RandomState(1), np.random.RandomState(1)
+    reads, old_reads, physics = [], [], []
     for k in range(_WARMUP + repeats):
         s.step(s.action())
         s.copy_state()
-        t_read = _timed(lambda: sonar.read(s.env.physics, rng))
+        t_read = _timed(lambda: sonar.scan(s.env.physics, rng))
+        t_old = _timed(lambda: sonar_reference.scan(s.env.physics, old_rng))
         t_physics = _timed(s.bare_physics)
         if k >= _WARMUP:
             reads.append(t_read)
+            old_reads.append(t_old)
             physics.append(t_physics)
-    return _figure(reads, physics)
+    return _figure(reads, physics, old_reads)
 
 
 def _record_corner_demos(count: int) -> list:
@@ -231,9 +264,10 @@ def profile_control_step(task: str = "corner_t", steps: int = _PROFILE_STEPS) ->
 
 
 def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
-    """One seed of `priamos replicate` over the bare physics of all its sub-steps, and seeds
-    per second with 2 workers over 1. Each is timed once (a seed takes seconds, not micro-
-    seconds, so a median over repeats would cost minutes); both sides in this run."""
+    """One seed of `priamos replicate` over the bare physics of all its sub-steps (also with
+    the control step as before), and seeds per second with 2 workers over 1. Each is timed
+    once (a seed takes seconds, not microseconds, so a median over repeats would cost
+    minutes); both sides in this run."""
     import tempfile
 
     from experiments.replicate import ReplicateConfig, replicate_seed, run_seeds
@@ -242,6 +276,8 @@ def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
     before = suite.Physics.sub_steps_taken
     t_seed = _timed(lambda: replicate_seed(0, config))
     sub_steps = suite.Physics.sub_steps_taken - before
+    with bench_reference.everywhere():
+        t_old_seed = _timed(lambda: replicate_seed(0, config))
     env = suite.load("corner_t", {"random": 0})
     env.reset()
     model = env.physics.model.ptr
@@ -260,6 +296,8 @@ def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
             "ratio": t_seed / t_physics,
             "numerator_s": t_seed,
             "denominator_s": t_physics,
+            "before_ratio": t_old_seed / t_physics,
+            "before_numerator_s": t_old_seed,
             "sub_steps": int(sub_steps),
         },
         "parallel_speedup": {
@@ -310,11 +348,20 @@ def run_bench(
             if name != "env_step_over_physics"
         },
     }
+    before_ratios = {
+        "env_step_over_physics": {task: f["before_ratio"] for task, f in env_steps.items()},
+        **{
+            name: figure["before_ratio"]
+            for name, figure in figures.items()
+            if name != "env_step_over_physics" and "before_ratio" in figure
+        },
+    }
     return {
         "schema": SCHEMA,
         "repeats": repeats,
         "warmup": _WARMUP,
         "ratios": ratios,
+        "before_ratios": before_ratios,
         "targets": dict(TARGETS),
         "seconds_this_machine": figures,
         "profile_corner_t_control_step": profile_control_step(),
@@ -330,11 +377,12 @@ def _ms(seconds: float) -> str:
 def format_report(result: dict[str, Any]) -> str:
     """The benchmark as a table of ratios, then this machine's times, versions and profile."""
     seconds = result["seconds_this_machine"]
-    header = f"{'figure':<28} {'task':<9} {'ratio':>8} {'target':>8}   "
+    header = f"{'figure':<28} {'task':<9} {'before':>8} {'ratio':>8} {'target':>8}   "
     header += f"{'numerator':>12} / {'denominator':<12} (this machine)"
     lines = [
         f"priamos bench: medians of {result['repeats']} repeats after a warm-up; each ratio is "
-        "of two things timed in the same run",
+        "of two things timed in the same run; 'before' is the old step and sonar scan, timed "
+        "in the same repeats",
         header,
         "-" * len(header),
     ]
@@ -343,8 +391,9 @@ def format_report(result: dict[str, Any]) -> str:
         target = TARGETS.get(name)
         mark = "" if target is None else (" ok" if figure["ratio"] <= target else " over")
         target_text = "-" if target is None else f"<={target:g}"
+        old = f"{figure['before_ratio']:8.3f}" if "before_ratio" in figure else f"{'-':>8}"
         lines.append(
-            f"{name:<28} {task:<9} {figure['ratio']:8.3f} {target_text:>8}{mark:<4}"
+            f"{name:<28} {task:<9} {old} {figure['ratio']:8.3f} {target_text:>8}{mark:<4}"
             f"{_ms(figure['numerator_s'])} / {_ms(figure['denominator_s'])}"
         )
 
