@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from priamos_mj._physics import ROBOT_BODY, name_id, raw
+from priamos_mj.wall_rays import WallSet
 
 NUM_SENSORS = 24
 MAX_RANGE = 5.0
@@ -114,8 +115,10 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     """Like `read`, and also says which geom each sensor's echo came from.
 
     The same readings, bit for bit, as `priamos_mj.sonar_reference.scan` (the scan as first
-    written, which the tests hold this one to): the same MuJoCo ray casts and the same
-    arithmetic, with the ids, constants and output buffers prepared once.
+    written, which the tests hold this one to). Where every geom a ray could reach is an
+    upright static wall, the rays' hits are computed on arrays with MuJoCo's own arithmetic
+    (`priamos_mj.wall_rays`); elsewhere (the operator walking in the sensors' plane, a scene of
+    other shapes) MuJoCo casts them.
     """
     model, data = raw(physics)
     layout = _layout(model)
@@ -128,18 +131,30 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     axes = data.site_xmat[layout.sites][:, 2::3]  # each site's z axis: xmat column 2
     sides = _side_directions(axes)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
-    out = layout.ray_buffers(n)
-    body, cutoff, multi_ray = layout.body, config.max_range, mujoco.mj_multiRay
-    for origin, fan, geoms, dists, normals in zip(
-        origins,
-        rays.reshape(NUM_SENSORS, -1),
-        out.geom_rows,
-        out.dist_rows,
-        out.normal_rows,
-        strict=True,
-    ):  # mj_multiRay casts from one origin
-        multi_ray(model, data, origin, fan, None, 1, body, geoms, dists, normals, n, cutoff)
-    geom_id, dist, normal = out.geom_id, out.dist, out.normal.reshape(NUM_SENSORS, n, 3)
+    body = layout.body
+    walls = layout.walls(model, data, origins)
+    if walls is not None:
+        geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
+        geom_id, dist = geom_id.reshape(NUM_SENSORS, n), dist.reshape(NUM_SENSORS, n)
+        normal = normal.reshape(NUM_SENSORS, n, 3)
+        second_legs = walls.cast
+    else:
+        out = layout.ray_buffers(n)
+        cutoff, multi_ray = config.max_range, mujoco.mj_multiRay
+        for origin, fan, geoms, dists, normals in zip(
+            origins,
+            rays.reshape(NUM_SENSORS, -1),
+            out.geom_rows,
+            out.dist_rows,
+            out.normal_rows,
+            strict=True,
+        ):  # mj_multiRay casts from one origin
+            multi_ray(model, data, origin, fan, None, 1, body, geoms, dists, normals, n, cutoff)
+        geom_id, dist, normal = out.geom_id, out.dist, out.normal.reshape(NUM_SENSORS, n, 3)
+
+        def second_legs(starts: np.ndarray, directions: np.ndarray) -> tuple:
+            return _cast_one_by_one(model, data, body, starts, directions)
+
     hit = dist >= 0
     cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal))
     direct = hit & (cos_inc >= cos_crit)
@@ -151,9 +166,7 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         ks, rs = np.nonzero(hit & ~direct & (dist < best_direct))
         if len(ks):
             echo[ks, rs] = _corner_echoes(
-                model,
-                data,
-                body,
+                second_legs,
                 origins[ks],
                 axes[ks],
                 rays[ks, rs],
@@ -206,6 +219,18 @@ class _Layout:
     body: int
     sites: np.ndarray
     _buffers: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    _walls: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    def walls(
+        self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray
+    ) -> WallSet | None:
+        """The `WallSet` that gives MuJoCo's hits for rays from `origins` in this state, or
+        None where MuJoCo must cast them (built once per model and sensor height band)."""
+        heights = (float(origins[:, 2].min()), float(origins[:, 2].max()))
+        if heights not in self._walls:
+            self._walls[heights] = WallSet.build(model, data, self.body, origins[:, 2])
+        walls = self._walls[heights]
+        return walls if walls is not None and walls.covers(data, heights) else None
 
     def ray_buffers(self, n: int) -> _RayBuffers:
         buffers = self._buffers.get(n)
@@ -272,10 +297,25 @@ def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.vecdot(a, a))
 
 
-def _corner_echoes(
+def _cast_one_by_one(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     body: int,
+    starts: np.ndarray,
+    directions: np.ndarray,
+) -> tuple[None, np.ndarray, np.ndarray]:
+    """`mj_ray` from each start along each direction: (None, distances, normals)."""
+    dist = np.empty(len(starts))
+    normal = np.zeros_like(directions)
+    geom = np.empty(1, dtype=np.int32)
+    cast = mujoco.mj_ray
+    for m, (start, direction, out) in enumerate(zip(starts, directions, normal, strict=True)):
+        dist[m] = cast(model, data, start, direction, None, 1, body, geom, out)
+    return None, dist, normal
+
+
+def _corner_echoes(
+    second_legs: Any,
     origin: np.ndarray,
     axis: np.ndarray,
     ray: np.ndarray,
@@ -290,19 +330,14 @@ def _corner_echoes(
     transducer's image in the two walls, and it is heard when the ray that reaches the
     transducer from that image left it within the beam (for a right-angled corner: when the
     corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
-    the transducer is heard as well. Only the second legs' ray casts run one by one (they
-    start from different points, which `mj_multiRay` cannot take); the rest is array work.
+    the transducer is heard as well. `second_legs(starts, directions)` returns what `mj_ray`
+    gives for each (`WallSet.cast`, or `_cast_one_by_one`): (geoms, distances, normals).
     """
     d = dist[:, None]
     hit1 = origin + d * ray
     out1 = ray - (2.0 * _dot(ray, normal))[:, None] * normal
     starts = hit1 + 1e-6 * out1
-    dist2 = np.empty(len(dist))
-    normal2 = np.zeros_like(out1)
-    geom = np.empty(1, dtype=np.int32)
-    cast = mujoco.mj_ray
-    for m, (start, direction, normal_out) in enumerate(zip(starts, out1, normal2, strict=True)):
-        dist2[m] = cast(model, data, start, direction, None, 1, body, geom, normal_out)
+    _, dist2, normal2 = second_legs(starts, out1)
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
     facing = _dot(out1, normal2)
     heard = (dist2 >= 0) & (facing < 0) & (dist + dist2 < 2.0 * config.max_range)
