@@ -190,6 +190,16 @@ class Physics(mujoco.Physics):
         """Start executing a body-frame offset over the next `duration` seconds."""
         self._command = omnibase.plan_offset(self, offset, duration)
 
+    def command_clipped_offset(self, offset: np.ndarray, duration: float) -> None:
+        """`command_offset` for an offset already checked and within the speed limits (the
+        task's clipped action): `base.plan_offset`'s arithmetic without its checks."""
+        start = self.planar_qpos()
+        c, s = np.cos(start[2]), np.sin(start[2])
+        delta = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+        self._command = omnibase.OffsetCommand(
+            start=start, target=start + delta, t0=float(self.data.ptr.time), duration=duration
+        )
+
     def clear_command(self) -> None:
         """Forget any offset in progress (the servos hold the current set-point)."""
         self._command = None
@@ -350,6 +360,20 @@ class Physics(mujoco.Physics):
             return False
         return yaw_tolerance is None or abs(_wrap(yaw - self._site_yaw(sid))) <= yaw_tolerance
 
+    def goal_terms(self, site: str) -> tuple[bool, float, float]:
+        """`in_region(site)`, `distance_to(site)` and `yaw_error(site)` from one reading of the
+        pose (the same operations, so the same values)."""
+        sid = self._site_id(site)
+        x, y, yaw = self._xy_yaw()
+        data = self.data.ptr
+        centre = data.site_xpos[sid]
+        frame = data.site_xmat[sid].reshape(3, 3)
+        local = frame.T @ (np.array([x, y, centre[2]]) - centre)
+        half = self.model.ptr.site_size[sid]
+        inside = not (abs(local[0]) > half[0] or abs(local[1]) > half[1])
+        distance = float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
+        return inside, distance, _wrap(yaw - self._site_yaw(sid))
+
     def yaw_error(self, site: str) -> float:
         """The robot's heading minus the site's x-axis heading, wrapped (rad)."""
         return _wrap(self._xy_yaw()[2] - self._site_yaw(self._site_id(site)))
@@ -423,6 +447,7 @@ class Navigate(base.Task):
         self.operator = operator or OperatorConfig(enabled=False)
         self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
         self._bounds = omnibase.offset_bounds(self.sample_period)
+        self._lower = -self._bounds
         self._scan: sonar_model.Scan | None = None
         self._odometry = np.zeros(3)
         self._pose_before = np.zeros(3)
@@ -450,9 +475,10 @@ class Navigate(base.Task):
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
         """Start executing the offset; NaN or infinite actions are refused."""
         action = require_finite("action (Dx, Dy, Dalpha)", action, 3)
-        self._action = np.clip(action, -self._bounds, self._bounds)
+        # np.clip's result, without its wrapper: max with the lower bound, min with the upper.
+        self._action = np.minimum(np.maximum(action, self._lower), self._bounds)
         self._pose_before = physics.planar_qpos()
-        physics.command_offset(self._action, self.sample_period)
+        physics.command_clipped_offset(self._action, self.sample_period)
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
@@ -507,10 +533,11 @@ class Navigate(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         """1 in the goal region with the right heading, decaying smoothly with distance."""
-        if self.success(physics):
+        inside, distance, yaw_error = physics.goal_terms("goal_region")
+        yaw_error = abs(yaw_error)
+        if inside and yaw_error <= self.yaw_tolerance:  # success(), from the same pose
             return 1.0
-        near = gaussian_tolerance(physics.distance_to("goal_region"), 0.0, 0.1, 5.0)
-        yaw_error = abs(physics.yaw_error("goal_region"))
+        near = gaussian_tolerance(distance, 0.0, 0.1, 5.0)
         aligned = gaussian_tolerance(yaw_error, 0.0, self.yaw_tolerance, np.pi)
         return float(near * (0.5 + 0.5 * aligned)) * 0.99
 
