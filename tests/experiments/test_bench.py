@@ -31,6 +31,25 @@ def test_every_ratio_is_a_finite_positive_number(result):
         assert isinstance(value, float) and math.isfinite(value) and value > 0
 
 
+def test_the_step_and_the_sonar_are_also_timed_as_before(result):
+    before = result["before_ratios"]
+    assert set(before) == {"env_step_over_physics", "sonar_over_physics"}
+    assert set(before["env_step_over_physics"]) == {"corner_t"}
+    seconds = result["seconds_this_machine"]
+    for value, figure in [
+        (before["env_step_over_physics"]["corner_t"], seconds["env_step_over_physics"]["corner_t"]),
+        (before["sonar_over_physics"], seconds["sonar_over_physics"]),
+    ]:
+        assert isinstance(value, float) and math.isfinite(value) and value > 0
+        assert figure["before_ratio"] == value and figure["before_numerator_s"] > 0
+    # The report shows both columns.
+    line = next(
+        row for row in bench.format_report(result).splitlines() if row.startswith("sonar_over")
+    )
+    assert f"{before['sonar_over_physics']:.3f}" in line
+    assert f"{result['ratios']['sonar_over_physics']:.3f}" in line
+
+
 def test_schema_names_repeats_versions_times_and_the_profile(result):
     assert result["schema"] == bench.SCHEMA
     assert result["repeats"] == bench.MIN_REPEATS

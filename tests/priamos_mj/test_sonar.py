@@ -370,7 +370,7 @@ def reference_corner_echoes(model, data, body, origin, axis, ray, dist, normal, 
 
 @pytest.mark.parametrize("task", ["corner_t", "corner_l", "docking"])
 def test_batched_corner_echoes_are_bit_identical_to_one_ray_at_a_time(task, monkeypatch) -> None:
-    from priamos_mj import suite
+    from priamos_mj import sonar_reference, suite
 
     env = suite.load(task, {"random": 0, "operator": OperatorConfig()})
     physics = env.physics
@@ -379,14 +379,50 @@ def test_batched_corner_echoes_are_bit_identical_to_one_ray_at_a_time(task, monk
     for _ in range(60):
         x, y = rng.uniform(-3.0, 3.0, 2)
         set_pose(physics, x, y, rng.uniform(-np.pi, np.pi))
-        follow(physics, OperatorConfig())
+        follow(physics, OperatorConfig(enabled=bool(rng.integers(2))))
         batched = sonar.scan(physics, np.random.RandomState(1))
         without = sonar.scan(physics, None, SonarConfig(noise_std=0.0, corner_echoes=False))
         with monkeypatch.context() as patch:
-            patch.setattr(sonar, "_corner_echoes", reference_corner_echoes)
-            reference = sonar.scan(physics, np.random.RandomState(1))
+            patch.setattr(sonar_reference, "_corner_echoes", reference_corner_echoes)
+            reference = sonar_reference.scan(physics, np.random.RandomState(1))
         np.testing.assert_array_equal(batched.readings, reference.readings)
         np.testing.assert_array_equal(batched.echo_geoms, reference.echo_geoms)
         noiseless = sonar.read(physics, None, NOISELESS)
         corner_heard += int(np.sum(noiseless < without.readings))
     assert corner_heard > 0, "no corner echo was heard: the comparison tested nothing"
+
+
+# -- the scan against the scan as first written ---------------------------------------------
+
+CONFIGS = [
+    sonar.DEFAULT_CONFIG,
+    SonarConfig(rays_per_sensor=1, noise_std=0.0),
+    SonarConfig(critical_angle_deg=45.0, beam_half_angle_deg=15.0, rays_per_sensor=5),
+    SonarConfig(max_range=3.0, corner_tolerance=0.5),
+]
+
+
+@pytest.mark.parametrize("task", ["corner_t", "corner_l", "docking"])
+def test_scan_reads_what_the_reference_scan_reads_bit_for_bit(task) -> None:
+    """Seeded poses all over each scene (inside walls too), the operator beside the robot in
+    some: every reading and every echo geom equals the reference's (MuJoCo casting every
+    ray), whichever way the scan computed its rays' hits."""
+    from priamos_mj import sonar_reference, suite
+
+    env = suite.load(task, {"random": 0})
+    physics = env.physics
+    rng = np.random.default_rng(11)
+    fast = 0
+    for k in range(80):
+        set_pose(physics, *rng.uniform(-3.5, 6.0, 2), rng.uniform(-np.pi, np.pi))
+        follow(physics, OperatorConfig(enabled=k % 4 == 0))
+        layout = sonar._layout(physics.model.ptr)
+        origins = physics.data.ptr.site_xpos[layout.sites]
+        fast += layout.walls(physics.model.ptr, physics.data.ptr, origins) is not None
+        for config in CONFIGS:
+            got = sonar.scan(physics, np.random.RandomState(k), config)
+            want = sonar_reference.scan(physics, np.random.RandomState(k), config)
+            np.testing.assert_array_equal(got.readings, want.readings)
+            np.testing.assert_array_equal(got.echo_geoms, want.echo_geoms)
+    # Both ways were taken: the walls' arrays (operator parked), MuJoCo (operator beside).
+    assert 0 < fast < 80

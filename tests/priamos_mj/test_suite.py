@@ -329,3 +329,31 @@ def test_long_bang_bang_rollout_stays_sound(task) -> None:
             episodes += 1
             env.reset()
     assert episodes >= 5
+
+
+def test_the_gaussian_tolerance_is_dm_controls_bit_for_bit() -> None:
+    from dm_control.utils import rewards
+
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.uniform(-10.0, 10.0, 20000), [0.0, 0.1, 5.0, np.pi, -0.0]])
+    for lower, upper, margin in [(0.0, 0.1, 5.0), (0.0, np.deg2rad(35.0), np.pi)]:
+        for x in xs.tolist():
+            want = rewards.tolerance(
+                x, bounds=(lower, upper), margin=margin, sigmoid="gaussian", value_at_margin=0.1
+            )
+            assert suite.gaussian_tolerance(x, lower, upper, margin) == want, x
+
+
+def test_the_pose_read_once_per_check_is_get_pose() -> None:
+    from priamos_mj import get_pose, set_pose
+
+    env = suite.load("corner_t", {"random": 0})
+    env.reset()
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        set_pose(env.physics, *rng.uniform(-3.0, 3.0, 2), rng.uniform(-20.0, 20.0))
+        assert env.physics._xy_yaw() == get_pose(env.physics)
+        inside, distance, yaw_error = env.physics.goal_terms("goal_region")
+        assert inside == env.physics.in_region("goal_region")
+        assert distance == env.physics.distance_to("goal_region")
+        assert yaw_error == env.physics.yaw_error("goal_region")
