@@ -175,8 +175,9 @@ class WallSet:
         """
         n = len(vec)
         # Each operation runs on whole (walls, rays) arrays, rays innermost, mostly of one
-        # shape and into buffers kept between scans: at this size numpy's cost is per call,
-        # and broadcasting or allocating costs about as much again.
+        # shape and into buffers kept between scans (so one WallSet serves one thread at a
+        # time, as its model's MjData does): at this size numpy's cost is per call, and
+        # broadcasting or allocating costs about as much again.
         at = self._workspace(len(pnt))  # terms of the origins alone, per (wall, origin)
         ws = self._workspace(n)
         b = ws.buffers
@@ -201,9 +202,9 @@ class WallSet:
             far = None if far is None else np.repeat(far, repeat, axis=1)
         v0, v1 = ws.row(0, vec[:, 0]), ws.row(1, vec[:, 1])
         tmp = b[2]
-        lv0 = np.multiply(ws.m0, v0, out=b[5])
+        lv0 = np.multiply(ws.m0, v0, out=b[3])
         lv0 += np.multiply(ws.m3, v1, out=tmp)
-        lv1 = np.multiply(ws.m1, v0, out=b[6])
+        lv1 = np.multiply(ws.m1, v0, out=b[4])
         lv1 += np.multiply(ws.m4, v1, out=tmp)
         # ray_box skips an axis the ray runs parallel to: NaN in place of lvec fails every
         # test below, as skipping does; so does a geom the cutoff leaves out.
@@ -222,8 +223,8 @@ class WallSet:
         best.fill(np.inf)
         which = ws.which
         which.fill(0)
-        num, sol, cross = b[11], b[12], b[13]
-        ok, ahead = ws.flags[3], ws.flags[4]
+        num, sol, cross = b[5], b[6], b[7]
+        ok, ahead = ws.flags[0], ws.flags[1]
         faces = (
             (ws.neg0, lp0, lv0n, lp1, lv1, ws.s1),
             (ws.s0, lp0, lv0n, lp1, lv1, ws.s1),
@@ -282,8 +283,8 @@ class _Workspace:
     neg1: np.ndarray
     reach: np.ndarray
     rows: np.ndarray  # (3, W, n): numbers of the rays, repeated for every wall
-    buffers: np.ndarray  # (14, W, n)
-    flags: np.ndarray  # (5, W, n) booleans
+    buffers: np.ndarray  # (8, W, n) scratch
+    flags: np.ndarray  # (2, W, n) booleans
     best: np.ndarray
     which: np.ndarray
     columns: np.ndarray
@@ -298,8 +299,8 @@ class _Workspace:
         }
         return cls(
             rows=np.empty((3, w, n)),
-            buffers=np.empty((14, w, n)),
-            flags=np.empty((5, w, n), dtype=bool),
+            buffers=np.empty((8, w, n)),
+            flags=np.empty((2, w, n), dtype=bool),
             best=np.empty((w, n)),
             which=np.empty((w, n), dtype=np.intp),
             columns=np.arange(n),
