@@ -41,17 +41,23 @@ def name_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
 
 
 def _cached(kind: str, model: mujoco.MjModel, lookup: Any) -> np.ndarray:
-    """`lookup(model)` once per model (read-only): these run several times per control step."""
-    per_model = _LOOKUPS.setdefault(kind, weakref.WeakKeyDictionary())
-    found = per_model.get(model)
-    if found is None:
-        found = np.asarray(lookup(model))
-        found.flags.writeable = False
-        per_model[model] = found
+    """`lookup(model)` once per model (read-only): these run several times per control step.
+
+    Keyed by the model's id, with a weak reference to tell a model from a later one at the
+    same address (a WeakKeyDictionary would build a new weak reference on every lookup).
+    """
+    per_model = _LOOKUPS.setdefault(kind, {})
+    entry = per_model.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry[1]
+    found = np.asarray(lookup(model))
+    found.flags.writeable = False
+    key = id(model)
+    per_model[key] = (weakref.ref(model, lambda _: per_model.pop(key, None)), found)
     return found
 
 
-_LOOKUPS: dict[str, weakref.WeakKeyDictionary] = {}
+_LOOKUPS: dict[str, dict[int, tuple[weakref.ref, np.ndarray]]] = {}
 
 
 def joint_qpos_addresses(model: mujoco.MjModel) -> np.ndarray:
@@ -200,6 +206,7 @@ class StepLayout:
     actuator_columns: slice | np.ndarray  # the actuators within a control row
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
     qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
+    qpos_list: list[int]  # the same, as a list (numpy indexes with a list fastest)
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -223,6 +230,7 @@ class StepLayout:
             actuator_columns=_as_slice(actuators),
             qvel_slice=_as_slice(before_qvel + dofs),
             qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
+            qpos_list=[int(a) for a in joint_qpos_addresses(model)],
         )
 
     def views(self, data: mujoco.MjData) -> DataViews:

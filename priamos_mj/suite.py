@@ -24,7 +24,6 @@ from priamos_mj._physics import (
     DataViews,
     StepLayout,
     add_contact_sensor,
-    joint_qpos_addresses,
     name_id,
     require_finite,
     rollout_runner,
@@ -184,7 +183,7 @@ class Physics(mujoco.Physics):
 
     def planar_qpos(self) -> np.ndarray:
         """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""
-        return self.data.qpos[joint_qpos_addresses(self.model.ptr)].copy()
+        return self.data.ptr.qpos[self._ids().qpos_list]
 
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
