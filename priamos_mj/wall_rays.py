@@ -174,6 +174,16 @@ class WallSet:
         `covers` and the module docstring).
         """
         n = len(vec)
+        if n == 0:
+            return np.empty(0, np.int32), np.empty(0), np.empty((0, 3))
+        if repeat == 1 and n % _PAD:
+            # The corner candidates' count varies scan to scan: pad it (with copies of the
+            # last ray) to a multiple of _PAD, so that a few workspaces serve every scan.
+            extra = _PAD - n % _PAD
+            pnt = np.concatenate([pnt, np.repeat(pnt[-1:], extra, axis=0)])
+            vec = np.concatenate([vec, np.repeat(vec[-1:], extra, axis=0)])
+            geom, dist, normal = self.cast(pnt, vec, cutoff)
+            return geom[:n], dist[:n], normal[:n]
         # Each operation runs on whole (walls, rays) arrays, rays innermost, mostly of one
         # shape and into buffers kept between scans (so one WallSet serves one thread at a
         # time, as its model's MjData does): at this size numpy's cost is per call, and
@@ -263,7 +273,8 @@ class WallSet:
         return workspace
 
 
-_MAX_WORKSPACES = 64  # ray counts with buffers kept (corner candidates vary scan to scan)
+_MAX_WORKSPACES = 64  # ray counts with buffers kept
+_PAD = 8  # rays from origins of their own are cast in multiples of this many
 
 
 @dataclasses.dataclass(frozen=True)

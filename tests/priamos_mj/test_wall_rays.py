@@ -110,3 +110,10 @@ def test_other_shapes_in_the_sensors_plane_are_left_to_mujoco(shape) -> None:
         # Its top face is 0.4 m high, where the sensors are: not a wall the arrays may take.
         assert abs(origins[0, 2] - 0.4) < 1e-9
     assert WallSet.build(physics.model, physics.data, layout.body, origins[:, 2]) is None
+
+
+def test_no_rays_cast_nothing() -> None:
+    env = suite.load("corner_t", {"random": 0})
+    walls, _, _ = _walls(env.physics)
+    geom, dist, normal = walls.cast(np.empty((0, 3)), np.empty((0, 3)))
+    assert geom.shape == dist.shape == (0,) and normal.shape == (0, 3)
