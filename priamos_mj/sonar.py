@@ -348,19 +348,18 @@ def _corner_echoes(
     heard &= along > 0
     miss = _norm(back - along[:, None] * out2)
     traced = heard & (miss <= config.corner_tolerance)
-    echoes = np.full(len(dist), np.inf)
-    echoes[traced] = 0.5 * (dist + dist2 + _norm(back))[traced]
+    echoes = np.where(traced, 0.5 * (dist + dist2 + _norm(back)), np.inf)
     # Image source: reflect the transducer in the first wall, then in the second.
     image = origin - (2.0 * _dot(origin - hit1, normal))[:, None] * normal
     image = image - (2.0 * _dot(image - hit2, normal2))[:, None] * normal2
-    path = _norm(origin - image)
+    to_origin = origin - image
+    path = _norm(to_origin)
     imaged = heard & ~traced & (path > 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        arriving = (origin - image) / path[:, None]
+        arriving = to_origin / path[:, None]
     # Undo the two reflections (in reverse order) to find the direction it was emitted in.
     emitted = arriving - (2.0 * _dot(arriving, normal2))[:, None] * normal2
     emitted = emitted - (2.0 * _dot(emitted, normal))[:, None] * normal
     _, cos_beam = _cosines(config)
     imaged &= ~(_dot(emitted, axis) < cos_beam - 1e-9)
-    echoes[imaged] = 0.5 * path[imaged]
-    return echoes
+    return np.where(imaged, 0.5 * path, echoes)
