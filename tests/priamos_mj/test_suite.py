@@ -357,3 +357,12 @@ def test_the_pose_read_once_per_check_is_get_pose() -> None:
         assert inside == env.physics.in_region("goal_region")
         assert distance == env.physics.distance_to("goal_region")
         assert yaw_error == env.physics.yaw_error("goal_region")
+
+
+def test_the_float_wrap_is_wrap_angle_bit_for_bit() -> None:
+    from priamos_mj.pose import wrap_angle
+
+    rng = np.random.default_rng(2)
+    edges = [k * np.pi for k in range(-6, 7)] + [np.nextafter(np.pi, 0.0), -0.0, 0.0, 1e-300]
+    for angle in np.concatenate([rng.uniform(-50.0, 50.0, 100000), edges]).tolist():
+        assert suite._wrap(angle) == float(wrap_angle(angle)), angle
