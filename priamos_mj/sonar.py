@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from priamos_mj._physics import ROBOT_BODY, name_id, raw
+from priamos_mj.wall_rays import WallSet
 
 NUM_SENSORS = 24
 MAX_RANGE = 5.0
@@ -111,40 +112,51 @@ def read(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 
 
 def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG) -> Scan:
-    """Like `read`, and also says which geom each sensor's echo came from."""
+    """Like `read`, and also says which geom each sensor's echo came from.
+
+    The same readings, bit for bit, as `priamos_mj.sonar_reference.scan` (the scan as first
+    written, which the tests hold this one to). Where every geom a ray could reach is an
+    upright static wall, the rays' hits are computed on arrays with MuJoCo's own arithmetic
+    (`priamos_mj.wall_rays`); elsewhere (the operator walking in the sensors' plane, a scene of
+    other shapes) MuJoCo casts them.
+    """
     model, data = raw(physics)
     layout = _layout(model)
     n = config.rays_per_sensor
     cos_fan, sin_fan = _fan(config)
-    cos_crit = np.cos(np.deg2rad(config.critical_angle_deg))
+    cos_crit, _ = _cosines(config)
 
     # Every sensor's fan of rays at once: (24, n, 3), horizontal around each beam axis.
     origins = data.site_xpos[layout.sites]
-    axes = data.site_xmat[layout.sites].reshape(-1, 3, 3)[:, :, 2]
-    sides = np.cross([0.0, 0.0, 1.0], axes)
-    sides /= np.maximum(np.linalg.norm(sides, axis=1, keepdims=True), 1e-12)
+    axes = data.site_xmat[layout.sites][:, 2::3]  # each site's z axis: xmat column 2
+    sides = _side_directions(axes)
     rays = cos_fan[None, :, None] * axes[:, None] + sin_fan[None, :, None] * sides[:, None]
-    geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
-    dist = np.empty((NUM_SENSORS, n))
-    normal = np.empty((NUM_SENSORS, n * 3))
-    flat_rays = rays.reshape(NUM_SENSORS, -1)
-    for k in range(NUM_SENSORS):  # mj_multiRay casts from one origin
-        mujoco.mj_multiRay(
-            model,
-            data,
-            origins[k],
-            flat_rays[k],
-            None,
-            1,
-            layout.body,
-            geom_id[k],
-            dist[k],
-            normal[k],
-            n,
-            config.max_range,
-        )
+    body = layout.body
+    walls = layout.walls(model, data, origins)
+    if walls is not None:
+        geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
+        geom_id, dist = geom_id.reshape(NUM_SENSORS, n), dist.reshape(NUM_SENSORS, n)
+        normal = normal.reshape(NUM_SENSORS, n, 3)
+        second_legs = walls.cast
+    else:
+        out = layout.ray_buffers(n)
+        cutoff, multi_ray = config.max_range, mujoco.mj_multiRay
+        for origin, fan, geoms, dists, normals in zip(
+            origins,
+            rays.reshape(NUM_SENSORS, -1),
+            out.geom_rows,
+            out.dist_rows,
+            out.normal_rows,
+            strict=True,
+        ):  # mj_multiRay casts from one origin
+            multi_ray(model, data, origin, fan, None, 1, body, geoms, dists, normals, n, cutoff)
+        geom_id, dist, normal = out.geom_id, out.dist, out.normal.reshape(NUM_SENSORS, n, 3)
+
+        def second_legs(starts: np.ndarray, directions: np.ndarray) -> tuple:
+            return _cast_one_by_one(model, data, body, starts, directions)
+
     hit = dist >= 0
-    cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal.reshape(NUM_SENSORS, n, 3)))
+    cos_inc = np.abs(np.einsum("knj,knj->kn", rays, normal))
     direct = hit & (cos_inc >= cos_crit)
     echo = np.where(direct, dist, np.inf)
     if config.corner_echoes:
@@ -154,21 +166,19 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
         ks, rs = np.nonzero(hit & ~direct & (dist < best_direct))
         if len(ks):
             echo[ks, rs] = _corner_echoes(
-                model,
-                data,
-                layout.body,
+                second_legs,
                 origins[ks],
                 axes[ks],
                 rays[ks, rs],
                 dist[ks, rs],
-                normal.reshape(NUM_SENSORS, n, 3)[ks, rs],
+                normal[ks, rs],
                 config,
             )
     first = echo.argmin(axis=1)
-    best = echo[np.arange(NUM_SENSORS), first]
+    best = echo[_SENSORS, first]
     heard = best < config.max_range
     readings = np.where(heard, best, config.max_range)
-    echo_geoms = np.where(heard, geom_id[np.arange(NUM_SENSORS), first], _NO_GEOM).astype(np.int64)
+    echo_geoms = np.where(heard, geom_id[_SENSORS, first], _NO_GEOM).astype(np.int64)
 
     if random is not None and config.noise_std > 0:
         # Draw for every sensor, echo or not, so the random stream does not depend on the scene.
@@ -179,12 +189,54 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     return Scan(readings=readings, echo_geoms=echo_geoms)
 
 
+_SENSORS = np.arange(NUM_SENSORS)
+
+
+@dataclasses.dataclass(frozen=True)
+class _RayBuffers:
+    """`mj_multiRay`'s outputs for one scan of n rays per sensor, and their per-sensor rows
+    (filled anew by every scan; `scan` copies out what it keeps)."""
+
+    geom_id: np.ndarray
+    dist: np.ndarray
+    normal: np.ndarray
+    geom_rows: list
+    dist_rows: list
+    normal_rows: list
+
+    @classmethod
+    def of(cls, n: int) -> _RayBuffers:
+        geom_id = np.empty((NUM_SENSORS, n), dtype=np.int32)
+        dist = np.empty((NUM_SENSORS, n))
+        normal = np.empty((NUM_SENSORS, n * 3))
+        return cls(geom_id, dist, normal, list(geom_id), list(dist), list(normal))
+
+
 @dataclasses.dataclass(frozen=True)
 class _Layout:
     """Ids `scan` needs, looked up once per model."""
 
     body: int
     sites: np.ndarray
+    _buffers: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    _walls: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    def walls(
+        self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray
+    ) -> WallSet | None:
+        """The `WallSet` that gives MuJoCo's hits for rays from `origins` in this state, or
+        None where MuJoCo must cast them (built once per model and sensor height band)."""
+        heights = (float(origins[:, 2].min()), float(origins[:, 2].max()))
+        if heights not in self._walls:
+            self._walls[heights] = WallSet.build(model, data, self.body, origins[:, 2])
+        walls = self._walls[heights]
+        return walls if walls is not None and walls.covers(data, heights) else None
+
+    def ray_buffers(self, n: int) -> _RayBuffers:
+        buffers = self._buffers.get(n)
+        if buffers is None:
+            buffers = self._buffers[n] = _RayBuffers.of(n)
+        return buffers
 
 
 _LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
@@ -211,6 +263,30 @@ def _fan(config: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
     return cos_fan, sin_fan
 
 
+@functools.lru_cache(maxsize=32)
+def _cosines(config: SonarConfig) -> tuple[float, float]:
+    """Cosines of the critical angle and of the beam's half angle."""
+    return (
+        np.cos(np.deg2rad(config.critical_angle_deg)),
+        np.cos(np.deg2rad(config.beam_half_angle_deg)),
+    )
+
+
+def _side_directions(axes: np.ndarray) -> np.ndarray:
+    """`z x axis`, normalised, per row: what `np.cross([0, 0, 1], axes)` divided by its norm
+    (at least 1e-12) gives, with the same operations, without their array round trips."""
+    a0, a1, a2 = axes[:, 0], axes[:, 1], axes[:, 2]
+    # np.cross(a, b) computes a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0; here a = (0, 0, 1).
+    sides = np.empty_like(axes)
+    s0 = np.subtract(0.0 * a2, 1.0 * a1, out=sides[:, 0])
+    s1 = np.subtract(1.0 * a0, 0.0 * a2, out=sides[:, 1])
+    s2 = np.subtract(0.0 * a1, 0.0 * a0, out=sides[:, 2])
+    # np.linalg.norm(axis=1) sums the squares in order: (s0^2 + s1^2) + s2^2.
+    norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    sides /= np.maximum(norm, 1e-12)[:, None]
+    return sides
+
+
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products, computed as `a[i] @ b[i]` is (so results match it bit for bit)."""
     return np.vecdot(a, b)
@@ -221,10 +297,25 @@ def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.vecdot(a, a))
 
 
-def _corner_echoes(
+def _cast_one_by_one(
     model: mujoco.MjModel,
     data: mujoco.MjData,
     body: int,
+    starts: np.ndarray,
+    directions: np.ndarray,
+) -> tuple[None, np.ndarray, np.ndarray]:
+    """`mj_ray` from each start along each direction: (None, distances, normals)."""
+    dist = np.empty(len(starts))
+    normal = np.zeros_like(directions)
+    geom = np.empty(1, dtype=np.int32)
+    cast = mujoco.mj_ray
+    for m, (start, direction, out) in enumerate(zip(starts, directions, normal, strict=True)):
+        dist[m] = cast(model, data, start, direction, None, 1, body, geom, out)
+    return None, dist, normal
+
+
+def _corner_echoes(
+    second_legs: Any,
     origin: np.ndarray,
     axis: np.ndarray,
     ray: np.ndarray,
@@ -239,40 +330,36 @@ def _corner_echoes(
     transducer's image in the two walls, and it is heard when the ray that reaches the
     transducer from that image left it within the beam (for a right-angled corner: when the
     corner's vertex lies in the cone). A traced ray that returns within `corner_tolerance` of
-    the transducer is heard as well. Only the second legs' ray casts run one by one (they
-    start from different points, which `mj_multiRay` cannot take); the rest is array work.
+    the transducer is heard as well. `second_legs(starts, directions)` returns what `mj_ray`
+    gives for each (`WallSet.cast`, or `_cast_one_by_one`): (geoms, distances, normals).
     """
     d = dist[:, None]
     hit1 = origin + d * ray
     out1 = ray - (2.0 * _dot(ray, normal))[:, None] * normal
     starts = hit1 + 1e-6 * out1
-    dist2 = np.empty(len(dist))
-    normal2 = np.zeros_like(out1)
-    geom = np.empty(1, dtype=np.int32)
-    for m in range(len(dist)):
-        dist2[m] = mujoco.mj_ray(model, data, starts[m], out1[m], None, 1, body, geom, normal2[m])
+    _, dist2, normal2 = second_legs(starts, out1)
     # No second wall, or the ray left through the inside of one (it hit the vertex itself).
-    heard = (dist2 >= 0) & (_dot(out1, normal2) < 0) & (dist + dist2 < 2.0 * config.max_range)
+    facing = _dot(out1, normal2)
+    heard = (dist2 >= 0) & (facing < 0) & (dist + dist2 < 2.0 * config.max_range)
     hit2 = hit1 + dist2[:, None] * out1
-    out2 = out1 - (2.0 * _dot(out1, normal2))[:, None] * normal2
+    out2 = out1 - (2.0 * facing)[:, None] * normal2
     back = origin - hit2
     along = _dot(back, out2)
     heard &= along > 0
     miss = _norm(back - along[:, None] * out2)
     traced = heard & (miss <= config.corner_tolerance)
-    echoes = np.full(len(dist), np.inf)
-    echoes[traced] = 0.5 * (dist + dist2 + _norm(back))[traced]
+    echoes = np.where(traced, 0.5 * (dist + dist2 + _norm(back)), np.inf)
     # Image source: reflect the transducer in the first wall, then in the second.
     image = origin - (2.0 * _dot(origin - hit1, normal))[:, None] * normal
     image = image - (2.0 * _dot(image - hit2, normal2))[:, None] * normal2
-    path = _norm(origin - image)
+    to_origin = origin - image
+    path = _norm(to_origin)
     imaged = heard & ~traced & (path > 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        arriving = (origin - image) / path[:, None]
+        arriving = to_origin / path[:, None]
     # Undo the two reflections (in reverse order) to find the direction it was emitted in.
     emitted = arriving - (2.0 * _dot(arriving, normal2))[:, None] * normal2
     emitted = emitted - (2.0 * _dot(emitted, normal))[:, None] * normal
-    cos_beam = np.cos(np.deg2rad(config.beam_half_angle_deg))
+    _, cos_beam = _cosines(config)
     imaged &= ~(_dot(emitted, axis) < cos_beam - 1e-9)
-    echoes[imaged] = 0.5 * path[imaged]
-    return echoes
+    return np.where(imaged, 0.5 * path, echoes)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -12,7 +13,7 @@ from dm_control import mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
-from dm_control.utils import containers, rewards
+from dm_control.utils import containers
 from dm_env import specs
 
 from priamos_mj import base as omnibase
@@ -20,16 +21,16 @@ from priamos_mj import sonar as sonar_model
 from priamos_mj._physics import (
     CONTROL_SPEC,
     STATE_SPEC,
+    DataViews,
     StepLayout,
     add_contact_sensor,
-    joint_qpos_addresses,
     name_id,
     require_finite,
     rollout_runner,
 )
 from priamos_mj.models import MODELS_DIR, SCENES
-from priamos_mj.operator import OperatorConfig, follow, operator_geoms
-from priamos_mj.pose import get_pose, set_pose, wrap_angle
+from priamos_mj.operator import OperatorConfig, follow, is_parked, operator_geoms
+from priamos_mj.pose import get_pose, set_pose
 
 _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
@@ -41,6 +42,24 @@ _INCLUDED = ("priamos.xml", "operator.xml")
 _DIVERGED_SPEED = 10.0
 
 SUITE = containers.TaggedTasks()
+
+# dm_control's `rewards.tolerance(..., sigmoid="gaussian", value_at_margin=0.1)` scale.
+_GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))
+
+
+def gaussian_tolerance(x: float, lower: float, upper: float, margin: float) -> float:
+    """`rewards.tolerance(x, (lower, upper), margin, "gaussian", 0.1)` for a scalar `x`, with
+    the same operations in the same order (so the same bits), without its argument checks
+    and array round trips: a reward is two of these per control step."""
+    if lower <= x <= upper:
+        return 1.0
+    d = np.float64(lower - x if x < lower else x - upper) / margin
+    return float(np.exp(-0.5 * (d * _GAUSSIAN_SCALE) ** 2))
+
+
+def _wrap(angle: float) -> float:
+    """`pose.wrap_angle` on one float: Python's float modulo is numpy's (both floor-mod)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def get_model_and_assets(scene: str) -> tuple[str, dict[str, bytes]]:
@@ -174,11 +193,21 @@ class Physics(mujoco.Physics):
 
     def planar_qpos(self) -> np.ndarray:
         """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""
-        return self.data.qpos[joint_qpos_addresses(self.model.ptr)].copy()
+        return self.data.ptr.qpos[self._ids().qpos_list]
 
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
         self._command = omnibase.plan_offset(self, offset, duration)
+
+    def command_clipped_offset(self, offset: np.ndarray, duration: float) -> None:
+        """`command_offset` for an offset already checked and within the speed limits (the
+        task's clipped action): `base.plan_offset`'s arithmetic without its checks."""
+        start = self.planar_qpos()
+        c, s = np.cos(start[2]), np.sin(start[2])
+        delta = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+        self._command = omnibase.OffsetCommand(
+            start=start, target=start + delta, t0=float(self.data.ptr.time), duration=duration
+        )
 
     def clear_command(self) -> None:
         """Forget any offset in progress (the servos hold the current set-point)."""
@@ -201,18 +230,23 @@ class Physics(mujoco.Physics):
             return
         model, data = self.model.ptr, self.data.ptr
         ids = self._ids()
-        saved = self.get_state()
-        bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
+        views = ids.views(data)
+        bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
         if self._command is None:
             setpoints = np.tile(data.ctrl[ids.actuators], (nstep, 1))
         else:
-            times = data.time + model.opt.timestep * np.arange(1, nstep + 1)
-            setpoints = self._command.setpoint(times)
+            setpoints = self._command.setpoint(data.time + ids.substep_times(nstep))
         outcome = None
         if self.substep_callback is None and ids.contact_sensor >= 0:
-            outcome = self._rollout(setpoints, ids)
-        touched, too_fast = outcome or self._substeps(setpoints, ids)
-        if too_fast or data.warning[mj.mjtWarning.mjWARN_BADQACC].number > bad_before:
+            outcome = self._rollout(setpoints, ids, views)
+        saved = None
+        if outcome is None:
+            # Only the sub-step loop can stop mid-period; the rollout leaves the state as it
+            # found it whenever it declines, so this is the period's starting state either way.
+            saved = self.get_state()
+            outcome = self._substeps(setpoints, ids)
+        touched, too_fast = outcome
+        if too_fast or views.warnings[mj.mjtWarning.mjWARN_BADQACC] > bad_before:
             self.set_state(saved)
             self.forward()
             self.diverged = True
@@ -220,7 +254,9 @@ class Physics(mujoco.Physics):
         mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
         self._touched = touched
 
-    def _rollout(self, setpoints: np.ndarray, ids: StepLayout) -> tuple[bool, bool] | None:
+    def _rollout(
+        self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
+    ) -> tuple[bool, bool] | None:
         """Run the sub-steps in one call: (robot touched anything, robot too fast).
 
         None, with the state as it was, where the rollout would not do what `_substeps` does:
@@ -229,23 +265,25 @@ class Physics(mujoco.Physics):
         None where the period diverged, so that `_substeps` rolls back from the same step.
         """
         model, data = self.model.ptr, self.data.ptr
-        if data.qfrc_applied.any() or data.xfrc_applied.any():
+        if views.qfrc_applied.any() or views.xfrc_applied.any():
             return None
         if model.neq and not np.array_equal(data.eq_active, model.eq_active0):
             return None
         nstep = len(setpoints)
+        buffers = ids.rollout_buffers(nstep)
         # The operator's mocap pose is passed as a constant control column (the rollout would
         # otherwise reset it to the model's).
-        control = np.empty((1, nstep, ids.control_size))
+        control = buffers.control
         mj.mj_getState(model, data, control[0, 0], CONTROL_SPEC)
         control[0, 1:] = control[0, 0]
-        control[0][:, ids.actuators] = setpoints
-        initial = np.empty((1, ids.state_size))
+        control[0, :, ids.actuator_columns] = setpoints
+        initial = buffers.initial
         mj.mj_getState(model, data, initial[0], STATE_SPEC)
-        warmstart = data.qacc_warmstart.reshape(1, -1).copy()
-        warnings = data.warning.number.copy()  # the rollout clears the counters
-        state = np.empty((1, nstep, ids.state_size))
-        sensordata = np.empty((1, nstep, model.nsensordata))
+        warmstart = buffers.warmstart
+        warmstart[0] = views.qacc_warmstart
+        warnings = buffers.warnings
+        warnings[:] = views.warnings  # the rollout clears the counters
+        state, sensordata = buffers.state, buffers.sensordata
         rollout_runner().rollout(
             [model],
             [data],
@@ -258,15 +296,15 @@ class Physics(mujoco.Physics):
             state=state,
             sensordata=sensordata,
         )
-        diverging = data.warning.number.any()
-        data.warning.number[:] = warnings
+        diverging = views.warnings.any()
+        views.warnings[:] = warnings
         # MuJoCo flags only accelerations beyond 1e10; a robot this fast is already lost.
-        if diverging or np.abs(state[0][:, ids.qvel_columns]).max() > _DIVERGED_SPEED:
+        if diverging or np.abs(state[0, :, ids.qvel_slice]).max() > _DIVERGED_SPEED:
             # Rare: back to the period's start, and the sub-step loop finds the step where it
             # went wrong, so that the state rolled back to is the same as ever.
             mj.mj_setState(model, data, initial[0], STATE_SPEC)
             mj.mj_setState(model, data, control[0, 0], CONTROL_SPEC)
-            data.qacc_warmstart[:] = warmstart[0]
+            views.qacc_warmstart[:] = warmstart[0]
             return None
         return bool(sensordata[0, :, ids.contact_sensor].any()), False
 
@@ -297,37 +335,76 @@ class Physics(mujoco.Physics):
             ids = self._ids_cache = StepLayout.of(self.model.ptr)
         return ids
 
+    def _site_id(self, site: str) -> int:
+        """The id of a named site, looked up once per model (several calls per control step)."""
+        model = self.model.ptr
+        cache = getattr(self, "_site_ids", None)
+        if cache is None or cache[0] is not model:
+            cache = self._site_ids = (model, {})
+        sid = cache[1].get(site)
+        if sid is None:
+            sid = cache[1][site] = name_id(model, mj.mjtObj.mjOBJ_SITE, site)
+        return sid
+
+    def _xy_yaw(self) -> tuple[float, float, float]:
+        """`get_pose(self)`, with the qpos addresses looked up once per model."""
+        qpos = self.data.ptr.qpos
+        ix, iy, ith = self._ids().qpos_addresses
+        x, y, th = qpos[ix], qpos[iy], qpos[ith]
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise FloatingPointError(f"the robot's pose is not finite: {(x, y, th)}")
+        return float(x), float(y), _wrap(float(th))
+
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
         """Whether the robot's centre lies in the box site `site` (and its heading within
         `yaw_tolerance` rad of the site's x axis, if given)."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        x, y, _ = get_pose(self)
-        centre = self.data.site_xpos[sid]
-        frame = self.data.site_xmat[sid].reshape(3, 3)
+        sid = self._site_id(site)
+        x, y, yaw = self._xy_yaw()
+        data = self.data.ptr
+        centre = data.site_xpos[sid]
+        frame = data.site_xmat[sid].reshape(3, 3)
         local = frame.T @ (np.array([x, y, centre[2]]) - centre)
-        half = self.model.site_size[sid]
-        if np.any(np.abs(local[:2]) > half[:2]):
+        half = self.model.ptr.site_size[sid]
+        if abs(local[0]) > half[0] or abs(local[1]) > half[1]:
             return False
-        return yaw_tolerance is None or abs(self.yaw_error(site)) <= yaw_tolerance
+        return yaw_tolerance is None or abs(_wrap(yaw - self._site_yaw(sid))) <= yaw_tolerance
+
+    def goal_terms(self, site: str) -> tuple[bool, float, float]:
+        """`in_region(site)`, `distance_to(site)` and `yaw_error(site)` from one reading of the
+        pose (the same operations, so the same values)."""
+        sid = self._site_id(site)
+        x, y, yaw = self._xy_yaw()
+        data = self.data.ptr
+        centre = data.site_xpos[sid]
+        frame = data.site_xmat[sid].reshape(3, 3)
+        local = frame.T @ (np.array([x, y, centre[2]]) - centre)
+        half = self.model.ptr.site_size[sid]
+        inside = not (abs(local[0]) > half[0] or abs(local[1]) > half[1])
+        distance = float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
+        return inside, distance, _wrap(yaw - self._site_yaw(sid))
 
     def yaw_error(self, site: str) -> float:
         """The robot's heading minus the site's x-axis heading, wrapped (rad)."""
-        return float(wrap_angle(get_pose(self)[2] - self.site_yaw(site)))
+        return _wrap(self._xy_yaw()[2] - self._site_yaw(self._site_id(site)))
 
     def site_yaw(self, site: str) -> float:
         """Heading (rad) of the x axis of a site."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        frame = self.data.site_xmat[sid].reshape(3, 3)
-        return float(np.arctan2(frame[1, 0], frame[0, 0]))
+        return self._site_yaw(self._site_id(site))
+
+    def _site_yaw(self, sid: int) -> float:
+        frame = self.data.ptr.site_xmat[sid]  # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
+        return float(np.arctan2(frame[3], frame[0]))
 
     def site_pose(self, site: str) -> np.ndarray:
         """(x, y, yaw) of a site."""
-        sid = name_id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, site)
-        return np.array([*self.data.site_xpos[sid][:2], self.site_yaw(site)])
+        sid = self._site_id(site)
+        return np.array([*self.data.ptr.site_xpos[sid][:2], self._site_yaw(sid)])
 
     def distance_to(self, site: str) -> float:
         """Planar distance (m) from the robot's centre to a site's centre."""
-        return float(np.linalg.norm(self.pose()[:2] - self.site_pose(site)[:2]))
+        x, y, _ = self._xy_yaw()
+        centre = self.data.ptr.site_xpos[self._site_id(site)]
+        return float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
 
     def collided(self) -> bool:
         """Whether any geom of the robot is in contact with anything, or was at any sub-step
@@ -389,6 +466,7 @@ class Navigate(base.Task):
         self.operator = operator or OperatorConfig(enabled=False)
         self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
         self._bounds = omnibase.offset_bounds(self.sample_period)
+        self._lower = -self._bounds
         self._scan: sonar_model.Scan | None = None
         self._odometry = np.zeros(3)
         self._pose_before = np.zeros(3)
@@ -415,13 +493,15 @@ class Navigate(base.Task):
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
         """Start executing the offset; NaN or infinite actions are refused."""
         action = require_finite("action (Dx, Dy, Dalpha)", action, 3)
-        self._action = np.clip(action, -self._bounds, self._bounds)
+        # np.clip's result, without its wrapper: max with the lower bound, min with the upper.
+        self._action = np.minimum(np.maximum(action, self._lower), self._bounds)
         self._pose_before = physics.planar_qpos()
-        physics.command_offset(self._action, self.sample_period)
+        physics.command_clipped_offset(self._action, self.sample_period)
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
-        follow(physics, self.operator)
+        if self.operator.enabled or not is_parked(physics):
+            follow(physics, self.operator)
         delta = physics.planar_qpos() - self._pose_before
         c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
         self._odometry = np.array(
@@ -471,21 +551,13 @@ class Navigate(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         """1 in the goal region with the right heading, decaying smoothly with distance."""
-        near = rewards.tolerance(
-            physics.distance_to("goal_region"),
-            bounds=(0.0, 0.1),
-            margin=5.0,
-            sigmoid="gaussian",
-            value_at_margin=0.1,
-        )
-        aligned = rewards.tolerance(
-            abs(physics.yaw_error("goal_region")),
-            bounds=(0.0, self.yaw_tolerance),
-            margin=np.pi,
-            sigmoid="gaussian",
-            value_at_margin=0.1,
-        )
-        return 1.0 if self.success(physics) else float(near * (0.5 + 0.5 * aligned)) * 0.99
+        inside, distance, yaw_error = physics.goal_terms("goal_region")
+        yaw_error = abs(yaw_error)
+        if inside and yaw_error <= self.yaw_tolerance:  # success(), from the same pose
+            return 1.0
+        near = gaussian_tolerance(distance, 0.0, 0.1, 5.0)
+        aligned = gaussian_tolerance(yaw_error, 0.0, self.yaw_tolerance, np.pi)
+        return float(near * (0.5 + 0.5 * aligned)) * 0.99
 
     def get_termination(self, physics: Physics) -> float | None:
         """0 on success (if `end_at_goal`), collision or divergence; None otherwise (time limit:

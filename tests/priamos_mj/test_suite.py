@@ -363,3 +363,40 @@ def test_positioning_accuracy_is_the_goal_regions_smaller_half_extent() -> None:
     assert suite.positioning_accuracy("docking") == pytest.approx(0.05)
     assert suite.positioning_accuracy("corner_t") == pytest.approx(0.35)
     assert suite.positioning_accuracy("corner_l") == pytest.approx(0.3)
+
+
+def test_the_gaussian_tolerance_is_dm_controls_bit_for_bit() -> None:
+    from dm_control.utils import rewards
+
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.uniform(-10.0, 10.0, 20000), [0.0, 0.1, 5.0, np.pi, -0.0]])
+    for lower, upper, margin in [(0.0, 0.1, 5.0), (0.0, np.deg2rad(35.0), np.pi)]:
+        for x in xs.tolist():
+            want = rewards.tolerance(
+                x, bounds=(lower, upper), margin=margin, sigmoid="gaussian", value_at_margin=0.1
+            )
+            assert suite.gaussian_tolerance(x, lower, upper, margin) == want, x
+
+
+def test_the_pose_read_once_per_check_is_get_pose() -> None:
+    from priamos_mj import get_pose, set_pose
+
+    env = suite.load("corner_t", {"random": 0})
+    env.reset()
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        set_pose(env.physics, *rng.uniform(-3.0, 3.0, 2), rng.uniform(-20.0, 20.0))
+        assert env.physics._xy_yaw() == get_pose(env.physics)
+        inside, distance, yaw_error = env.physics.goal_terms("goal_region")
+        assert inside == env.physics.in_region("goal_region")
+        assert distance == env.physics.distance_to("goal_region")
+        assert yaw_error == env.physics.yaw_error("goal_region")
+
+
+def test_the_float_wrap_is_wrap_angle_bit_for_bit() -> None:
+    from priamos_mj.pose import wrap_angle
+
+    rng = np.random.default_rng(2)
+    edges = [k * np.pi for k in range(-6, 7)] + [np.nextafter(np.pi, 0.0), -0.0, 0.0, 1e-300]
+    for angle in np.concatenate([rng.uniform(-50.0, 50.0, 100000), edges]).tolist():
+        assert suite._wrap(angle) == float(wrap_angle(angle)), angle
