@@ -467,7 +467,11 @@ def anatomy_markdown(
     ]
     for label, counts in rows:
         lines.append(f"| {label} | " + " | ".join(str(counts[c]) for c, _ in COLUMNS) + " |")
-    for key, label in (("before", "Unrefined, fresh starts"), ("after", "Refined, fresh starts")):
+    for key, label in (
+        ("trials", "Trials"),
+        ("before", "Unrefined, fresh starts"),
+        ("after", "Refined, fresh starts"),
+    ):
         said = notes((ends_by_run or {}).get(key, []))
         if said:
             lines += ["", f"{label}: " + " ".join(said)]
@@ -611,6 +615,9 @@ def write_outputs(
             key: [e["end"] for r in runs for e in r["tables"][table].get(key, {}).get("runs", [])]
             for key in ("before", "after")
         }
+        ends_by_run["trials"] = [
+            t["end"] for r in runs for t in r["tables"][table]["trials"] if "end" in t
+        ]
         md.append(table_markdown(table, summary, config.trials, ends_by_run))
     write_json_atomic(out / "results.json", results)
     (out / "tables.md").write_text("\n".join(md))
@@ -646,6 +653,8 @@ def _anatomy_pictures(out: Path, table: str, summary: dict, runs: list[dict], tr
     for key, label in (("before", "fresh, unrefined"), ("after", "fresh, refined")):
         if "ends" in summary.get(key, {}):
             bars.append((label, summary[key]["ends"]))
+    if "user_actions" in summary:
+        bars.append(("fresh, refined, user's actions", summary["user_actions"]["after"]["ends"]))
     if bars:
         plot_ends(table, bars, out / f"end_{table}.png")
     series = generalisation_series([r["tables"][table] for r in runs])
