@@ -40,7 +40,7 @@ import numpy as np
 from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 from experiments.baselines.dagger import DAgger
-from experiments.files import write_json_atomic
+from experiments.files import umask, write_json_atomic, write_text_atomic
 from experiments.pool import run_pool
 from experiments.replicate import DEMONSTRATIONS, trial_seed, versions, wilson
 from learning.pipeline import LearnConfig, TrainingSet, training_set
@@ -539,6 +539,7 @@ def plot(summary: dict, config: CompareConfig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~umask())  # the mode an ordinary new file gets
         with os.fdopen(fd, "wb") as f:
             fig.savefig(f, format="png", dpi=100)
         os.replace(tmp, path)
@@ -562,7 +563,7 @@ def write_outputs(
         "runs": results,
     }
     write_json_atomic(out / "compare.json", data)
-    (out / "compare.md").write_text(markdown(summary, config, seeds, wall))
+    write_text_atomic(out / "compare.md", markdown(summary, config, seeds, wall))
     plot(summary, config, out / "compare.png")
     return data
 

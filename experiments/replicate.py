@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.files import write_json_atomic
+from experiments.files import write_json_atomic, write_text_atomic
 from experiments.pool import run_pool
 from experiments.refine import refine_in_suite, trial_seed  # fresh starts: k >= 100
 from learning.pipeline import LearnConfig
@@ -415,7 +415,7 @@ def write_outputs(
         }
         md.append(table_markdown(table, summary, config.trials))
     write_json_atomic(out / "results.json", results)
-    (out / "tables.md").write_text("\n".join(md))
+    write_text_atomic(out / "tables.md", "\n".join(md))
     _pictures(out, runs, config)
     return results
 

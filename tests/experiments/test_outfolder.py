@@ -1,0 +1,83 @@
+"""Output folders: one configuration each, one run at a time, files with the umask's mode."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from experiments.files import write_json_atomic, write_text_atomic
+from experiments.outfolder import FolderBusy, OtherConfiguration, claim
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
+def test_result_files_get_the_umasks_mode(tmp_path, mask):
+    old = os.umask(mask)
+    try:
+        write_json_atomic(tmp_path / "a.json", {"x": 1})
+        write_text_atomic(tmp_path / "b.md", "x\n")
+        (tmp_path / "c.txt").write_text("x")  # what an ordinary new file gets
+    finally:
+        os.umask(old)
+    plain = (tmp_path / "c.txt").stat().st_mode & 0o777
+    assert plain == 0o666 & ~mask
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == plain
+    assert (tmp_path / "b.md").stat().st_mode & 0o777 == plain
+
+
+def test_other_settings_are_refused_naming_both_and_overwrite_clears(tmp_path):
+    out = tmp_path / "R"
+    with claim(out, "replicate", {"trials": 4, "tables": ["1"]}, False, ["runs", "x.md"]):
+        (out / "runs").mkdir()
+        (out / "runs" / "seed_0.json").write_text("{}")
+        (out / "x.md").write_text("old")
+    (out / "mine.txt").write_text("the user's own")
+    with claim(out, "replicate", {"trials": 4, "tables": ["1"]}, False, ["runs"]):
+        pass  # the same settings: a resume
+    with pytest.raises(OtherConfiguration) as refused:
+        with claim(out, "replicate", {"trials": 3, "tables": ["1"]}, False, ["runs"]):
+            pass
+    message = str(refused.value)
+    assert "trials=4" in message and "trials=3" in message
+    assert "--out" in message and "--overwrite" in message
+    assert (out / "runs" / "seed_0.json").exists() and (out / "x.md").read_text() == "old"
+    with pytest.raises(OtherConfiguration, match="`priamos replicate`, not of `priamos compare`"):
+        with claim(out, "compare", {"trials": 4, "tables": ["1"]}, False, ["runs"]):
+            pass
+    with claim(out, "replicate", {"trials": 3, "tables": ["1"]}, True, ["runs", "x.md"]):
+        assert not (out / "runs").exists() and not (out / "x.md").exists()
+    assert (out / "mine.txt").read_text() == "the user's own"
+    assert json.loads((out / "run.json").read_text())["settings"]["trials"] == 3
+
+
+_HOLD = """
+import sys, time
+from experiments.outfolder import claim
+with claim(sys.argv[1], "replicate", {"trials": 2}, False, []):
+    print("holding", flush=True)
+    time.sleep(60)
+"""
+
+
+def test_a_second_run_is_refused_at_once_naming_the_holder_and_a_dead_holder_is_not(tmp_path):
+    out = tmp_path / "R"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", _HOLD, str(out)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "holding"
+        start = time.monotonic()
+        with pytest.raises(FolderBusy) as busy:
+            with claim(out, "replicate", {"trials": 2}, False, []):
+                pass
+        assert time.monotonic() - start < 1.0
+        assert f"pid {holder.pid}" in str(busy.value)
+    finally:
+        holder.kill()  # SIGKILL: no clean-up runs in the holder
+        holder.wait()
+    with claim(out, "replicate", {"trials": 2}, False, []):
+        pass  # the kernel released the dead holder's lock
