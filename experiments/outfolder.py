@@ -29,11 +29,11 @@ RECORD = "run.json"  # the settings whose results the folder holds
 LOCK = ".lock"
 
 
-class FolderBusy(RuntimeError):
+class FolderBusyError(RuntimeError):
     """Another live run holds the folder's lock."""
 
 
-class OtherConfiguration(ValueError):
+class OtherConfigurationError(ValueError):
     """The folder holds the results of other settings."""
 
 
@@ -69,8 +69,9 @@ def locked(folder: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise FolderBusy(
-                f"{folder}: in use by {_describe_holder(fd)}; wait for it to end, or use another --out"
+            raise FolderBusyError(
+                f"--out: {folder} is in use by {_describe_holder(fd)}; wait for it to end, "
+                "or give another --out"
             ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, json.dumps(_holder()).encode(), 0)
@@ -154,7 +155,7 @@ def claim(
                     f"results of other settings ({_show(held['settings'], wanted['settings'])}), "
                     f"not of these ({_show(wanted['settings'], held['settings'])})"
                 )
-            raise OtherConfiguration(
+            raise OtherConfigurationError(
                 f"--out: {folder} holds {what}; give another --out, "
                 "or --overwrite to clear its results and recordings first"
             )
@@ -169,12 +170,12 @@ def _recorded(folder: Path) -> dict[str, Any] | None:
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
-        raise OtherConfiguration(
+        raise OtherConfigurationError(
             f"--out: {path} cannot be read, so what {folder} holds is unknown; "
             "give another --out, or --overwrite to clear its results and recordings first"
         ) from None
     if not isinstance(data, dict) or "settings" not in data or "command" not in data:
-        raise OtherConfiguration(
+        raise OtherConfigurationError(
             f"--out: {path} is not a record of a run's settings; give another --out, or "
             "--overwrite to clear its results and recordings first"
         )

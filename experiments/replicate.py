@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -73,8 +74,10 @@ class ReplicateConfig:
 
     def __post_init__(self) -> None:
         bad = [t for t in self.tables if t not in TABLES]
-        if bad or not self.tables:
-            raise ValueError(f"tables: expected some of {sorted(TABLES)}, got {list(self.tables)}")
+        if bad or not self.tables or len(set(self.tables)) != len(self.tables):
+            raise ValueError(
+                f"tables: expected distinct ones of {sorted(TABLES)}, got {list(self.tables)}"
+            )
         for name in ("trials", "after_starts"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -295,7 +298,7 @@ def _verdict(table: str, s: dict, trials: int) -> str:
         said.append(f"Trial 1 fails as in the paper (success {first:.0%}).")
     if later and min(later) >= 0.7:
         said.append("From trial 2 on the skill succeeds in most seeds, as in the paper.")
-    else:
+    elif later:  # one trial only: there is no "from trial 2 on" to speak of
         said.append(
             f"From trial 2 on success is {', '.join(f'{v:.0%}' for v in later)}, far below the "
             f"paper's {', '.join(map(str, paper['success'][1:]))}; the robot reached the goal "
@@ -316,7 +319,9 @@ def _verdict(table: str, s: dict, trials: int) -> str:
             "e_S ended it; aborted: the user stopped the robot)."
         )
     c = s["C_S"]["mean"]
-    if c[0] > 0 and c[-1] <= 0.25 * c[0]:
+    if len(c) < 2:  # one trial: nothing can fall
+        pass
+    elif c[0] > 0 and c[-1] <= 0.25 * c[0]:
         said.append(
             f"Insertions into C_S fall from {c[0]:.1f} to {c[-1]:.1f}, the paper's shape "
             f"({paper['C_S'][0]} to {paper['C_S'][-1]})."
@@ -352,22 +357,88 @@ def versions() -> dict[str, str]:
 # Many seeds
 
 
+SEED_FILE_FORMAT = 2  # seed files carry their seed and a checksum of their content
+
+
+def _checksum(seed: int, config: dict, run: dict) -> str:
+    text = json.dumps({"seed": seed, "config": config, "run": run}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def seed_record(seed: int, config: ReplicateConfig, run: dict) -> dict:
+    """What `runs/seed_<seed>.json` holds: the seed, the settings, the run and their checksum."""
+    fingerprint = _fingerprint(config)
+    return {
+        "format": SEED_FILE_FORMAT,
+        "seed": int(seed),
+        "config": fingerprint,
+        "run": run,
+        "sha256": _checksum(int(seed), fingerprint, run),
+    }
+
+
+class OtherSettingsError(ValueError):
+    """A seed file of other settings: the folder is not this run's."""
+
+
+def read_seed_file(path: Path, seed: int, config: ReplicateConfig) -> tuple[dict | None, str]:
+    """The run a seed file holds for (seed, config), or None and why it must be redone.
+
+    A file of other settings raises OtherSettingsError: redoing it would lose its result."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None, "not readable JSON (a kill mid-write, or damaged)"
+    if not isinstance(data, dict):
+        return None, f"expected a JSON object, found {type(data).__name__}"
+    if isinstance(data.get("config"), dict) and data["config"] != _fingerprint(config):
+        raise OtherSettingsError(f"{path} holds a result of other settings")
+    if data.get("format") != SEED_FILE_FORMAT or "sha256" not in data:
+        return None, "no checksum (written by an older version)"
+    if data.get("seed") != seed:
+        return None, f"it holds seed {data.get('seed')!r}, not {seed}"
+    run = data.get("run")
+    if _checksum(seed, data.get("config"), run) != data["sha256"]:
+        return None, "its checksum does not match its content"
+    tables = run.get("tables") if isinstance(run, dict) else None
+    if (
+        not isinstance(tables, dict)
+        or run.get("seed") != seed
+        or set(tables) != set(config.tables)
+        or any(
+            not isinstance(t, dict) or len(t.get("trials", ())) != config.trials
+            for t in tables.values()
+        )
+    ):
+        return None, "its run does not have this seed's tables and trials"
+    return run, ""
+
+
+def finished_seeds(
+    seeds: Sequence[int], config: ReplicateConfig, out: Path
+) -> tuple[dict[int, dict], list[str]]:
+    """The verified runs in `out/runs/`, and a line per seed file to be redone, saying why."""
+    done: dict[int, dict] = {}
+    redone = []
+    for seed in seeds:
+        path = out / "runs" / f"seed_{seed}.json"
+        if path.exists():
+            run, why = read_seed_file(path, seed, config)
+            if run is None:
+                redone.append(f"{path} redone: {why}")
+            else:
+                done[seed] = run
+    return done, redone
+
+
 def run_seeds(
     seeds: Sequence[int], config: ReplicateConfig, out: Path, workers: int, progress=None
 ) -> tuple[list[dict], list[int]]:
     """Run the seeds not yet in `out/runs/`; returns (all runs in seed order, seeds resumed)."""
     runs_dir = out / "runs"
-    done: dict[int, dict] = {}
-    fingerprint = _fingerprint(config)
-    for seed in seeds:
-        path = runs_dir / f"seed_{seed}.json"
-        if path.exists():
-            try:
-                data = json.loads(path.read_text())
-            except json.JSONDecodeError:
-                continue  # a torn file from a kill: redo the seed
-            if data.get("config") == fingerprint:
-                done[seed] = data["run"]
+    done, redone = finished_seeds(seeds, config, out)
+    for line in redone:
+        print(line, file=sys.stderr)
     resumed = sorted(done)
     todo = [s for s in seeds if s not in done]
     if progress is not None:
@@ -375,7 +446,7 @@ def run_seeds(
 
     def keep(seed: int, run: dict) -> None:
         done[seed] = run
-        write_json_atomic(runs_dir / f"seed_{seed}.json", {"config": fingerprint, "run": run})
+        write_json_atomic(runs_dir / f"seed_{seed}.json", seed_record(seed, config, run))
         if progress is not None:
             progress.update(len(config.tables) * config.trials)
 
@@ -442,22 +513,56 @@ def _pictures(out: Path, runs: list[dict], config: ReplicateConfig) -> None:
 # The command
 
 
+# trial_seed(seed, k) = 10_000 * seed + k must stay an environment seed (< 2**32) for every k
+MAX_SEED = (2**32 - 10_000) // 10_000
+# What replicate writes into its folder, and --overwrite clears.
+OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*.png")
+
+
 def _seed_list(args: argparse.Namespace) -> list[int]:
     if args.seed_list is not None:
+        expected = f"distinct integers 0..{MAX_SEED} separated by commas, like 0,1,2"
         try:
             seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
         except ValueError:
-            raise ValueError(
-                f"--seed-list: expected comma-separated integers like 0,1,2, got {args.seed_list!r}"
-            ) from None
-        if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
-            raise ValueError(
-                f"--seed-list: expected distinct integers >= 0, got {args.seed_list!r}"
-            )
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}") from None
+        if (
+            not seeds
+            or len(set(seeds)) != len(seeds)
+            or not 0 <= min(seeds) <= max(seeds) <= MAX_SEED
+        ):
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}")
         return seeds
-    if args.seeds < 1:
-        raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_SEED + 1:
+        raise ValueError(
+            f"--seeds: expected an integer from 1 to {MAX_SEED + 1} (seeds 0..N-1), "
+            f"got {args.seeds}"
+        )
     return list(range(args.seeds))
+
+
+def _tables(text: str) -> tuple[str, ...]:
+    tables = tuple(t.strip() for t in text.split(",") if t.strip())
+    twice = sorted({t for t in tables if tables.count(t) > 1})
+    if twice:
+        raise ValueError(f"--tables: table {', '.join(twice)} given twice in {text!r}")
+    if not tables or any(t not in TABLES for t in tables):
+        raise ValueError(
+            f"--tables: expected some of {', '.join(sorted(TABLES))} like 1,3, got {text!r}"
+        )
+    return tables
+
+
+def _found_settings(out: Path) -> dict | None:
+    """The settings of a seed file already in `out/runs/` (folders written before run.json)."""
+    for path in sorted((out / "runs").glob("seed_*.json")) if (out / "runs").is_dir() else []:
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            continue
+        if isinstance(data, dict) and isinstance(data.get("config"), dict):
+            return data["config"]
+    return None
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -466,7 +571,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="replicate the paper's Tables 1-3 over many seeds (the main job)",
         description="Per seed: record demonstrations, learn, refine over the trials with the "
         "simulated user, evaluate from fresh starts; then tables beside the paper's, plots and "
-        "rerun recordings. A rerun with the same --out resumes: finished seeds are kept.",
+        "rerun recordings. A rerun with the same --out and settings resumes: finished seeds "
+        "are kept (other settings are refused; one run at a time holds a folder).",
     )
     p.add_argument("--out", default="outputs/replication", help="output folder")
     group = p.add_mutually_exclusive_group()
@@ -483,6 +589,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear the folder's results and recordings first (needed to change the settings "
+        "of a folder; otherwise a run resumes only its own settings)",
+    )
+    p.add_argument(
         "--user-actions",
         action="store_true",
         help="new units take the simulated user's action instead of the nearest unit's "
@@ -491,10 +603,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from experiments.outfolder import check_folder, claim
 
     seeds = _seed_list(args)
-    tables = tuple(t.strip() for t in args.tables.split(",") if t.strip())
+    tables = _tables(args.tables)
     if args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     config = ReplicateConfig(
@@ -504,24 +616,35 @@ def run(args: argparse.Namespace) -> int:
         user_actions=args.user_actions,
         rerun=not args.no_rerun,
     )
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} is a file; expected a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    total = len(seeds) * len(tables) * config.trials
-    print(f"replicating tables {', '.join(tables)} over {len(seeds)} seeds into {out}")
+    out = check_folder(args.out)
+    found = _found_settings(out) if out.is_dir() else None
+    with claim(out, "replicate", _fingerprint(config), args.overwrite, OUTPUTS, found):
+        return _replicate(out, seeds, config, args.workers)
+
+
+def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, workers: int) -> int:
+    from tqdm import tqdm
+
+    total = len(seeds) * len(config.tables) * config.trials
+    print(f"replicating tables {', '.join(config.tables)} over {len(seeds)} seeds into {out}")
     progress = tqdm(total=total, desc="seeds x tables x trials", unit="trial")
     try:
-        runs, resumed = run_seeds(seeds, config, out, min(args.workers, len(seeds)), progress)
+        runs, resumed = run_seeds(seeds, config, out, min(workers, len(seeds)), progress)
     except KeyboardInterrupt:
         progress.close()
-        kept = len(list((out / "runs").glob("seed_*.json"))) if (out / "runs").exists() else 0
+        kept = len(finished_seeds(seeds, config, out)[0])
         print(
-            f"interrupted: {kept} finished seed(s) kept in {out / 'runs'}; the same command "
-            "resumes",
+            f"interrupted: {kept} finished seed(s) of these settings kept in {out / 'runs'}; "
+            "the same command resumes",
             file=sys.stderr,
         )
         return 130
+    except OtherSettingsError as e:
+        progress.close()
+        raise ValueError(
+            f"--out: {e}; give another --out, or --overwrite to clear its results and "
+            "recordings first"
+        ) from None
     progress.close()
     if resumed:
         print(f"resumed: seeds {resumed} were already finished in {out / 'runs'}, not redone")

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from experiments.files import write_json_atomic, write_text_atomic
-from experiments.outfolder import FolderBusy, OtherConfiguration, claim
+from experiments.outfolder import FolderBusyError, OtherConfigurationError, claim
 
 
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
@@ -38,16 +38,22 @@ def test_other_settings_are_refused_naming_both_and_overwrite_clears(tmp_path):
     (out / "mine.txt").write_text("the user's own")
     with claim(out, "replicate", {"trials": 4, "tables": ["1"]}, False, ["runs"]):
         pass  # the same settings: a resume
-    with pytest.raises(OtherConfiguration) as refused:
-        with claim(out, "replicate", {"trials": 3, "tables": ["1"]}, False, ["runs"]):
-            pass
+    with (
+        pytest.raises(OtherConfigurationError) as refused,
+        claim(out, "replicate", {"trials": 3, "tables": ["1"]}, False, ["runs"]),
+    ):
+        pass
     message = str(refused.value)
     assert "trials=4" in message and "trials=3" in message
     assert "--out" in message and "--overwrite" in message
     assert (out / "runs" / "seed_0.json").exists() and (out / "x.md").read_text() == "old"
-    with pytest.raises(OtherConfiguration, match="`priamos replicate`, not of `priamos compare`"):
-        with claim(out, "compare", {"trials": 4, "tables": ["1"]}, False, ["runs"]):
-            pass
+    with (
+        pytest.raises(
+            OtherConfigurationError, match="`priamos replicate`, not of `priamos compare`"
+        ),
+        claim(out, "compare", {"trials": 4, "tables": ["1"]}, False, ["runs"]),
+    ):
+        pass
     with claim(out, "replicate", {"trials": 3, "tables": ["1"]}, True, ["runs", "x.md"]):
         assert not (out / "runs").exists() and not (out / "x.md").exists()
     assert (out / "mine.txt").read_text() == "the user's own"
@@ -71,9 +77,11 @@ def test_a_second_run_is_refused_at_once_naming_the_holder_and_a_dead_holder_is_
     try:
         assert holder.stdout.readline().strip() == "holding"
         start = time.monotonic()
-        with pytest.raises(FolderBusy) as busy:
-            with claim(out, "replicate", {"trials": 2}, False, []):
-                pass
+        with (
+            pytest.raises(FolderBusyError) as busy,
+            claim(out, "replicate", {"trials": 2}, False, []),
+        ):
+            pass
         assert time.monotonic() - start < 1.0
         assert f"pid {holder.pid}" in str(busy.value)
     finally:
