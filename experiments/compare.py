@@ -619,26 +619,60 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "baselines from them, and run each method from the same random starts; writes "
         "compare.json, compare.md and compare.png.",
     )
-    p.add_argument("--out", default="outputs/compare", help="output folder")
+    p.add_argument(
+        "--out", default="outputs/compare", help="output folder (default outputs/compare)"
+    )
     # Defaults measured at about 4 minutes on 2 cores (see the README).
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (default 3)")
-    p.add_argument("--starts", type=int, default=20, help="evaluation starts per seed (issue: 50)")
-    p.add_argument("--tasks", default=",".join(TASKS), help="e.g. corner_t,docking")
-    p.add_argument("--methods", default=",".join(METHODS), help=f"some of {','.join(METHODS)}")
-    p.add_argument("--trials", type=int, default=4, help="refinement trials (paper: 4)")
     p.add_argument(
-        "--ppo-runs", type=int, default=100, help="PPO's budget of runs (issue: 2000; slow)"
+        "--starts", type=int, default=20, help="evaluation starts per seed and task (default 20)"
+    )
+    p.add_argument(
+        "--tasks", default=",".join(TASKS), help=f"some of {','.join(TASKS)} (default: all)"
+    )
+    p.add_argument(
+        "--methods", default=",".join(METHODS), help=f"some of {','.join(METHODS)} (default: all)"
+    )
+    p.add_argument(
+        "--trials", type=int, default=4, help="refinement trials (default 4, the paper's)"
+    )
+    p.add_argument(
+        "--ppo-runs",
+        type=int,
+        default=100,
+        help="PPO's budget of training runs (default 100; 2000 takes hours on 2 cores)",
     )
     p.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
     )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear the folder's comparison first (needed to change the settings of a folder)",
+    )
+
+
+OUTPUTS = ("compare.json", "compare.md", "compare.png")  # what --overwrite clears
+
+
+def _found_settings(out: Path) -> dict | None:
+    """The settings of a compare.json already in `out` (folders written before run.json)."""
+    try:
+        config = json.loads((out / "compare.json").read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return config if isinstance(config, dict) else None
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from experiments.outfolder import check_folder, claim
+    from experiments.replicate import MAX_SEED
 
-    if args.seeds < 1:
-        raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_SEED + 1:
+        raise ValueError(
+            f"--seeds: expected an integer from 1 to {MAX_SEED + 1} (seeds 0..N-1), "
+            f"got {args.seeds}"
+        )
     if args.workers < 1:
         raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
     config = CompareConfig(
@@ -648,11 +682,17 @@ def run(args: argparse.Namespace) -> int:
         trials=args.trials,
         ppo_runs=args.ppo_runs,
     )
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} is a file; expected a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_folder(args.out)
     seeds = list(range(args.seeds))
+    settings = {**json.loads(json.dumps(dataclasses.asdict(config))), "seeds": seeds}
+    found = _found_settings(out) if out.is_dir() else None
+    with claim(out, "compare", settings, args.overwrite, OUTPUTS, found):
+        return _compare(out, seeds, config, args.workers)
+
+
+def _compare(out: Path, seeds: list[int], config: CompareConfig, workers: int) -> int:
+    from tqdm import tqdm
+
     if "ppo" in config.methods and ppo_baseline.available() is not None:
         print(ppo_baseline.MISSING)
     print(
@@ -661,7 +701,7 @@ def run(args: argparse.Namespace) -> int:
     )
     progress = tqdm(total=len(seeds) * len(config.tasks), desc="seeds x tasks", unit="job")
     try:
-        data = compare(out, seeds, config, args.workers, progress)
+        data = compare(out, seeds, config, workers, progress)
     except KeyboardInterrupt:
         progress.close()
         print("interrupted: nothing written (a comparison is written whole)", file=sys.stderr)

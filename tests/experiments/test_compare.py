@@ -158,3 +158,22 @@ def test_a_tiny_ppo_budget_runs():
     assert [c["runs_used"] for c in result["curve"]] == [1, 2]
     assert result["user_evaluations"] == 2 and len(result["runs"]) == 1
     assert -1.0 <= result["mean_evaluation"] <= 1.0
+
+
+def test_a_folder_holds_one_comparison_and_other_settings_are_refused(tmp_path, capsys):
+    from experiments import cli
+
+    out = tmp_path / "C"
+    argv = ["compare", "--out", str(out), "--seeds", "1", "--tasks", "docking"]
+    argv += ["--methods", "rbf", "--starts", "1", "--workers", "1"]
+    with pytest.raises(SystemExit) as first:
+        cli.main(argv)
+    assert first.value.code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as second:
+        cli.main([*argv[:-4], "--starts", "2", "--workers", "1"])
+    assert second.value.code == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "starts=1" in line and "starts=2" in line and "--overwrite" in line
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
