@@ -76,7 +76,7 @@ class ReplicateConfig:
         bad = [t for t in self.tables if t not in TABLES]
         if bad or not self.tables or len(set(self.tables)) != len(self.tables):
             raise ValueError(
-                f"tables: expected distinct ones of {sorted(TABLES)}, got {list(self.tables)}"
+                f"tables: expected some of {sorted(TABLES)}, each once, got {list(self.tables)}"
             )
         for name in ("trials", "after_starts"):
             v = getattr(self, name)

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from experiments.replicate import (
+    MAX_SEED,
     TABLES,
     ReplicateConfig,
     mean_interval,
@@ -272,19 +273,24 @@ def parse_spec(text: str, source: str = "spec") -> Spec:
 
 def _seeds(value: Any, where: str) -> tuple[int, ...]:
     if isinstance(value, int) and not isinstance(value, bool):
-        if value < 1:
-            raise SpecError(f"{where}: seeds: expected an integer >= 1 or a list, got {value}")
+        if not 1 <= value <= MAX_SEED + 1:
+            raise SpecError(
+                f"{where}: seeds: expected an integer from 1 to {MAX_SEED + 1} or a list, "
+                f"got {value}"
+            )
         return tuple(range(value))
     if (
         isinstance(value, list)
         and value
-        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+        and all(
+            isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in value
+        )
         and len(set(value)) == len(value)
     ):
         return tuple(value)
     raise SpecError(
-        f"{where}: seeds: expected N (seeds 0..N-1) or a list of distinct integers >= 0, "
-        f"got {value!r}"
+        f"{where}: seeds: expected N (seeds 0..N-1) or a list of distinct integers "
+        f"0..{MAX_SEED}, got {value!r}"
     )
 
 
@@ -351,21 +357,31 @@ class Journal:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
 
-    def read(self) -> list[dict]:
-        """Every whole line; a torn last line (a kill mid-write) is skipped."""
+    def read(self, problems: list[str] | None = None) -> list[dict]:
+        """Every whole entry; a line that is not one (a torn last line from a kill mid-write,
+        or an edit) is skipped, and said in `problems` when given."""
         if not self.path.exists():
             return []
         entries = []
-        for line in self.path.read_text().splitlines():
-            try:
-                entries.append(json.loads(line))
-            except json.JSONDecodeError:
+        for number, line in enumerate(self.path.read_text().splitlines(), 1):
+            if not line.strip():
                 continue
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                why = "not a whole JSON line"
+            else:
+                why = _why_not_entry(entry)
+                if not why:
+                    entries.append(entry)
+                    continue
+            if problems is not None:
+                problems.append(f"{self.path} line {number} ignored (its task is redone): {why}")
         return entries
 
-    def finished(self) -> dict[str, dict]:
+    def finished(self, problems: list[str] | None = None) -> dict[str, dict]:
         """Task key -> its entry, for tasks that succeeded (failed ones are redone)."""
-        return {e["key"]: e for e in self.read() if e.get("status") == "ok" and "key" in e}
+        return {e["key"]: e for e in self.read(problems) if e["status"] == "ok"}
 
     def append(self, entry: dict) -> None:
         line = json.dumps(entry, sort_keys=True).encode() + b"\n"
@@ -382,6 +398,23 @@ class Journal:
             os.fsync(fd)
         finally:
             os.close(fd)
+
+
+def _why_not_entry(entry: Any) -> str:
+    """Why a journal line is not a task's entry ("" when it is one)."""
+    if not isinstance(entry, dict):
+        return f"expected a JSON object, found {type(entry).__name__}"
+    if not isinstance(entry.get("key"), str) or entry.get("status") not in ("ok", "failed"):
+        return "no task key and status"
+    if entry["status"] == "ok":
+        run = entry.get("run")
+        tables = run.get("tables") if isinstance(run, dict) else None
+        if not isinstance(tables, dict) or not all(
+            isinstance(t, dict) and isinstance(t.get("trials"), list) and "after" in t
+            for t in tables.values()
+        ):
+            return 'an "ok" entry without its run'
+    return ""
 
 
 def _entry(point: Point, seed: int, status: str, **extra: Any) -> dict:
@@ -505,7 +538,10 @@ def sweep(
 ) -> tuple[list[dict], int]:
     """Run the tasks not yet in `out/sweep.jsonl`; returns (the entries of this spec, resumed)."""
     journal = Journal(out / "sweep.jsonl")
-    finished = journal.finished()
+    problems: list[str] = []
+    finished = journal.finished(problems)
+    for line in problems:
+        print(line, file=sys.stderr)
     tasks = [(p, s) for p in spec.points for s in spec.seeds]
     todo = [(p, s) for p, s in tasks if task_key(p.config, s) not in finished]
     resumed = len(tasks) - len(todo)
@@ -768,6 +804,19 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-retries", type=int, default=2, help="Ray: retries of a failing task (default 2)"
     )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear the folder's sweep first (needed to sweep another spec into a folder)",
+    )
+
+
+OUTPUTS = ("sweep.jsonl", "sweep.parquet", "sweep.md", "sweep_*.png", "rerun")  # --overwrite
+
+
+def spec_settings(spec: Spec) -> dict[str, Any]:
+    """What a folder's sweep is of: the spec's base and axes (more seeds extend it)."""
+    return json.loads(json.dumps({"base": spec.base, "axes": spec.axes}))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -778,10 +827,19 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-retries: expected an integer >= 0, got {args.max_retries}")
     if args.backend == "ray":
         import_ray()  # before any work: say how to install it
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} is a file; expected a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    elif args.address is not None:
+        raise ValueError(
+            f"--address: {args.address!r} names a Ray cluster, but --backend is local; "
+            "add --backend ray, or drop --address"
+        )
+    from experiments.outfolder import check_folder, claim
+
+    out = check_folder(args.out)
+    with claim(out, "sweep", spec_settings(spec), args.overwrite, OUTPUTS):
+        return _sweep(args, spec, out)
+
+
+def _sweep(args: argparse.Namespace, spec: Spec, out: Path) -> int:
     total = len(spec.points) * len(spec.seeds)
     print(
         f"sweeping {len(spec.points)} point(s) x {len(spec.seeds)} seed(s) = {total} task(s) "

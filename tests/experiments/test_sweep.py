@@ -64,7 +64,9 @@ def test_a_good_spec_expands_to_the_product_of_its_axes():
         ("[axes]\n'refine.r_min' = 0.3", r"spec:2: refine.r_min: expected a non-empty list"),
         ("[base]\ntables = ['4']", r"spec:2: tables = \['4'\]: tables: expected some of"),
         ("[base]\nrefine.seed = 3", r"spec:2: refine.seed cannot be swept: the seed of each task"),
-        ("seeds = 0", r"spec:1: seeds: expected an integer >= 1"),
+        ("seeds = 0", r"spec:1: seeds: expected an integer from 1 to 429496"),
+        ("seeds = 10000000000", r"spec:1: seeds: expected an integer from 1 to 429496 or a"),
+        ("seeds = [0, 429496]", r"spec:1: seeds: expected N .* distinct integers 0..429495"),
         ("seeds = [1, 1]", r"spec:1: seeds: expected N .* or a list of distinct integers"),
         ("speed = 1", r"spec:1: unknown entry 'speed'"),
         ("[base\ntrials = 1", r"spec: not valid TOML: .*line 1"),
@@ -213,3 +215,68 @@ def test_two_local_workers_give_the_rows_of_one(tmp_path):
             e.pop("seconds")  # wall time, the one field that may differ
         results[workers] = sorted(json.dumps(e, sort_keys=True) for e in entries)
     assert results[1] == results[2]
+
+
+def test_a_spec_of_another_base_or_axes_is_refused_in_the_same_folder(tmp_path, capsys):
+    from experiments import cli
+
+    (tmp_path / "a.toml").write_text(SMALL.replace("trials = 2", "trials = 1"))
+    (tmp_path / "b.toml").write_text(SMALL.replace("trials = 2", "trials = 1").replace("0.3, ", ""))
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "run.json").write_text(
+        json.dumps(
+            {
+                "command": "sweep",
+                "settings": sweep.spec_settings(sweep.load_spec(tmp_path / "a.toml")),
+            }
+        )
+    )
+    (out / "sweep.jsonl").write_text('{"some": "entry"}\n')
+    with pytest.raises(SystemExit) as refused:
+        cli.main(["sweep", str(tmp_path / "b.toml"), "--out", str(out), "--workers", "1"])
+    assert refused.value.code == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "axes.refine.r_min=[0.3, 0.5]" in line and "axes.refine.r_min=[0.5]" in line
+    assert (out / "sweep.jsonl").read_text() == '{"some": "entry"}\n'
+
+
+def test_address_with_the_local_backend_is_refused(tmp_path, capsys):
+    from experiments import cli
+
+    (tmp_path / "s.toml").write_text(SMALL)
+    with pytest.raises(SystemExit) as refused:
+        cli.main(
+            ["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--address", "auto"]
+        )
+    assert refused.value.code == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--address" in line and "--backend ray" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "line, why",
+    [
+        ("[1, 2]", "expected a JSON object, found list"),
+        ('{"key": "k", "status": "ok"}', 'an "ok" entry without its run'),
+    ],
+)
+def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
+    tmp_path, monkeypatch, capsys, line, why
+):
+    spec = sweep.parse_spec(SMALL)
+    monkeypatch.setattr(sweep, "run_task", _fake_run([], fail=set()))
+    sweep.sweep(spec, tmp_path)
+    journal = tmp_path / "sweep.jsonl"
+    lines = journal.read_text().splitlines()
+    entry = json.loads(lines[0])
+    bad = line if "key" not in line else json.dumps({"key": entry["key"], "status": "ok"})
+    journal.write_text("\n".join([bad, *lines[1:]]) + "\n")
+    capsys.readouterr()
+    calls: list = []
+    monkeypatch.setattr(sweep, "run_task", _fake_run(calls, fail=set()))
+    entries, resumed = sweep.sweep(spec, tmp_path)
+    assert resumed == 3 and len(calls) == 1
+    assert f"{journal} line 1 ignored (its task is redone): {why}" in capsys.readouterr().err
+    assert all(e["status"] == "ok" for e in entries)
