@@ -3,24 +3,47 @@
 Workers are spawned (not forked: torch and MuJoCo hold threads and state a fork would copy), run
 one thread each (small tensors; one thread keeps sums in one order, so a job's result does not
 depend on the number of workers), and ignore Ctrl-C, which a terminal sends to the whole process
-group: the main process stops the pool at once and says what was kept.
+group: the main process stops the pool at once and says what was kept. A worker whose main
+process is gone (killed with SIGKILL, which no handler sees) exits within a second: a thread
+watches its parent.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Hashable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 
-def worker_init() -> None:
-    """One thread per worker; Ctrl-C is the main process's to handle."""
+PARENT_CHECK_S = 0.5  # how often a worker looks whether its main process still lives
+
+
+def worker_init(parent: int | None = None) -> None:
+    """One thread per worker; Ctrl-C is the main process's to handle; exit with the parent."""
     import torch
 
     torch.set_num_threads(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    watch_parent(os.getppid() if parent is None else parent)
+
+
+def watch_parent(parent: int) -> threading.Thread:
+    """A daemon thread that ends this process at once when `parent` is no longer its parent
+    (an orphan is adopted by init or a subreaper, so its parent pid changes)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)  # nothing to hand back: the results' receiver is gone
+
+    thread = threading.Thread(target=watch, name="watch-parent", daemon=True)
+    thread.start()
+    return thread
 
 
 def run_pool(
@@ -33,7 +56,9 @@ def run_pool(
     each finishes (in the main process, in completion order). An interrupt or an error raised
     by `on_done` terminates the workers at once: jobs in flight are dropped, not waited for."""
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker_init)
+    pool = ProcessPoolExecutor(
+        workers, mp_context=context, initializer=worker_init, initargs=(os.getpid(),)
+    )
     pending = {pool.submit(fn, *args): key for key, args in jobs.items()}
     try:
         while pending:
