@@ -47,6 +47,35 @@ def at_least(minimum: int):
     return parse
 
 
+SEED_MAX = 2**32 - 1  # an environment's random state takes seeds 0..2**32 - 1
+
+
+def seed_type(maximum: int = SEED_MAX):
+    """An argparse type: a seed, an integer 0..`maximum`."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not 0 <= value <= maximum:
+            raise argparse.ArgumentTypeError(f"expected an integer 0..{maximum}, got {text!r}")
+        return value
+
+    return parse
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
 _TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
 
 
@@ -62,9 +91,20 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    scenes = commands.add_parser("scenes", help="render every scene and print what the sonar sees")
-    scenes.add_argument("--out", default="outputs/scenes", help="folder for the PNG pictures")
-    scenes.add_argument("--seed", type=int, default=0, help="seed of the start poses")
+    scenes = commands.add_parser(
+        "scenes",
+        help="render every scene and print what the sonar sees",
+        description="Render each task's scene from its cameras at a seeded start pose (PNG "
+        "pictures in --out) and print the 24 sonar readings there.",
+    )
+    scenes.add_argument(
+        "--out",
+        default="outputs/scenes",
+        help="folder for the PNG pictures (default outputs/scenes)",
+    )
+    scenes.add_argument(
+        "--seed", type=seed_type(), default=0, help="seed of the start poses (default 0)"
+    )
 
     demo = commands.add_parser("demo", help="record, show or drive demonstrations")
     demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
@@ -79,7 +119,9 @@ def _parser() -> argparse.ArgumentParser:
     record.add_argument(
         "--episodes", type=at_least(1), default=10, help="number of demonstrations (default 10)"
     )
-    record.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    record.add_argument(
+        "--seed", type=seed_type(), default=0, help="seed of the recording (default 0)"
+    )
     record.add_argument("--out", required=True, help="HDF5 file to write (.hdf5 or .h5)")
     record.add_argument("--overwrite", action="store_true", help="replace an existing file")
     record.add_argument(
@@ -101,7 +143,9 @@ def _parser() -> argparse.ArgumentParser:
         "switches the view, Escape ends (the window lists them too)",
     )
     teleop.add_argument("--task", required=True, choices=ALL_TASKS, help=_TASK_HELP)
-    teleop.add_argument("--seed", type=int, default=0, help="seed of the start poses")
+    teleop.add_argument(
+        "--seed", type=seed_type(), default=0, help="seed of the start poses (default 0)"
+    )
     teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
     teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
     teleop.add_argument(
@@ -120,16 +164,30 @@ def _parser() -> argparse.ArgumentParser:
         default="auto",
         help="allowed sensors A: 'auto' (detect the operator), 'all', or a list like '0,1,2'",
     )
-    learn.add_argument("--min-valid", type=int, default=4, help="MIN_S (paper: 4)")
-    learn.add_argument("--delta-r", type=float, default=0.05, help="null-action threshold delta_R")
+    learn.add_argument(
+        "--min-valid", type=at_least(0), default=4, help="MIN_S (default 4, the paper's)"
+    )
+    learn.add_argument(
+        "--delta-r",
+        type=non_negative,
+        default=0.05,
+        help="null-action threshold delta_R (default 0.05, the paper's)",
+    )
     learn.add_argument(
         "--reaction-time",
-        type=int,
+        type=at_least(0),
         default=1,
-        help="d: samples between seeing and acting (paper: 1)",
+        help="d: samples between seeing and acting (default 1, the paper's)",
     )
-    learn.add_argument("--history", type=int, default=0, help="p: perceptual history in samples")
-    learn.add_argument("--seed", type=int, default=0, help="seed of the network construction")
+    learn.add_argument(
+        "--history",
+        type=at_least(0),
+        default=0,
+        help="p: perceptual history in samples (default 0)",
+    )
+    learn.add_argument(
+        "--seed", type=seed_type(), default=0, help="seed of the network construction (default 0)"
+    )
     learn.add_argument("--overwrite", action="store_true", help="replace an existing skill file")
 
     apply = commands.add_parser("apply", help="apply a skill (no refinement) in a suite task")
@@ -138,7 +196,13 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument(
         "--episodes", type=at_least(1), default=10, help="runs, each from another start"
     )
-    apply.add_argument("--seed", type=int, default=100, help="seed of the first run")
+    apply.add_argument(
+        "--seed",
+        type=seed_type(),
+        default=100,
+        help="seed of the first run; run k uses seed + k (default 100, past the seeds of "
+        "refinement trials 0-99)",
+    )
     apply.add_argument(
         "--max-steps",
         type=at_least(1),
@@ -161,7 +225,11 @@ def _parser() -> argparse.ArgumentParser:
     sweep_command.add_parser(commands)
 
     bench = commands.add_parser(
-        "bench", help="cost of a control step, the sonar and learning, as ratios to the physics"
+        "bench",
+        help="cost of a control step, the sonar and learning, as ratios to the physics",
+        description="Time the physics, the sonar, a control step, learning and the replication "
+        "on this machine and report each as a ratio (to the physics, or 2 workers to 1), so "
+        "that figures from different machines compare.",
     )
     bench.add_argument(
         "--repeats", type=at_least(5), default=10, help="repeats per figure (at least 5)"
@@ -336,6 +404,11 @@ def _apply(args: argparse.Namespace) -> int:
     from experiments.learn import apply_in_suite, summarize_runs
     from learning.skill import Skill
 
+    if args.seed + args.episodes - 1 > SEED_MAX:
+        raise ValueError(
+            f"--seed: runs use seeds {args.seed}..{args.seed + args.episodes - 1}, past "
+            f"{SEED_MAX}; expected --seed at most {SEED_MAX - args.episodes + 1}"
+        )
     if args.out is not None:
         check_output(args.out, "JSON", args.overwrite, "--out")
     skill = Skill.load(args.skill)
@@ -357,8 +430,10 @@ def run(argv: list[str] | None = None) -> int:
     """Parse `argv` and run the command; returns the exit status."""
     args = _parser().parse_args(argv)
     if args.command == "scenes":
+        from experiments.outfolder import check_folder
         from experiments.scenes import render_scenes
 
+        check_folder(args.out)
         render_scenes(args.out, seed=args.seed)
         return 0
     if args.command == "demo":
@@ -389,7 +464,10 @@ def run(argv: list[str] | None = None) -> int:
         return refine_command.run(args)
     if args.command == "bench":
         from experiments.bench import main_bench
+        from experiments.files import check_output
 
+        if args.out is not None:  # before the benchmark, not after it
+            check_output(args.out, "JSON", True, "--out")
         main_bench(args.repeats, args.out, args.task, replication=not args.no_replication)
         return 0
     raise AssertionError(args.command)

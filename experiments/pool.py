@@ -19,7 +19,6 @@ from collections.abc import Callable, Hashable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
-
 PARENT_CHECK_S = 0.5  # how often a worker looks whether its main process still lives
 
 

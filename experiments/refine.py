@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -86,7 +87,13 @@ def report(task: str, seed: int, config: RefineConfig, results: Sequence[TrialRe
     }
 
 
+# trial_seed(seed, k) = 10_000 * seed + k must stay an environment seed (< 2**32)
+MAX_SEED = (2**32 - 10_000) // 10_000
+
+
 def add_parser(commands: argparse._SubParsersAction) -> None:
+    from experiments.cli import at_least, seed_type
+
     p = commands.add_parser(
         "refine",
         help="refine a skill over trials from the user's evaluations (the paper's Section 6)",
@@ -95,8 +102,15 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("skill", help="skill file written by `priamos learn` (never modified)")
     p.add_argument("--task", required=True, choices=suite.ALL_TASKS, help="where to refine")
-    p.add_argument("--trials", type=int, default=4, help="number of trials (paper: 4)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the starts and exploration")
+    p.add_argument(
+        "--trials", type=at_least(1), default=4, help="number of trials (default 4, the paper's)"
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_type(MAX_SEED),
+        default=0,
+        help="seed of the starts and exploration (default 0)",
+    )
     p.add_argument("--out", required=True, help="refined skill file to write (.safetensors)")
     p.add_argument("--report", default=None, help="JSON file for the per-trial results")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -145,6 +159,13 @@ def run(args: argparse.Namespace) -> int:
         previous = signal.signal(signal.SIGINT, lambda *_: user.interrupt())
     try:
         refined, results = refine_in_suite(skill, args.task, args.trials, args.seed, user, config)
+    except EOFError:  # stdin closed (a pipe or /dev/null ran out): no verdict, no refinement
+        print(
+            f"priamos refine: no more answers on standard input; the trial was abandoned and "
+            f"nothing written ({args.skill} is unchanged)",
+            file=sys.stderr,
+        )
+        return 1
     finally:
         if args.interactive:
             signal.signal(signal.SIGINT, previous)

@@ -28,7 +28,7 @@ import numpy as np
 
 from experiments.files import write_json_atomic, write_text_atomic
 from experiments.pool import run_pool
-from experiments.refine import refine_in_suite, trial_seed  # fresh starts: k >= 100
+from experiments.refine import MAX_SEED, refine_in_suite, trial_seed  # fresh starts: k >= 100
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult
 from learning.skill import Skill
@@ -513,8 +513,6 @@ def _pictures(out: Path, runs: list[dict], config: ReplicateConfig) -> None:
 # The command
 
 
-# trial_seed(seed, k) = 10_000 * seed + k must stay an environment seed (< 2**32) for every k
-MAX_SEED = (2**32 - 10_000) // 10_000
 # What replicate writes into its folder, and --overwrite clears.
 OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*.png")
 

@@ -19,6 +19,7 @@ import os
 import re
 import shlex
 import shutil
+import socket
 import subprocess
 import sys
 from collections.abc import Mapping, Sequence
@@ -43,8 +44,22 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("dir", metavar="DIR", help="the --out folder of `priamos replicate`")
     p.add_argument("--table", choices=TABLES, default=None, help="only this table's trials")
     p.add_argument("--seed", type=int, default=None, help="this seed (default: the lowest found)")
-    p.add_argument("--trial", type=int, default=None, help="only this trial (1..4)")
+    p.add_argument(
+        "--trial", type=int, default=None, help="only this trial (1 to the run's --trials)"
+    )
     p.add_argument("--web", action="store_true", help="serve rerun's web viewer, print its URL")
+    p.add_argument(
+        "--bind",
+        default="127.0.0.1",
+        help="--web: the address to serve on (default 127.0.0.1, this machine only; 0.0.0.0 "
+        "serves every interface)",
+    )
+    p.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help=f"--web: the web viewer's HTTP port (default {WEB_PORT}, or a free one if taken)",
+    )
 
 
 def _recordings(directory: Path) -> list[tuple[str, int, int, Path]]:
@@ -81,6 +96,11 @@ def find_recordings(
         raise ValueError(f"--table: expected one of {', '.join(TABLES)}, got {table!r}")
     if trial is not None and trial < 1:
         raise ValueError(f"--trial: expected an integer >= 1, got {trial}")
+    if directory.exists() and not directory.is_dir():
+        raise ValueError(
+            f"{directory}: a file, not a folder; expected the --out folder of `priamos "
+            f"replicate`, holding {LAYOUT}"
+        )
     if not directory.is_dir():
         raise FileNotFoundError(
             f"{directory}: no such folder; expected the --out folder of `priamos replicate`, "
@@ -149,23 +169,73 @@ def rerun_executable() -> str:
     return found
 
 
-def viewer_command(files: Sequence[Path], web: bool = False) -> list[str]:
-    """The command line that opens `files` in rerun's native viewer, or serves the web viewer."""
+def viewer_command(
+    files: Sequence[Path],
+    web: bool = False,
+    bind: str = "127.0.0.1",
+    web_port: int = WEB_PORT,
+    grpc_port: int = GRPC_PORT,
+) -> list[str]:
+    """The command line that opens `files` in rerun's native viewer, or serves the web viewer
+    on `bind` (rerun's own default would be every interface)."""
     command = [rerun_executable()]
     if web:
         command += [
             "--web-viewer",
             "--web-viewer-port",
-            str(WEB_PORT),
+            str(web_port),
             "--port",
-            str(GRPC_PORT),
+            str(grpc_port),
+            "--bind",
+            bind,
         ]
     return command + [str(Path(f).resolve()) for f in files]
 
 
-def web_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
+def web_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT, bind: str = "127.0.0.1") -> str:
     """The address at which `rerun --web-viewer` shows its recordings."""
-    return f"http://localhost:{web_port}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{grpc_port}%2Fproxy"
+    host = "localhost" if bind in ("127.0.0.1", "0.0.0.0", "::", "localhost") else bind
+    return f"http://{host}:{web_port}/?url=rerun%2Bhttp%3A%2F%2F{host}%3A{grpc_port}%2Fproxy"
+
+
+def port_free(bind: str, port: int) -> bool:
+    """Whether a server could listen on (`bind`, `port`) now."""
+    family = socket.AF_INET6 if ":" in bind else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((bind, port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port(bind: str) -> int:
+    """A port the system says is free on `bind`."""
+    family = socket.AF_INET6 if ":" in bind else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.bind((bind, 0))
+        return s.getsockname()[1]
+
+
+def web_ports(bind: str, port: int | None) -> tuple[int, int]:
+    """(HTTP port, data port) for the web viewer: the asked or default ones, checked before
+    the viewer starts; a default that is taken is replaced by a free one."""
+    try:
+        socket.getaddrinfo(bind, None)
+    except socket.gaierror:
+        raise ValueError(f"--bind: {bind!r} is not an address of this machine") from None
+    if port is not None:
+        if not 1 <= port <= 65535:
+            raise ValueError(f"--port: expected a port 1..65535, got {port}")
+        if not port_free(bind, port):
+            raise ValueError(
+                f"--port: {bind}:{port} is in use; give another --port, or none for a free one"
+            )
+        web = port
+    else:
+        web = WEB_PORT if port_free(bind, WEB_PORT) else free_port(bind)
+    grpc = GRPC_PORT if port_free(bind, GRPC_PORT) and web != GRPC_PORT else free_port(bind)
+    return web, grpc
 
 
 def _launch(command: list[str]) -> int:
@@ -191,7 +261,9 @@ def run(args: argparse.Namespace) -> int:
     """Open the chosen recordings; 0 also when there is no display (the command is printed)."""
     directory = Path(args.dir)
     files = find_recordings(directory, args.table, args.seed, args.trial)
-    command = viewer_command(files, web=args.web)
+    bind = getattr(args, "bind", "127.0.0.1")
+    web_port, grpc_port = web_ports(bind, getattr(args, "port", None)) if args.web else (0, 0)
+    command = viewer_command(files, args.web, bind, web_port, grpc_port)
     print(f"priamos review: {_describe(files, directory)}")
     if not args.web and not has_display():
         print(
@@ -201,7 +273,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {shlex.join(command)}")
         return 0
     if args.web:
-        print(f"priamos review: serving rerun's web viewer at {web_url()} (Ctrl-C stops)")
+        where = "this machine only" if bind in ("127.0.0.1", "localhost", "::1") else bind
+        print(
+            f"priamos review: serving rerun's web viewer at {web_url(web_port, grpc_port, bind)} "
+            f"({where}; Ctrl-C stops)"
+        )
     try:
         return _launch(command)
     except KeyboardInterrupt:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -188,3 +190,59 @@ def test_real_recordings_reach_the_viewer_readable(tmp_path, monkeypatch, capsys
         [command[0], "rrd", "verify", *command[1:]], capture_output=True, text=True, timeout=60
     )
     assert verified.returncode == 0, verified.stderr
+
+
+def test_a_file_in_place_of_the_folder_is_named_as_a_file(tmp_path, capsys):
+    from experiments import cli
+
+    readme = tmp_path / "README.md"
+    readme.write_text("# notes\n")
+    with pytest.raises(SystemExit) as refused:
+        cli.main(["review", str(readme)])
+    assert refused.value.code == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"{readme}: a file, not a folder" in line and "no such folder" not in line
+
+
+def _listening(port: int) -> set[str]:
+    """The local addresses (hex, as /proc/net/tcp writes them) listening on `port`."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.rsplit(":", 1)
+            if state == "0A" and int(hex_port, 16) == port:
+                found.add(address)
+    return found
+
+
+def test_the_web_viewer_listens_on_this_machine_only_unless_bind_says_otherwise(tree):
+    web, grpc = review.web_ports("127.0.0.1", None)
+    command = review.viewer_command([tree / "rerun/1/0/trial_1.rrd"], True, "127.0.0.1", web, grpc)
+    viewer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while not (_listening(web) and _listening(grpc)) and time.monotonic() < deadline:
+            assert viewer.poll() is None
+            time.sleep(0.2)
+        assert _listening(web) == {"0100007F"} and _listening(grpc) == {"0100007F"}
+    finally:
+        viewer.kill()
+        viewer.wait()
+
+
+def test_a_port_in_use_is_replaced_by_a_free_one_or_refused_when_asked_for(
+    tree, monkeypatch, capsys, launched
+):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        monkeypatch.setattr(review, "WEB_PORT", port)
+        assert review.run(parse(str(tree), "--web", "--trial", "1")) == 0
+        (command,) = launched
+        chosen = int(command[command.index("--web-viewer-port") + 1])
+        assert chosen != port and command[command.index("--bind") + 1] == "127.0.0.1"
+        assert f"http://localhost:{chosen}/" in capsys.readouterr().out
+        with pytest.raises(ValueError, match=f"--port: 127.0.0.1:{port} is in use"):
+            review.run(parse(str(tree), "--web", "--port", str(port)))
