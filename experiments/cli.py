@@ -463,10 +463,10 @@ def run(argv: list[str] | None = None) -> int:
 
         return refine_command.run(args)
     if args.command == "bench":
-        from experiments.bench import main_bench
+        from experiments.bench import check_out, main_bench
         from experiments.files import check_output
 
-        if args.out is not None:  # before the benchmark, not after it
+        if check_out(args.out) is not None:  # before the benchmark, not after it
             check_output(args.out, "JSON", True, "--out")
         main_bench(args.repeats, args.out, args.task, replication=not args.no_replication)
         return 0

@@ -15,7 +15,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Callable, Hashable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
@@ -45,15 +45,12 @@ def watch_parent(parent: int) -> threading.Thread:
     return thread
 
 
-def run_pool(
-    fn: Callable[..., Any],
-    jobs: Mapping[Hashable, tuple],
-    workers: int,
-    on_done: Callable[[Hashable, Future], None],
-) -> None:
-    """Run `fn(*args)` for each job in `workers` spawned processes; `on_done(key, future)` as
-    each finishes (in the main process, in completion order). An interrupt or an error raised
-    by `on_done` terminates the workers at once: jobs in flight are dropped, not waited for."""
+def iter_pool(
+    fn: Callable[..., Any], jobs: Mapping[Hashable, tuple], workers: int
+) -> Iterator[tuple[Hashable, Future]]:
+    """Run `fn(*args)` for each job in `workers` spawned processes; yield `(key, future)` as
+    each finishes (completion order). Closing the iterator early (an interrupt, or an error of
+    the consumer) terminates the workers at once: jobs in flight are dropped, not waited for."""
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(
         workers, mp_context=context, initializer=worker_init, initargs=(os.getpid(),)
@@ -63,10 +60,26 @@ def run_pool(
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:
-                on_done(pending.pop(future), future)
-    except BaseException:
+                yield pending.pop(future), future
+    except BaseException:  # GeneratorExit included: the consumer stopped early
         for process in list(getattr(pool, "_processes", {}).values()):
             process.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()
+
+
+def run_pool(
+    fn: Callable[..., Any],
+    jobs: Mapping[Hashable, tuple],
+    workers: int,
+    on_done: Callable[[Hashable, Future], None],
+) -> None:
+    """`iter_pool` with a callback: `on_done(key, future)` as each job finishes (in the main
+    process); an interrupt or an error raised by `on_done` stops the workers at once."""
+    jobs_done = iter_pool(fn, jobs, workers)
+    try:
+        for key, future in jobs_done:
+            on_done(key, future)
+    finally:
+        jobs_done.close()

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
+import signal
 import socket
 import subprocess
 import sys
@@ -219,7 +221,10 @@ def _listening(port: int) -> set[str]:
 def test_the_web_viewer_listens_on_this_machine_only_unless_bind_says_otherwise(tree):
     web, grpc = review.web_ports("127.0.0.1", None)
     command = review.viewer_command([tree / "rerun/1/0/trial_1.rrd"], True, "127.0.0.1", web, grpc)
-    viewer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # `rerun` is a launcher that starts the viewer as its child: stop them as one group.
+    viewer = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 30
         while not (_listening(web) and _listening(grpc)) and time.monotonic() < deadline:
@@ -227,7 +232,7 @@ def test_the_web_viewer_listens_on_this_machine_only_unless_bind_says_otherwise(
             time.sleep(0.2)
         assert _listening(web) == {"0100007F"} and _listening(grpc) == {"0100007F"}
     finally:
-        viewer.kill()
+        os.killpg(viewer.pid, signal.SIGKILL)
         viewer.wait()
 
 

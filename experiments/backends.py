@@ -1,0 +1,196 @@
+"""Seeded tasks on local worker processes or on Ray: the one layer under replicate, compare and
+sweep.
+
+`run_tasks(fn, tasks, backend)` runs `fn(*args)` for every task and yields each `Outcome` as it
+finishes (completion order; the caller keys results by the task's key, so the order never
+changes a result). A task is a pure, seeded function of its arguments, run with one torch
+thread wherever it runs, so its result is the same on every backend and for any number of
+workers.
+
+- `local`: inline for one worker, else the spawned pool of `experiments.pool` (one thread per
+  worker, Ctrl-C handled by the main process, workers that exit with it). A task that raises
+  is reported once (`attempts` 1): a local error is the code's, not the machine's.
+- `ray`: Ray tasks of one CPU each, retried up to `max_retries` times when they raise or their
+  worker or node dies, then reported as failed. `address` names an existing cluster (`auto`
+  for the one this machine belongs to); without it a local Ray with `workers` CPUs is started
+  for the run and shut down after it.
+
+Closing the iterator early (an interrupt, an error of the caller) stops the work at once: the
+local workers are terminated, the Ray tasks in flight cancelled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Callable, Hashable, Iterator, Mapping
+from typing import Any
+
+BACKENDS = ("local", "ray")
+INSTALL_RAY = "pip install -e '.[ray]' -c requirements/constraints.txt"
+
+
+@dataclasses.dataclass(frozen=True)
+class Backend:
+    """Where tasks run: `local` processes or `ray`, with how many workers."""
+
+    name: str = "local"
+    workers: int = 1
+    address: str | None = None  # ray only: an existing cluster; none: a local Ray for the run
+    max_retries: int = 2  # ray only: retries of a task that raises or whose worker dies
+
+    def __post_init__(self) -> None:
+        if self.name not in BACKENDS:
+            raise ValueError(f"--backend: expected local or ray, got {self.name!r}")
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise ValueError(f"--workers: expected an integer >= 1, got {self.workers}")
+        if self.max_retries < 0:
+            raise ValueError(f"--max-retries: expected an integer >= 0, got {self.max_retries}")
+        if self.address is not None and self.name != "ray":
+            raise ValueError(
+                f"--address: {self.address!r} names a Ray cluster, but --backend is local; "
+                "add --backend ray, or drop --address"
+            )
+
+    def describe(self) -> str:
+        if self.name == "local":
+            return f"local, {self.workers} worker process{'es' if self.workers != 1 else ''}"
+        where = f"the Ray cluster at {self.address}" if self.address else "a local Ray"
+        return f"ray ({where}, {self.workers} worker(s) asked)"
+
+
+@dataclasses.dataclass
+class Outcome:
+    """A finished task: its key, and its value or the error it ended with."""
+
+    key: Hashable
+    value: Any = None
+    error: BaseException | None = None
+    attempts: int = 1
+    seconds: float = 0.0  # in the task itself, where it ran
+
+    def result(self) -> Any:
+        """The value, or the task's error raised here."""
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+
+def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, float]:
+    """`fn(*args)` with one torch thread, and the seconds it took where it ran."""
+    import torch
+
+    torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
+    start = time.perf_counter()
+    value = fn(*args)
+    return value, time.perf_counter() - start
+
+
+def add_arguments(parser: Any, max_retries: bool = False) -> None:
+    """`--backend local|ray [--address ADDR] [--workers K]` (and `--max-retries`)."""
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help=f"local worker processes (default) or Ray tasks ({INSTALL_RAY})",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="--backend ray: a running cluster's address (auto: the one this machine is in); "
+        "none: a local Ray started for the run",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes, or a local Ray's CPUs (default: this machine's cores)",
+    )
+    if max_retries:
+        parser.add_argument(
+            "--max-retries", type=int, default=2, help="Ray: retries of a failing task (default 2)"
+        )
+
+
+def from_args(args: Any) -> Backend:
+    """The backend the command line asks for; Ray's import is checked before any work."""
+    backend = Backend(args.backend, args.workers, args.address, getattr(args, "max_retries", 2))
+    if backend.name == "ray":
+        import_ray()
+    return backend
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise SystemExit(
+            f"priamos: --backend ray needs Ray, an optional extra: {INSTALL_RAY}"
+        ) from None
+    return ray
+
+
+def run_tasks(
+    fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backend
+) -> Iterator[Outcome]:
+    """Run `fn(*args)` for each task; yield each Outcome as it finishes."""
+    if not tasks:
+        return iter(())
+    if backend.name == "ray":
+        return _ray(fn, tasks, backend)
+    return _local(fn, tasks, min(backend.workers, len(tasks)))
+
+
+def _local(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], workers: int):
+    if workers <= 1:
+        for key, args in tasks.items():
+            try:
+                value, seconds = timed_call(fn, *args)
+            except Exception as e:
+                yield Outcome(key, error=e)
+            else:
+                yield Outcome(key, value, seconds=seconds)
+        return
+    from experiments.pool import iter_pool
+
+    jobs = {key: (fn, *args) for key, args in tasks.items()}
+    for key, future in iter_pool(timed_call, jobs, workers):
+        try:
+            value, seconds = future.result()
+        except Exception as e:
+            yield Outcome(key, error=e)
+        else:
+            yield Outcome(key, value, seconds=seconds)
+
+
+def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backend):
+    ray = import_ray()
+    started = not ray.is_initialized()
+    if started:
+        if backend.address:
+            ray.init(address=backend.address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+    pending: dict = {}
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=backend.max_retries, retry_exceptions=True)(
+            timed_call
+        )
+        pending = {remote.remote(fn, *args): key for key, args in tasks.items()}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                key = pending.pop(ref)
+                try:
+                    value, seconds = ray.get(ref)
+                except Exception as e:  # RayTaskError wraps the task's own error
+                    cause = getattr(e, "cause", None) or e
+                    yield Outcome(key, error=cause, attempts=backend.max_retries + 1)
+                else:
+                    yield Outcome(key, value, seconds=seconds)
+    finally:  # also when the caller stops early: tasks in flight are redone on resume
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
