@@ -136,10 +136,14 @@ def run_tasks(
 ) -> Iterator[Outcome]:
     """Run `fn(*args)` for each task; yield each Outcome as it finishes."""
     if not tasks:
-        return iter(())
+        return _nothing()
     if backend.name == "ray":
         return _ray(fn, tasks, backend)
     return _local(fn, tasks, min(backend.workers, len(tasks)))
+
+
+def _nothing() -> Iterator[Outcome]:
+    yield from ()
 
 
 def _local(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], workers: int):

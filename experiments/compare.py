@@ -32,16 +32,17 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from experiments.backends import Backend, run_tasks
 from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 from experiments.baselines.dagger import DAgger
 from experiments.files import umask, write_json_atomic, write_text_atomic
-from experiments.pool import run_pool
 from experiments.replicate import DEMONSTRATIONS, trial_seed, versions, wilson
 from learning.pipeline import LearnConfig, TrainingSet, training_set
 from learning.refine import RefineConfig
@@ -573,33 +574,34 @@ def write_outputs(
 
 
 def run_jobs(
-    jobs: Sequence[tuple[int, str]], config: CompareConfig, workers: int, progress=None
+    jobs: Sequence[tuple[int, str]],
+    config: CompareConfig,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> list[dict]:
-    """Every (seed, task) job, in parallel workers if asked; results in job order."""
+    """Every (seed, task) job on `backend` (a number: local workers); results in job order."""
+    if isinstance(backend, int):
+        backend = Backend("local", backend)
     done: dict[tuple[int, str], dict] = {}
-    if workers <= 1:
-        for seed, task in jobs:
-            done[(seed, task)] = compare_task(seed, task, config)
+    with closing(run_tasks(compare_task, {j: (*j, config) for j in jobs}, backend)) as outcomes:
+        for outcome in outcomes:
+            done[outcome.key] = outcome.result()
             if progress is not None:
                 progress.update(1)
-    else:
-
-        def finished(job: tuple[int, str], future) -> None:
-            done[job] = future.result()
-            if progress is not None:
-                progress.update(1)
-
-        run_pool(compare_task, {j: (*j, config) for j in jobs}, workers, finished)
     return [done[j] for j in jobs]
 
 
 def compare(
-    out: Path, seeds: Sequence[int], config: CompareConfig, workers: int = 1, progress=None
+    out: Path,
+    seeds: Sequence[int],
+    config: CompareConfig,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> dict:
     """The whole comparison: run every job, write the three files; returns compare.json's data."""
     start = time.perf_counter()
     jobs = [(int(s), t) for s in seeds for t in config.tasks]
-    results = run_jobs(jobs, config, min(workers, len(jobs)), progress)
+    results = run_jobs(jobs, config, backend, progress)
     return write_outputs(out, results, config, seeds, time.perf_counter() - start)
 
 
@@ -612,6 +614,8 @@ def _list(text: str) -> tuple[str, ...]:
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
+    from experiments.backends import add_arguments as add_backend_arguments
+
     p = commands.add_parser(
         "compare",
         help="the paper's method against BC-MLP, DAgger and PPO on the same demonstrations",
@@ -642,9 +646,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=100,
         help="PPO's budget of training runs (default 100; 2000 takes hours on 2 cores)",
     )
-    p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
-    )
+    add_backend_arguments(p)
     p.add_argument(
         "--overwrite",
         action="store_true",
@@ -665,6 +667,7 @@ def _found_settings(out: Path) -> dict | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.backends import from_args
     from experiments.outfolder import check_folder, claim
     from experiments.replicate import MAX_SEED
 
@@ -673,8 +676,7 @@ def run(args: argparse.Namespace) -> int:
             f"--seeds: expected an integer from 1 to {MAX_SEED + 1} (seeds 0..N-1), "
             f"got {args.seeds}"
         )
-    if args.workers < 1:
-        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    backend = from_args(args)
     config = CompareConfig(
         tasks=_list(args.tasks),
         methods=_list(args.methods),
@@ -687,21 +689,21 @@ def run(args: argparse.Namespace) -> int:
     settings = {**json.loads(json.dumps(dataclasses.asdict(config))), "seeds": seeds}
     found = _found_settings(out) if out.is_dir() else None
     with claim(out, "compare", settings, args.overwrite, OUTPUTS, found):
-        return _compare(out, seeds, config, args.workers)
+        return _compare(out, seeds, config, backend)
 
 
-def _compare(out: Path, seeds: list[int], config: CompareConfig, workers: int) -> int:
+def _compare(out: Path, seeds: list[int], config: CompareConfig, backend: Backend) -> int:
     from tqdm import tqdm
 
     if "ppo" in config.methods and ppo_baseline.available() is not None:
         print(ppo_baseline.MISSING)
     print(
         f"comparing {', '.join(config.methods)} in {', '.join(config.tasks)} over "
-        f"{len(seeds)} seeds x {config.starts} starts into {out}"
+        f"{len(seeds)} seeds x {config.starts} starts on {backend.describe()} into {out}"
     )
     progress = tqdm(total=len(seeds) * len(config.tasks), desc="seeds x tasks", unit="job")
     try:
-        data = compare(out, seeds, config, workers, progress)
+        data = compare(out, seeds, config, backend, progress)
     except KeyboardInterrupt:
         progress.close()
         print("interrupted: nothing written (a comparison is written whole)", file=sys.stderr)

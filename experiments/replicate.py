@@ -16,18 +16,18 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
 import platform
 import sys
 import tempfile
 from collections.abc import Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from experiments.backends import Backend, run_tasks
 from experiments.files import write_json_atomic, write_text_atomic
-from experiments.pool import run_pool
 from experiments.refine import MAX_SEED, refine_in_suite, trial_seed  # fresh starts: k >= 100
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult
@@ -432,9 +432,16 @@ def finished_seeds(
 
 
 def run_seeds(
-    seeds: Sequence[int], config: ReplicateConfig, out: Path, workers: int, progress=None
+    seeds: Sequence[int],
+    config: ReplicateConfig,
+    out: Path,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> tuple[list[dict], list[int]]:
-    """Run the seeds not yet in `out/runs/`; returns (all runs in seed order, seeds resumed)."""
+    """Run the seeds not yet in `out/runs/` on `backend` (a number: local workers); returns
+    (all runs in seed order, seeds resumed)."""
+    if isinstance(backend, int):
+        backend = Backend("local", backend)
     runs_dir = out / "runs"
     done, redone = finished_seeds(seeds, config, out)
     for line in redone:
@@ -443,19 +450,16 @@ def run_seeds(
     todo = [s for s in seeds if s not in done]
     if progress is not None:
         progress.update(len(resumed) * len(config.tables) * config.trials)
-
-    def keep(seed: int, run: dict) -> None:
-        done[seed] = run
-        write_json_atomic(runs_dir / f"seed_{seed}.json", seed_record(seed, config, run))
-        if progress is not None:
-            progress.update(len(config.tables) * config.trials)
-
-    if workers <= 1:
-        for seed in todo:
-            keep(seed, replicate_seed(seed, config, out))
-    elif todo:
-        jobs = {s: (s, config, out) for s in todo}
-        run_pool(replicate_seed, jobs, workers, lambda s, f: keep(s, f.result()))
+    tasks = {s: (s, config, out) for s in todo}
+    with closing(run_tasks(replicate_seed, tasks, backend)) as outcomes:
+        for outcome in outcomes:
+            run = outcome.result()  # a seed that raises stops the run: it is a bug, not noise
+            done[outcome.key] = run
+            write_json_atomic(
+                runs_dir / f"seed_{outcome.key}.json", seed_record(outcome.key, config, run)
+            )
+            if progress is not None:
+                progress.update(len(config.tables) * config.trials)
     return [done[s] for s in seeds], resumed
 
 
@@ -564,6 +568,8 @@ def _found_settings(out: Path) -> dict | None:
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
+    from experiments.backends import add_arguments as add_backend_arguments
+
     p = commands.add_parser(
         "replicate",
         help="replicate the paper's Tables 1-3 over many seeds (the main job)",
@@ -582,9 +588,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--after-starts", type=int, default=20, help="fresh starts to evaluate the refined skill"
     )
-    p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
-    )
+    add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
         "--overwrite",
@@ -601,12 +605,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.backends import from_args as backend_from_args
     from experiments.outfolder import check_folder, claim
 
     seeds = _seed_list(args)
     tables = _tables(args.tables)
-    if args.workers < 1:
-        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    backend = backend_from_args(args)
     config = ReplicateConfig(
         tables=tables,
         trials=args.trials,
@@ -617,17 +621,20 @@ def run(args: argparse.Namespace) -> int:
     out = check_folder(args.out)
     found = _found_settings(out) if out.is_dir() else None
     with claim(out, "replicate", _fingerprint(config), args.overwrite, OUTPUTS, found):
-        return _replicate(out, seeds, config, args.workers)
+        return _replicate(out, seeds, config, backend)
 
 
-def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, workers: int) -> int:
+def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, backend: Backend) -> int:
     from tqdm import tqdm
 
     total = len(seeds) * len(config.tables) * config.trials
-    print(f"replicating tables {', '.join(config.tables)} over {len(seeds)} seeds into {out}")
+    print(
+        f"replicating tables {', '.join(config.tables)} over {len(seeds)} seeds on "
+        f"{backend.describe()} into {out}"
+    )
     progress = tqdm(total=total, desc="seeds x tables x trials", unit="trial")
     try:
-        runs, resumed = run_seeds(seeds, config, out, min(workers, len(seeds)), progress)
+        runs, resumed = run_seeds(seeds, config, out, backend, progress)
     except KeyboardInterrupt:
         progress.close()
         kept = len(finished_seeds(seeds, config, out)[0])

@@ -15,7 +15,7 @@ from experiments.baselines import ppo as ppo_baseline
 
 def test_tiny_comparison_writes_the_files_and_rates_come_from_the_runs(tmp_path):
     config = compare.CompareConfig(tasks=("corner_t",), methods=("rbf", "bc-mlp"), starts=2)
-    data = compare.compare(tmp_path, [0], config, workers=1)
+    data = compare.compare(tmp_path, [0], config, 1)
     for name in ("compare.json", "compare.md", "compare.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert (tmp_path / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

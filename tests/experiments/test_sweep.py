@@ -8,7 +8,8 @@ import sys
 
 import pytest
 
-from experiments import sweep
+from experiments import sweep, sweep_run
+from experiments.backends import Backend
 from experiments.replicate import ReplicateConfig, replicate_seed
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
@@ -130,7 +131,7 @@ def test_the_journal_lands_task_by_task_and_a_resume_redoes_only_the_unfinished(
 ):
     spec = sweep.parse_spec(SMALL)
     calls: list = []
-    monkeypatch.setattr(sweep, "run_task", _fake_run(calls, fail={(0.5, 1)}))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail={(0.5, 1)}))
     seen = []
 
     def progress(entry):  # each entry is on disk when it is reported
@@ -146,7 +147,7 @@ def test_the_journal_lands_task_by_task_and_a_resume_redoes_only_the_unfinished(
     with open(tmp_path / "sweep.jsonl", "a") as f:
         f.write('{"key": "torn')
     calls.clear()
-    monkeypatch.setattr(sweep, "run_task", _fake_run(calls, fail=set()))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail=set()))
     entries, resumed = sweep.sweep(spec, tmp_path)
     assert resumed == 3 and calls == [(0.5, 1)]  # only the failed task is redone
     assert [e["status"] for e in entries] == ["ok"] * 4
@@ -162,7 +163,7 @@ def test_the_journal_lands_task_by_task_and_a_resume_redoes_only_the_unfinished(
 def test_outputs_hold_a_row_per_point_seed_table_and_trial_and_a_report(tmp_path, monkeypatch):
     pq = pytest.importorskip("pyarrow.parquet", reason="pyarrow (from rerun-sdk) missing")
     spec = sweep.parse_spec(SMALL)
-    monkeypatch.setattr(sweep, "run_task", _fake_run([], fail={(0.5, 1)}))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail={(0.5, 1)}))
     entries, _ = sweep.sweep(spec, tmp_path)
     written = sweep.write_outputs(tmp_path, spec, entries)
     assert written[:2] == [str(tmp_path / "sweep.parquet"), str(tmp_path / "sweep.md")]
@@ -189,7 +190,7 @@ def test_the_command_runs_a_spec_and_without_ray_says_how_to_install_it(
     (tmp_path / "s.toml").write_text(SMALL)
     parser = argparse.ArgumentParser()
     sweep.add_parser(parser.add_subparsers(dest="command"))
-    monkeypatch.setattr(sweep, "run_task", _fake_run([], fail=set()))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail=set()))
     args = parser.parse_args(["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")])
     args.workers = 1
     assert sweep.run(args) == 0
@@ -208,12 +209,10 @@ def test_two_local_workers_give_the_rows_of_one(tmp_path):
     )
     results = {}
     for workers in (1, 2):
-        entries = []
-        tasks = [(p, s) for p in spec.points for s in spec.seeds]
-        sweep.run_local(tasks, workers, lambda p, s, e, out=entries: out.append((p.index, s, e)))
-        for _, _, e in entries:
+        entries, _ = sweep.sweep(spec, tmp_path / str(workers), Backend("local", workers))
+        for e in entries:
             e.pop("seconds")  # wall time, the one field that may differ
-        results[workers] = sorted(json.dumps(e, sort_keys=True) for e in entries)
+        results[workers] = [json.dumps(e, sort_keys=True) for e in entries]
     assert results[1] == results[2]
 
 
@@ -266,7 +265,7 @@ def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     tmp_path, monkeypatch, capsys, line, why
 ):
     spec = sweep.parse_spec(SMALL)
-    monkeypatch.setattr(sweep, "run_task", _fake_run([], fail=set()))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail=set()))
     sweep.sweep(spec, tmp_path)
     journal = tmp_path / "sweep.jsonl"
     lines = journal.read_text().splitlines()
@@ -275,7 +274,7 @@ def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     journal.write_text("\n".join([bad, *lines[1:]]) + "\n")
     capsys.readouterr()
     calls: list = []
-    monkeypatch.setattr(sweep, "run_task", _fake_run(calls, fail=set()))
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail=set()))
     entries, resumed = sweep.sweep(spec, tmp_path)
     assert resumed == 3 and len(calls) == 1
     assert f"{journal} line 1 ignored (its task is redone): {why}" in capsys.readouterr().err

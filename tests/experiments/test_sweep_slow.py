@@ -7,6 +7,7 @@ import json
 import pytest
 
 from experiments import sweep
+from experiments.backends import Backend, run_tasks
 
 pytestmark = pytest.mark.slow
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
@@ -31,8 +32,8 @@ def cluster():
 
 def test_ray_rows_equal_the_local_backends(cluster, tmp_path):
     spec = sweep.parse_spec(SPEC)
-    local, _ = sweep.sweep(spec, tmp_path / "local", backend="local", workers=1)
-    remote, _ = sweep.sweep(spec, tmp_path / "ray", backend="ray", workers=2)
+    local, _ = sweep.sweep(spec, tmp_path / "local", Backend("local", 1))
+    remote, _ = sweep.sweep(spec, tmp_path / "ray", Backend("ray", 2))
     assert [e["status"] for e in remote] == ["ok", "ok"]
     strip = [{k: v for k, v in e.items() if k != "seconds"} for e in local]
     assert [{k: v for k, v in e.items() if k != "seconds"} for e in remote] == strip
@@ -51,14 +52,8 @@ def test_a_task_that_raises_is_reported_after_its_retries(cluster, tmp_path):
         raise RuntimeError(f"task for seed {seed} broke")
 
     (point,) = sweep.parse_spec("seeds = [7]").points
-    reported = []
-    sweep.run_ray(
-        [(point, 7)],
-        lambda p, s, fields: reported.append((s, fields)),
-        max_retries=2,
-        function=always_fails,
-    )
-    ((seed, fields),) = reported
-    assert seed == 7 and fields["status"] == "failed" and fields["attempts"] == 3
-    assert fields["error"] == "RuntimeError: task for seed 7 broke"
+    tasks = {"only": (7, point.config)}
+    (outcome,) = run_tasks(always_fails, tasks, Backend("ray", 2, max_retries=2))
+    assert outcome.key == "only" and outcome.attempts == 3
+    assert repr(outcome.error) == "RuntimeError('task for seed 7 broke')"
     assert len(list(attempts.iterdir())) == 3  # the first try and two retries
