@@ -69,6 +69,7 @@ class Outcome:
     error: BaseException | None = None
     attempts: int = 1
     seconds: float = 0.0  # in the task itself, where it ran
+    peak_rss_mb: float = 0.0  # the peak resident memory of the process that ran it, so far
 
     def result(self) -> Any:
         """The value, or the task's error raised here."""
@@ -77,14 +78,19 @@ class Outcome:
         return self.value
 
 
-def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, float]:
-    """`fn(*args)` with one torch thread, and the seconds it took where it ran."""
+def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, float, float]:
+    """`fn(*args)` with one torch thread; the value, the seconds it took where it ran, and the
+    peak resident memory (MB) of the process that ran it."""
+    import resource
+
     import torch
 
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
     start = time.perf_counter()
     value = fn(*args)
-    return value, time.perf_counter() - start
+    seconds = time.perf_counter() - start
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kilobytes on Linux
+    return value, seconds, peak_kb / 1024
 
 
 def add_arguments(parser: Any, max_retries: bool = False) -> None:
@@ -150,22 +156,22 @@ def _local(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], workers: int
     if workers <= 1:
         for key, args in tasks.items():
             try:
-                value, seconds = timed_call(fn, *args)
+                value, seconds, rss = timed_call(fn, *args)
             except Exception as e:
                 yield Outcome(key, error=e)
             else:
-                yield Outcome(key, value, seconds=seconds)
+                yield Outcome(key, value, seconds=seconds, peak_rss_mb=rss)
         return
     from experiments.pool import iter_pool
 
     jobs = {key: (fn, *args) for key, args in tasks.items()}
     for key, future in iter_pool(timed_call, jobs, workers):
         try:
-            value, seconds = future.result()
+            value, seconds, rss = future.result()
         except Exception as e:
             yield Outcome(key, error=e)
         else:
-            yield Outcome(key, value, seconds=seconds)
+            yield Outcome(key, value, seconds=seconds, peak_rss_mb=rss)
 
 
 def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backend):
@@ -187,12 +193,12 @@ def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backe
             for ref in ready:
                 key = pending.pop(ref)
                 try:
-                    value, seconds = ray.get(ref)
+                    value, seconds, rss = ray.get(ref)
                 except Exception as e:  # RayTaskError wraps the task's own error
                     cause = getattr(e, "cause", None) or e
                     yield Outcome(key, error=cause, attempts=backend.max_retries + 1)
                 else:
-                    yield Outcome(key, value, seconds=seconds)
+                    yield Outcome(key, value, seconds=seconds, peak_rss_mb=rss)
     finally:  # also when the caller stops early: tasks in flight are redone on resume
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -17,6 +17,7 @@ Absolute times are reported too, labelled as this machine's: they say nothing ab
 from __future__ import annotations
 
 import cProfile
+import dataclasses
 import importlib.metadata
 import json
 import os
@@ -230,13 +231,12 @@ def profile_control_step(task: str = "corner_t", steps: int = _PROFILE_STEPS) ->
     return top
 
 
-def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
+def replication_figures(seeds: int = 4) -> dict[str, dict[str, float]]:
     """One seed of `priamos replicate` over the bare physics of all its sub-steps, and seeds
-    per second with 2 workers over 1. Each is timed once (a seed takes seconds, not micro-
-    seconds, so a median over repeats would cost minutes); both sides in this run."""
-    import tempfile
-
-    from experiments.replicate import ReplicateConfig, replicate_seed, run_seeds
+    per second with 2 warm workers over 1 (`parallel_speedup`). Each is timed once (a seed
+    takes seconds, not microseconds, so a median over repeats would cost minutes); both sides
+    in this run."""
+    from experiments.replicate import ReplicateConfig, replicate_seed
 
     config = ReplicateConfig(rerun=False)
     before = suite.Physics.sub_steps_taken
@@ -248,13 +248,6 @@ def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
     scratch = mujoco.MjData(model)
     mujoco.mj_forward(model, scratch)
     t_physics = _timed(lambda: mujoco.mj_step(model, scratch, sub_steps))
-    rates = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory(prefix="priamos-bench-") as out:
-            from pathlib import Path
-
-            t = _timed(lambda w=workers, o=out: run_seeds(range(seeds), config, Path(o), w))
-        rates[workers] = seeds / t
     return {
         "replicate_over_physics": {
             "ratio": t_seed / t_physics,
@@ -262,12 +255,37 @@ def replication_figures(seeds: int = 2) -> dict[str, dict[str, float]]:
             "denominator_s": t_physics,
             "sub_steps": int(sub_steps),
         },
-        "parallel_speedup": {
-            "ratio": rates[2] / rates[1],
-            "numerator_s": 1.0 / rates[2],
-            "denominator_s": 1.0 / rates[1],
-            "seeds": seeds,
-        },
+        "parallel_speedup": parallel_speedup(config, seeds),
+    }
+
+
+def parallel_speedup(config: Any, seeds: int = 4) -> dict[str, Any]:
+    """Seeds per second with 2 workers over 1, each pool warm: its workers started and one
+    short seed run in each before the clock runs (that start-up is reported apart), and the
+    peak resident memory of a worker (to size the workers of a larger machine)."""
+    from experiments.backends import timed_call
+    from experiments.pool import WorkerPool
+    from experiments.replicate import replicate_seed
+
+    warm_up = dataclasses.replace(config, trials=1, after_starts=1)
+    wall, startup, rss = {}, {}, {}
+    for workers in (1, 2):
+        with WorkerPool(workers) as pool:
+            # A seed outside the timed ones, with one trial of one table: every import done,
+            # every model compiled, before the clock runs.
+            startup[workers] = pool.warm(replicate_seed, seeds, warm_up)
+            jobs = {s: (replicate_seed, s, config) for s in range(seeds)}
+            start = time.perf_counter()
+            done = [future.result() for _, future in pool.jobs(timed_call, jobs)]
+            wall[workers] = time.perf_counter() - start
+            rss[workers] = max(peak for _, _, peak in done)
+    return {
+        "ratio": wall[1] / wall[2],
+        "numerator_s": wall[2] / seeds,
+        "denominator_s": wall[1] / seeds,
+        "seeds": seeds,
+        "startup_s": {str(w): startup[w] for w in (1, 2)},
+        "peak_rss_mb_per_worker": max(rss.values()),
     }
 
 
@@ -361,8 +379,15 @@ def format_report(result: dict[str, Any]) -> str:
         lines.append(
             "  (replicate: one seed, timed once, over the bare mj_step of its "
             f"{seconds['replicate_over_physics']['sub_steps']} sub-steps; parallel_speedup: "
-            "seeds per second with 2 workers over 1, shown as seconds per seed)"
+            "seeds per second with 2 workers over 1, each pool warm, shown as seconds per seed)"
         )
+        speed = seconds["parallel_speedup"]
+        if "startup_s" in speed:
+            lines.append(
+                f"  (worker start-up, apart: {speed['startup_s']['1']:.1f} s for 1 worker, "
+                f"{speed['startup_s']['2']:.1f} s for 2; peak memory of a worker: "
+                f"{speed['peak_rss_mb_per_worker']:.0f} MB)"
+            )
     else:
         lines.append(f"not measured (--no-replication): {', '.join(REPLICATION_FIGURES)}")
     some_task = next(iter(seconds["env_step_over_physics"].values()))

@@ -22,10 +22,15 @@ from typing import Any
 PARENT_CHECK_S = 0.5  # how often a worker looks whether its main process still lives
 
 
-def worker_init(parent: int | None = None) -> None:
+_barrier: Any = None  # in a worker: all the pool's workers meet here once, when warmed up
+
+
+def worker_init(parent: int | None = None, barrier: Any = None) -> None:
     """One thread per worker; Ctrl-C is the main process's to handle; exit with the parent."""
+    global _barrier
     import torch
 
+    _barrier = barrier
     torch.set_num_threads(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     watch_parent(os.getppid() if parent is None else parent)
@@ -45,28 +50,75 @@ def watch_parent(parent: int) -> threading.Thread:
     return thread
 
 
+class WorkerPool:
+    """`workers` spawned processes that stay up between batches of jobs (`with WorkerPool(2)
+    as pool: pool.warm(); pool.jobs(...)`), so that start-up is paid once and can be timed
+    apart from the work."""
+
+    def __init__(self, workers: int) -> None:
+        context = multiprocessing.get_context("spawn")
+        self.workers = workers
+        self.executor = ProcessPoolExecutor(
+            workers,
+            mp_context=context,
+            initializer=worker_init,
+            initargs=(os.getpid(), context.Barrier(workers)),
+        )
+
+    def warm(self, fn: Callable[..., Any], *args: Any) -> float:
+        """Start every worker and run `fn(*args)` once in each (the first run of a task pays
+        for lazy imports and model compilation); returns the seconds that took. Each worker
+        waits for the others after its run, so that no worker takes two."""
+        start = time.perf_counter()
+        warm_ups = [self.executor.submit(_warm_up, fn, args) for _ in range(self.workers)]
+        for future in warm_ups:
+            future.result()
+        return time.perf_counter() - start
+
+    def jobs(
+        self, fn: Callable[..., Any], jobs: Mapping[Hashable, tuple]
+    ) -> Iterator[tuple[Hashable, Future]]:
+        """Run `fn(*args)` for each job; yield `(key, future)` as each finishes (completion
+        order). Closing the iterator early (an interrupt, or an error of the consumer)
+        terminates the workers at once: jobs in flight are dropped, not waited for."""
+        pending = {self.executor.submit(fn, *args): key for key, args in jobs.items()}
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield pending.pop(future), future
+        except BaseException:  # GeneratorExit included: the consumer stopped early
+            self.terminate()
+            raise
+
+    def terminate(self) -> None:
+        for process in list((getattr(self.executor, "_processes", None) or {}).values()):
+            process.terminate()
+        self.executor.shutdown(wait=False, cancel_futures=True)
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.executor.shutdown()
+        else:
+            self.terminate()
+
+
+def _warm_up(fn: Callable[..., Any], args: tuple) -> int:
+    fn(*args)
+    _barrier.wait(timeout=600)
+    return os.getpid()
+
+
 def iter_pool(
     fn: Callable[..., Any], jobs: Mapping[Hashable, tuple], workers: int
 ) -> Iterator[tuple[Hashable, Future]]:
-    """Run `fn(*args)` for each job in `workers` spawned processes; yield `(key, future)` as
-    each finishes (completion order). Closing the iterator early (an interrupt, or an error of
-    the consumer) terminates the workers at once: jobs in flight are dropped, not waited for."""
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        workers, mp_context=context, initializer=worker_init, initargs=(os.getpid(),)
-    )
-    pending = {pool.submit(fn, *args): key for key, args in jobs.items()}
-    try:
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield pending.pop(future), future
-    except BaseException:  # GeneratorExit included: the consumer stopped early
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
+    """`fn(*args)` for each job in a pool of `workers` started for them; `(key, future)` as
+    each finishes. Closing the iterator early stops the workers at once."""
+    with WorkerPool(workers) as pool:
+        yield from pool.jobs(fn, jobs)
 
 
 def run_pool(
