@@ -1,0 +1,54 @@
+"""Each result is the same whatever the backend and the number of workers (minutes)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.slow
+pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
+
+ARGS = ["--seed-list", "0,1", "--trials", "2", "--after-starts", "2", "--tables", "1,3"]
+
+
+def replicate(out, *extra: str) -> dict:
+    done = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS, *extra],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert done.returncode == 0, done.stderr
+    data = json.loads((out / "results.json").read_text())
+    return {table: data[table]["runs"] for table in ("1", "3")}
+
+
+def test_results_are_byte_for_byte_the_same_on_one_and_two_local_workers_and_ray(tmp_path):
+    one = replicate(tmp_path / "one", "--workers", "1", "--no-rerun")
+    two = replicate(tmp_path / "two", "--workers", "2", "--no-rerun")
+    ray = replicate(tmp_path / "ray", "--backend", "ray", "--workers", "2", "--no-rerun")
+    text = json.dumps(one, sort_keys=True)
+    assert json.dumps(two, sort_keys=True) == text
+    assert json.dumps(ray, sort_keys=True) == text
+    assert one["1"][0]["trials"] != one["1"][1]["trials"] or one["3"][0] != one["3"][1]
+
+
+def test_ray_writes_the_recordings_and_a_resume_on_local_redoes_nothing(tmp_path):
+    out = tmp_path / "R"
+    first = replicate(out, "--backend", "ray", "--workers", "2")
+    assert sorted(p.name for p in (out / "rerun" / "1" / "0").iterdir()) == [
+        "trial_1.rrd",
+        "trial_2.rrd",
+    ]
+    again = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert again.returncode == 0 and "resumed: seeds [0, 1]" in again.stdout
+    data = json.loads((out / "results.json").read_text())
+    assert {t: data[t]["runs"] for t in ("1", "3")} == first
