@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import hashlib
 import json
 import math
 import platform
@@ -29,6 +28,12 @@ import numpy as np
 from experiments.backends import Backend, run_tasks
 from experiments.files import write_json_atomic, write_text_atomic
 from experiments.refine import MAX_SEED, refine_in_suite, trial_seed  # fresh starts: k >= 100
+from experiments.seed_files import (
+    OtherSettingsError,
+    finished_seeds,
+    found_settings,
+    seed_record,
+)
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult
 from learning.skill import Skill
@@ -357,80 +362,6 @@ def versions() -> dict[str, str]:
 # Many seeds
 
 
-SEED_FILE_FORMAT = 2  # seed files carry their seed and a checksum of their content
-
-
-def _checksum(seed: int, config: dict, run: dict) -> str:
-    text = json.dumps({"seed": seed, "config": config, "run": run}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def seed_record(seed: int, config: ReplicateConfig, run: dict) -> dict:
-    """What `runs/seed_<seed>.json` holds: the seed, the settings, the run and their checksum."""
-    fingerprint = _fingerprint(config)
-    return {
-        "format": SEED_FILE_FORMAT,
-        "seed": int(seed),
-        "config": fingerprint,
-        "run": run,
-        "sha256": _checksum(int(seed), fingerprint, run),
-    }
-
-
-class OtherSettingsError(ValueError):
-    """A seed file of other settings: the folder is not this run's."""
-
-
-def read_seed_file(path: Path, seed: int, config: ReplicateConfig) -> tuple[dict | None, str]:
-    """The run a seed file holds for (seed, config), or None and why it must be redone.
-
-    A file of other settings raises OtherSettingsError: redoing it would lose its result."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return None, "not readable JSON (a kill mid-write, or damaged)"
-    if not isinstance(data, dict):
-        return None, f"expected a JSON object, found {type(data).__name__}"
-    if isinstance(data.get("config"), dict) and data["config"] != _fingerprint(config):
-        raise OtherSettingsError(f"{path} holds a result of other settings")
-    if data.get("format") != SEED_FILE_FORMAT or "sha256" not in data:
-        return None, "no checksum (written by an older version)"
-    if data.get("seed") != seed:
-        return None, f"it holds seed {data.get('seed')!r}, not {seed}"
-    run = data.get("run")
-    if _checksum(seed, data.get("config"), run) != data["sha256"]:
-        return None, "its checksum does not match its content"
-    tables = run.get("tables") if isinstance(run, dict) else None
-    if (
-        not isinstance(tables, dict)
-        or run.get("seed") != seed
-        or set(tables) != set(config.tables)
-        or any(
-            not isinstance(t, dict) or len(t.get("trials", ())) != config.trials
-            for t in tables.values()
-        )
-    ):
-        return None, "its run does not have this seed's tables and trials"
-    return run, ""
-
-
-def finished_seeds(
-    seeds: Sequence[int], config: ReplicateConfig, out: Path
-) -> tuple[dict[int, dict], list[str]]:
-    """The verified runs in `out/runs/`, and a line per seed file to be redone, saying why."""
-    done: dict[int, dict] = {}
-    redone = []
-    for seed in seeds:
-        path = out / "runs" / f"seed_{seed}.json"
-        if path.exists():
-            run, why = read_seed_file(path, seed, config)
-            if run is None:
-                redone.append(f"{path} redone: {why}")
-            else:
-                done[seed] = run
-    return done, redone
-
-
 def run_seeds(
     seeds: Sequence[int],
     config: ReplicateConfig,
@@ -443,7 +374,7 @@ def run_seeds(
     if isinstance(backend, int):
         backend = Backend("local", backend)
     runs_dir = out / "runs"
-    done, redone = finished_seeds(seeds, config, out)
+    done, redone = finished_seeds(seeds, _fingerprint(config), out)
     for line in redone:
         print(line, file=sys.stderr)
     resumed = sorted(done)
@@ -456,7 +387,8 @@ def run_seeds(
             run = outcome.result()  # a seed that raises stops the run: it is a bug, not noise
             done[outcome.key] = run
             write_json_atomic(
-                runs_dir / f"seed_{outcome.key}.json", seed_record(outcome.key, config, run)
+                runs_dir / f"seed_{outcome.key}.json",
+                seed_record(outcome.key, _fingerprint(config), run),
             )
             if progress is not None:
                 progress.update(len(config.tables) * config.trials)
@@ -555,18 +487,6 @@ def _tables(text: str) -> tuple[str, ...]:
     return tables
 
 
-def _found_settings(out: Path) -> dict | None:
-    """The settings of a seed file already in `out/runs/` (folders written before run.json)."""
-    for path in sorted((out / "runs").glob("seed_*.json")) if (out / "runs").is_dir() else []:
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            continue
-        if isinstance(data, dict) and isinstance(data.get("config"), dict):
-            return data["config"]
-    return None
-
-
 def add_parser(commands: argparse._SubParsersAction) -> None:
     from experiments.backends import add_arguments as add_backend_arguments
 
@@ -619,7 +539,7 @@ def run(args: argparse.Namespace) -> int:
         rerun=not args.no_rerun,
     )
     out = check_folder(args.out)
-    found = _found_settings(out) if out.is_dir() else None
+    found = found_settings(out) if out.is_dir() else None
     with claim(out, "replicate", _fingerprint(config), args.overwrite, OUTPUTS, found):
         return _replicate(out, seeds, config, backend)
 
@@ -637,7 +557,7 @@ def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, backend: Ba
         runs, resumed = run_seeds(seeds, config, out, backend, progress)
     except KeyboardInterrupt:
         progress.close()
-        kept = len(finished_seeds(seeds, config, out)[0])
+        kept = len(finished_seeds(seeds, _fingerprint(config), out)[0])
         print(
             f"interrupted: {kept} finished seed(s) of these settings kept in {out / 'runs'}; "
             "the same command resumes",

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -52,3 +55,30 @@ def test_ray_writes_the_recordings_and_a_resume_on_local_redoes_nothing(tmp_path
     assert again.returncode == 0 and "resumed: seeds [0, 1]" in again.stdout
     data = json.loads((out / "results.json").read_text())
     assert {t: data[t]["runs"] for t in ("1", "3")} == first
+
+
+def test_an_interrupted_ray_run_keeps_finished_seeds_and_resumes(tmp_path):
+    out = tmp_path / "R"
+    cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), "--no-rerun"]
+    cmd += ["--seed-list", "0,1,2,3,4,5", "--tables", "3", "--trials", "1", "--after-starts", "1"]
+    proc = subprocess.Popen(
+        [*cmd, "--backend", "ray", "--workers", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.time() + 900
+    while not (out / "runs" / "seed_0.json").exists():
+        assert proc.poll() is None and time.time() < deadline, proc.stderr.read()
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C at a terminal reaches the whole group
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert "interrupted:" in err and "Traceback" not in err
+    kept = sorted(p.name for p in (out / "runs").glob("seed_*.json"))
+    assert "seed_0.json" in kept
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr
+    seeds = sorted(int(name[len("seed_") : -len(".json")]) for name in kept)
+    assert f"resumed: seeds {seeds}" in again.stdout
