@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from experiments.replicate import TABLES, ReplicateConfig, mean_interval, wilson
-from experiments.sweep_spec import _FIXED, Spec, task_key
+from experiments.sweep_spec import FIXED, Spec, task_key
 
 
 def rows(spec: Spec, entries: Sequence[dict]) -> list[dict]:
@@ -53,7 +53,7 @@ def _flat_settings(config: ReplicateConfig) -> dict[str, Any]:
             v = getattr(obj, f.name)
             if dataclasses.is_dataclass(v):
                 yield from walk(v, prefix + f.name + ".")
-            elif prefix + f.name not in _FIXED:
+            elif prefix + f.name not in FIXED:
                 yield prefix + f.name, v
 
     return dict(walk(config, ""))

@@ -26,7 +26,7 @@ from typing import Any
 from experiments.replicate import MAX_SEED, ReplicateConfig
 
 # Set per seed by the replication itself (the seed, and `user_actions`): not sweepable.
-_FIXED = {
+FIXED = {
     "refine.seed": "the seed of each task sets it",
     "refine.ask_user_action": "set `user_actions` instead",
     "learn.seed": "the seed of each task sets it",
@@ -75,7 +75,7 @@ def _fields(cls: type, prefix: str = "") -> dict[str, Any]:
 
 
 SETTINGS: dict[str, Any] = {
-    k: v for k, v in _fields(ReplicateConfig).items() if k not in _FIXED and k != "rerun"
+    k: v for k, v in _fields(ReplicateConfig).items() if k not in FIXED and k != "rerun"
 }
 
 
@@ -204,8 +204,8 @@ def parse_spec(text: str, source: str = "spec") -> Spec:
     for section, flat in sections.items():
         for name, value in flat.items():
             where_ = at(section, name)
-            if name in _FIXED:
-                raise SpecError(f"{where_}: {name} cannot be swept: {_FIXED[name]}")
+            if name in FIXED:
+                raise SpecError(f"{where_}: {name} cannot be swept: {FIXED[name]}")
             if name not in SETTINGS and name != "rerun":
                 close = [s for s in SETTINGS if s.endswith("." + name) or name.endswith(s)]
                 hint = f" (did you mean {', '.join(close)}?)" if close else ""

@@ -82,3 +82,24 @@ def test_an_interrupted_ray_run_keeps_finished_seeds_and_resumes(tmp_path):
     assert again.returncode == 0, again.stderr
     seeds = sorted(int(name[len("seed_") : -len(".json")]) for name in kept)
     assert f"resumed: seeds {seeds}" in again.stdout
+
+
+def test_compare_gives_the_same_runs_on_ray_as_on_local(tmp_path):
+    argv = ["compare", "--seeds", "2", "--tasks", "docking", "--methods", "rbf,bc-mlp"]
+    argv += ["--starts", "2"]
+    data = {}
+    for name, extra in (("local", ["--workers", "1"]), ("ray", ["--backend", "ray"])):
+        out = tmp_path / name
+        done = subprocess.run(
+            [sys.executable, "-m", "experiments.cli", *argv, "--out", str(out), *extra],
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
+        assert done.returncode == 0, done.stderr
+        runs = json.loads((out / "compare.json").read_text())["runs"]
+        for run in runs:  # wall times, the one field that may differ
+            for method in run["methods"].values():
+                method.pop("seconds", None)
+        data[name] = json.dumps(runs, sort_keys=True)
+    assert data["ray"] == data["local"]
