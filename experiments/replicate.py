@@ -498,15 +498,22 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "rerun recordings. A rerun with the same --out and settings resumes: finished seeds "
         "are kept (other settings are refused; one run at a time holds a folder).",
     )
-    p.add_argument("--out", default="outputs/replication", help="output folder")
+    p.add_argument(
+        "--out", default="outputs/replication", help="output folder (default outputs/replication)"
+    )
     group = p.add_mutually_exclusive_group()
     # 30 seeds finish in about 3 minutes on 2 cores (a seed: about 9 s of one core).
     group.add_argument("--seeds", type=int, default=30, help="seeds 0..N-1 (default 30)")
     group.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 0,1,5")
-    p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3")
-    p.add_argument("--trials", type=int, default=4, help="refinement trials per table (paper: 4)")
+    p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3 (default 1,2,3)")
     p.add_argument(
-        "--after-starts", type=int, default=20, help="fresh starts to evaluate the refined skill"
+        "--trials", type=int, default=4, help="refinement trials per table (default 4, the paper's)"
+    )
+    p.add_argument(
+        "--after-starts",
+        type=int,
+        default=20,
+        help="fresh starts to evaluate the refined skill (default 20)",
     )
     add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
