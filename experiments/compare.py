@@ -32,17 +32,18 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from experiments.anatomy import COLUMNS, count_columns
+from experiments.backends import Backend, run_tasks
 from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 from experiments.baselines.dagger import DAgger
-from experiments.files import write_json_atomic
-from experiments.pool import run_pool
+from experiments.files import umask, write_json_atomic, write_text_atomic
 from experiments.replicate import DEMONSTRATIONS, trial_seed, versions, wilson
 from learning.pipeline import LearnConfig, TrainingSet, training_set
 from learning.refine import RefineConfig
@@ -585,6 +586,7 @@ def plot(summary: dict, config: CompareConfig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~umask())  # the mode an ordinary new file gets
         with os.fdopen(fd, "wb") as f:
             fig.savefig(f, format="png", dpi=100)
         os.replace(tmp, path)
@@ -608,7 +610,7 @@ def write_outputs(
         "runs": results,
     }
     write_json_atomic(out / "compare.json", data)
-    (out / "compare.md").write_text(markdown(summary, config, seeds, wall))
+    write_text_atomic(out / "compare.md", markdown(summary, config, seeds, wall))
     plot(summary, config, out / "compare.png")
     return data
 
@@ -618,33 +620,34 @@ def write_outputs(
 
 
 def run_jobs(
-    jobs: Sequence[tuple[int, str]], config: CompareConfig, workers: int, progress=None
+    jobs: Sequence[tuple[int, str]],
+    config: CompareConfig,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> list[dict]:
-    """Every (seed, task) job, in parallel workers if asked; results in job order."""
+    """Every (seed, task) job on `backend` (a number: local workers); results in job order."""
+    if isinstance(backend, int):
+        backend = Backend("local", backend)
     done: dict[tuple[int, str], dict] = {}
-    if workers <= 1:
-        for seed, task in jobs:
-            done[(seed, task)] = compare_task(seed, task, config)
+    with closing(run_tasks(compare_task, {j: (*j, config) for j in jobs}, backend)) as outcomes:
+        for outcome in outcomes:
+            done[outcome.key] = outcome.result()
             if progress is not None:
                 progress.update(1)
-    else:
-
-        def finished(job: tuple[int, str], future) -> None:
-            done[job] = future.result()
-            if progress is not None:
-                progress.update(1)
-
-        run_pool(compare_task, {j: (*j, config) for j in jobs}, workers, finished)
     return [done[j] for j in jobs]
 
 
 def compare(
-    out: Path, seeds: Sequence[int], config: CompareConfig, workers: int = 1, progress=None
+    out: Path,
+    seeds: Sequence[int],
+    config: CompareConfig,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> dict:
     """The whole comparison: run every job, write the three files; returns compare.json's data."""
     start = time.perf_counter()
     jobs = [(int(s), t) for s in seeds for t in config.tasks]
-    results = run_jobs(jobs, config, min(workers, len(jobs)), progress)
+    results = run_jobs(jobs, config, backend, progress)
     return write_outputs(out, results, config, seeds, time.perf_counter() - start)
 
 
@@ -657,6 +660,8 @@ def _list(text: str) -> tuple[str, ...]:
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
+    from experiments.backends import add_arguments as add_backend_arguments
+
     p = commands.add_parser(
         "compare",
         help="the paper's method against BC-MLP, DAgger and PPO on the same demonstrations",
@@ -664,28 +669,60 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "baselines from them, and run each method from the same random starts; writes "
         "compare.json, compare.md and compare.png.",
     )
-    p.add_argument("--out", default="outputs/compare", help="output folder")
+    p.add_argument(
+        "--out", default="outputs/compare", help="output folder (default outputs/compare)"
+    )
     # Defaults measured at about 4 minutes on 2 cores (see the README).
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (default 3)")
-    p.add_argument("--starts", type=int, default=20, help="evaluation starts per seed (issue: 50)")
-    p.add_argument("--tasks", default=",".join(TASKS), help="e.g. corner_t,docking")
-    p.add_argument("--methods", default=",".join(METHODS), help=f"some of {','.join(METHODS)}")
-    p.add_argument("--trials", type=int, default=4, help="refinement trials (paper: 4)")
     p.add_argument(
-        "--ppo-runs", type=int, default=100, help="PPO's budget of runs (issue: 2000; slow)"
+        "--starts", type=int, default=20, help="evaluation starts per seed and task (default 20)"
     )
     p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
+        "--tasks", default=",".join(TASKS), help=f"some of {','.join(TASKS)} (default: all)"
     )
+    p.add_argument(
+        "--methods", default=",".join(METHODS), help=f"some of {','.join(METHODS)} (default: all)"
+    )
+    p.add_argument(
+        "--trials", type=int, default=4, help="refinement trials (default 4, the paper's)"
+    )
+    p.add_argument(
+        "--ppo-runs",
+        type=int,
+        default=100,
+        help="PPO's budget of training runs (default 100; 2000 takes hours on 2 cores)",
+    )
+    add_backend_arguments(p)
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear the folder's comparison first (needed to change the settings of a folder)",
+    )
+
+
+OUTPUTS = ("compare.json", "compare.md", "compare.png")  # what --overwrite clears
+
+
+def _found_settings(out: Path) -> dict | None:
+    """The settings of a compare.json already in `out` (folders written before run.json)."""
+    try:
+        config = json.loads((out / "compare.json").read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return config if isinstance(config, dict) else None
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from experiments.backends import from_args
+    from experiments.outfolder import check_folder, claim
+    from experiments.replicate import MAX_SEED
 
-    if args.seeds < 1:
-        raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
-    if args.workers < 1:
-        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if not 1 <= args.seeds <= MAX_SEED + 1:
+        raise ValueError(
+            f"--seeds: expected an integer from 1 to {MAX_SEED + 1} (seeds 0..N-1), "
+            f"got {args.seeds}"
+        )
+    backend = from_args(args)
     config = CompareConfig(
         tasks=_list(args.tasks),
         methods=_list(args.methods),
@@ -693,20 +730,26 @@ def run(args: argparse.Namespace) -> int:
         trials=args.trials,
         ppo_runs=args.ppo_runs,
     )
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} is a file; expected a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_folder(args.out)
     seeds = list(range(args.seeds))
+    settings = {**json.loads(json.dumps(dataclasses.asdict(config))), "seeds": seeds}
+    found = _found_settings(out) if out.is_dir() else None
+    with claim(out, "compare", settings, args.overwrite, OUTPUTS, found):
+        return _compare(out, seeds, config, backend)
+
+
+def _compare(out: Path, seeds: list[int], config: CompareConfig, backend: Backend) -> int:
+    from tqdm import tqdm
+
     if "ppo" in config.methods and ppo_baseline.available() is not None:
         print(ppo_baseline.MISSING)
     print(
         f"comparing {', '.join(config.methods)} in {', '.join(config.tasks)} over "
-        f"{len(seeds)} seeds x {config.starts} starts into {out}"
+        f"{len(seeds)} seeds x {config.starts} starts on {backend.describe()} into {out}"
     )
     progress = tqdm(total=len(seeds) * len(config.tasks), desc="seeds x tasks", unit="job")
     try:
-        data = compare(out, seeds, config, args.workers, progress)
+        data = compare(out, seeds, config, backend, progress)
     except KeyboardInterrupt:
         progress.close()
         print("interrupted: nothing written (a comparison is written whole)", file=sys.stderr)

@@ -15,20 +15,26 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import platform
 import sys
 import tempfile
 from collections.abc import Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from experiments.anatomy import COLUMNS, count_columns, notes
-from experiments.files import write_json_atomic
-from experiments.pool import run_pool
-from experiments.refine import refine_in_suite, trial_seed  # fresh starts: k >= 100
+from experiments.backends import Backend, run_tasks
+from experiments.files import write_json_atomic, write_text_atomic
+from experiments.refine import MAX_SEED, refine_in_suite, trial_seed  # fresh starts: k >= 100
+from experiments.seed_files import (
+    OtherSettingsError,
+    finished_seeds,
+    found_settings,
+    seed_record,
+)
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig, TrialResult
 from learning.skill import Skill
@@ -88,8 +94,10 @@ class ReplicateConfig:
 
     def __post_init__(self) -> None:
         bad = [t for t in self.tables if t not in TABLES]
-        if bad or not self.tables:
-            raise ValueError(f"tables: expected some of {sorted(TABLES)}, got {list(self.tables)}")
+        if bad or not self.tables or len(set(self.tables)) != len(self.tables):
+            raise ValueError(
+                f"tables: expected some of {sorted(TABLES)}, each once, got {list(self.tables)}"
+            )
         if self.teacher_stop not in ("aimed", "region"):
             raise ValueError(
                 f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
@@ -493,7 +501,7 @@ def _verdict(table: str, s: dict, trials: int) -> str:
         said.append(f"Trial 1 fails as in the paper (success {first:.0%}).")
     if later and min(later) >= 0.7:
         said.append("From trial 2 on the skill succeeds in most seeds, as in the paper.")
-    else:
+    elif later:  # one trial only: there is no "from trial 2 on" to speak of
         said.append(
             f"From trial 2 on success is {', '.join(f'{v:.0%}' for v in later)}, far below the "
             f"paper's {', '.join(map(str, paper['success'][1:]))}; the robot reached the goal "
@@ -514,7 +522,9 @@ def _verdict(table: str, s: dict, trials: int) -> str:
             "e_S ended it; aborted: the user stopped the robot)."
         )
     c = s["C_S"]["mean"]
-    if c[0] > 0 and c[-1] <= 0.25 * c[0]:
+    if len(c) < 2:  # one trial: nothing can fall
+        pass
+    elif c[0] > 0 and c[-1] <= 0.25 * c[0]:
         said.append(
             f"Insertions into C_S fall from {c[0]:.1f} to {c[-1]:.1f}, the paper's shape "
             f"({paper['C_S'][0]} to {paper['C_S'][-1]})."
@@ -551,38 +561,35 @@ def versions() -> dict[str, str]:
 
 
 def run_seeds(
-    seeds: Sequence[int], config: ReplicateConfig, out: Path, workers: int, progress=None
+    seeds: Sequence[int],
+    config: ReplicateConfig,
+    out: Path,
+    backend: Backend | int = 1,
+    progress=None,
 ) -> tuple[list[dict], list[int]]:
-    """Run the seeds not yet in `out/runs/`; returns (all runs in seed order, seeds resumed)."""
+    """Run the seeds not yet in `out/runs/` on `backend` (a number: local workers); returns
+    (all runs in seed order, seeds resumed)."""
+    if isinstance(backend, int):
+        backend = Backend("local", backend)
     runs_dir = out / "runs"
-    done: dict[int, dict] = {}
-    fingerprint = _fingerprint(config)
-    for seed in seeds:
-        path = runs_dir / f"seed_{seed}.json"
-        if path.exists():
-            try:
-                data = json.loads(path.read_text())
-            except json.JSONDecodeError:
-                continue  # a torn file from a kill: redo the seed
-            if data.get("config") == fingerprint:
-                done[seed] = data["run"]
+    done, redone = finished_seeds(seeds, _fingerprint(config), out)
+    for line in redone:
+        print(line, file=sys.stderr)
     resumed = sorted(done)
     todo = [s for s in seeds if s not in done]
     if progress is not None:
         progress.update(len(resumed) * len(config.tables) * config.trials)
-
-    def keep(seed: int, run: dict) -> None:
-        done[seed] = run
-        write_json_atomic(runs_dir / f"seed_{seed}.json", {"config": fingerprint, "run": run})
-        if progress is not None:
-            progress.update(len(config.tables) * config.trials)
-
-    if workers <= 1:
-        for seed in todo:
-            keep(seed, replicate_seed(seed, config, out))
-    elif todo:
-        jobs = {s: (s, config, out) for s in todo}
-        run_pool(replicate_seed, jobs, workers, lambda s, f: keep(s, f.result()))
+    tasks = {s: (s, config, out) for s in todo}
+    with closing(run_tasks(replicate_seed, tasks, backend)) as outcomes:
+        for outcome in outcomes:
+            run = outcome.result()  # a seed that raises stops the run: it is a bug, not noise
+            done[outcome.key] = run
+            write_json_atomic(
+                runs_dir / f"seed_{outcome.key}.json",
+                seed_record(outcome.key, _fingerprint(config), run),
+            )
+            if progress is not None:
+                progress.update(len(config.tables) * config.trials)
     return [done[s] for s in seeds], resumed
 
 
@@ -620,7 +627,7 @@ def write_outputs(
         ]
         md.append(table_markdown(table, summary, config.trials, ends_by_run))
     write_json_atomic(out / "results.json", results)
-    (out / "tables.md").write_text("\n".join(md))
+    write_text_atomic(out / "tables.md", "\n".join(md))
     _pictures(out, runs, config)
     return results
 
@@ -667,46 +674,80 @@ def _anatomy_pictures(out: Path, table: str, summary: dict, runs: list[dict], tr
 # The command
 
 
+# What replicate writes into its folder, and --overwrite clears.
+OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*.png")
+
+
 def _seed_list(args: argparse.Namespace) -> list[int]:
     if args.seed_list is not None:
+        expected = f"distinct integers 0..{MAX_SEED} separated by commas, like 0,1,2"
         try:
             seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
         except ValueError:
-            raise ValueError(
-                f"--seed-list: expected comma-separated integers like 0,1,2, got {args.seed_list!r}"
-            ) from None
-        if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
-            raise ValueError(
-                f"--seed-list: expected distinct integers >= 0, got {args.seed_list!r}"
-            )
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}") from None
+        if (
+            not seeds
+            or len(set(seeds)) != len(seeds)
+            or not 0 <= min(seeds) <= max(seeds) <= MAX_SEED
+        ):
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}")
         return seeds
-    if args.seeds < 1:
-        raise ValueError(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_SEED + 1:
+        raise ValueError(
+            f"--seeds: expected an integer from 1 to {MAX_SEED + 1} (seeds 0..N-1), "
+            f"got {args.seeds}"
+        )
     return list(range(args.seeds))
 
 
+def _tables(text: str) -> tuple[str, ...]:
+    tables = tuple(t.strip() for t in text.split(",") if t.strip())
+    twice = sorted({t for t in tables if tables.count(t) > 1})
+    if twice:
+        raise ValueError(f"--tables: table {', '.join(twice)} given twice in {text!r}")
+    if not tables or any(t not in TABLES for t in tables):
+        raise ValueError(
+            f"--tables: expected some of {', '.join(sorted(TABLES))} like 1,3, got {text!r}"
+        )
+    return tables
+
+
 def add_parser(commands: argparse._SubParsersAction) -> None:
+    from experiments.backends import add_arguments as add_backend_arguments
+
     p = commands.add_parser(
         "replicate",
         help="replicate the paper's Tables 1-3 over many seeds (the main job)",
         description="Per seed: record demonstrations, learn, refine over the trials with the "
         "simulated user, evaluate from fresh starts; then tables beside the paper's, plots and "
-        "rerun recordings. A rerun with the same --out resumes: finished seeds are kept.",
+        "rerun recordings. A rerun with the same --out and settings resumes: finished seeds "
+        "are kept (other settings are refused; one run at a time holds a folder).",
     )
-    p.add_argument("--out", default="outputs/replication", help="output folder")
+    p.add_argument(
+        "--out", default="outputs/replication", help="output folder (default outputs/replication)"
+    )
     group = p.add_mutually_exclusive_group()
     # 30 seeds finish in about 3 minutes on 2 cores (a seed: about 9 s of one core).
     group.add_argument("--seeds", type=int, default=30, help="seeds 0..N-1 (default 30)")
     group.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 0,1,5")
-    p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3")
-    p.add_argument("--trials", type=int, default=4, help="refinement trials per table (paper: 4)")
+    p.add_argument("--tables", default="1,2,3", help="which tables, e.g. 1,3 (default 1,2,3)")
     p.add_argument(
-        "--after-starts", type=int, default=20, help="fresh starts to evaluate the refined skill"
+        "--trials", type=int, default=4, help="refinement trials per table (default 4, the paper's)"
     )
     p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
+        "--after-starts",
+        type=int,
+        default=20,
+        help="fresh starts to evaluate the refined skill (default 20)",
     )
+    add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear the folder's results and recordings first (needed to change the settings "
+        "of a folder; otherwise a run resumes only its own settings)",
+    )
     p.add_argument(
         "--user-actions",
         action="store_true",
@@ -716,12 +757,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from experiments.backends import from_args as backend_from_args
+    from experiments.outfolder import check_folder, claim
 
     seeds = _seed_list(args)
-    tables = tuple(t.strip() for t in args.tables.split(",") if t.strip())
-    if args.workers < 1:
-        raise ValueError(f"--workers: expected an integer >= 1, got {args.workers}")
+    tables = _tables(args.tables)
+    backend = backend_from_args(args)
     config = ReplicateConfig(
         tables=tables,
         trials=args.trials,
@@ -729,24 +770,38 @@ def run(args: argparse.Namespace) -> int:
         user_actions=args.user_actions,
         rerun=not args.no_rerun,
     )
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} is a file; expected a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    total = len(seeds) * len(tables) * config.trials
-    print(f"replicating tables {', '.join(tables)} over {len(seeds)} seeds into {out}")
+    out = check_folder(args.out)
+    found = found_settings(out) if out.is_dir() else None
+    with claim(out, "replicate", _fingerprint(config), args.overwrite, OUTPUTS, found):
+        return _replicate(out, seeds, config, backend)
+
+
+def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, backend: Backend) -> int:
+    from tqdm import tqdm
+
+    total = len(seeds) * len(config.tables) * config.trials
+    print(
+        f"replicating tables {', '.join(config.tables)} over {len(seeds)} seeds on "
+        f"{backend.describe()} into {out}"
+    )
     progress = tqdm(total=total, desc="seeds x tables x trials", unit="trial")
     try:
-        runs, resumed = run_seeds(seeds, config, out, min(args.workers, len(seeds)), progress)
+        runs, resumed = run_seeds(seeds, config, out, backend, progress)
     except KeyboardInterrupt:
         progress.close()
-        kept = len(list((out / "runs").glob("seed_*.json"))) if (out / "runs").exists() else 0
+        kept = len(finished_seeds(seeds, _fingerprint(config), out)[0])
         print(
-            f"interrupted: {kept} finished seed(s) kept in {out / 'runs'}; the same command "
-            "resumes",
+            f"interrupted: {kept} finished seed(s) of these settings kept in {out / 'runs'}; "
+            "the same command resumes",
             file=sys.stderr,
         )
         return 130
+    except OtherSettingsError as e:
+        progress.close()
+        raise ValueError(
+            f"--out: {e}; give another --out, or --overwrite to clear its results and "
+            "recordings first"
+        ) from None
     progress.close()
     if resumed:
         print(f"resumed: seeds {resumed} were already finished in {out / 'runs'}, not redone")

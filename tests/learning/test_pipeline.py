@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from conftest import FAST
 
 from learning import preprocess as pp
 from learning.pipeline import LearnConfig, RBFConfig, learn_skill, training_set
+
+FAST = LearnConfig(rbf=RBFConfig(epochs=50))  # as the corridor skill of conftest.py
 
 
 @pytest.mark.parametrize(
