@@ -80,6 +80,11 @@ class LearnConfig:
     # None: 0.1 m, for demonstrations with no task to say.
     goal_accuracy: float | None = None
     translation: tuple[int, ...] = (0, 1)  # the action components that move the robot (m)
+    # A lost echo (valid_hi) in states, regions and distances: "raw", the maximum range as
+    # read (the paper's); "farthest", the farthest valid reading the demonstrations gave on that
+    # sensor: it says "far" without the metres nobody measured, which otherwise let one lost
+    # echo outweigh every measured reading in the distance to a unit.
+    lost_echo: str = "raw"
     # t_S: a cube around each demonstration's goal state ("cubes") or one around them all ("box")
     goal_shape: str = "cubes"
     action_lo: tuple[float, ...] | None = None  # None: from the demonstrations (and 0)
@@ -143,6 +148,8 @@ class LearnConfig:
                 raise bad(name, "a finite value >= 0")
         if self.goal_shape not in pp.GOAL_SHAPES:
             raise bad("goal_shape", f"one of {list(pp.GOAL_SHAPES)}")
+        if self.lost_echo not in ("raw", "farthest"):
+            raise bad("lost_echo", "'raw' or 'farthest'")
         if not all(_is_int(i) and 0 <= i < len(w) for i in self.translation):
             raise bad("translation", f"indices of action components in 0..{len(w) - 1}")
         if self.sensor_resolution + self.accuracy <= 0:
@@ -263,6 +270,8 @@ class TrainingSet:
     n_actions: int
     # The longest translation of one sample in the demonstrations (m), before preprocessing.
     translation: float = 0.0
+    # What a lost echo reads as, per selected sensor (LearnConfig.lost_echo "farthest"), or None.
+    echo_cap: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -333,11 +342,14 @@ def training_set(
     R = pp.select_sensors_combined(ys, A, cfg.min_valid, cfg.valid_lo, cfg.valid_hi)
     start = pp.start_set(ys, A, cfg.valid_lo, cfg.valid_hi)
 
+    cap = echo_cap([y[:, R] for y in ys], cfg) if cfg.lost_echo == "farthest" else None
     X_parts, U_parts, r_parts, reports, percepts = [], [], [], [], []
     for name, y, u in zip(names, ys, us, strict=True):
         ysel = y[:, R]
-        percepts.append(ysel)
-        states, t = pp.make_states(ysel, cfg.d, cfg.p)
+        # What the networks and regions see; validity (the rewards' sensors) is the raw reading's.
+        seen = ysel if cap is None else np.where(ysel >= cfg.valid_hi, cap, ysel)
+        percepts.append(seen)
+        states, t = pp.make_states(seen, cfg.d, cfg.p)
         rewards = pp.initial_rewards(ysel, cfg.r_plus, cfg.r_minus, cfg.valid_lo, cfg.valid_hi)
         rewards = rewards[t - cfg.d]  # r of y(t-d), the reading the action answered
         try:
@@ -393,7 +405,16 @@ def training_set(
         n_sensors=n,
         n_actions=m,
         translation=float(np.linalg.norm(all_u[:, list(cfg.translation)], axis=1).max()),
+        echo_cap=cap,
     )
+
+
+def echo_cap(readings: Sequence[np.ndarray], cfg: LearnConfig) -> np.ndarray:
+    """Per sensor, the farthest valid reading over the demonstrations (valid_hi where none)."""
+    y = np.concatenate(readings)
+    valid = (y >= cfg.valid_lo) & (y < cfg.valid_hi)
+    farthest = np.where(valid, y, -np.inf).max(axis=0)
+    return np.where(np.isfinite(farthest), farthest, cfg.valid_hi)
 
 
 def build_networks(
@@ -498,6 +519,8 @@ def learn_skill(
         action_weights=tuple(cfg.action_weights),
         action_lo=data.action_lo,
         action_hi=data.action_hi,
+        echo_cap=data.echo_cap,
+        lost_echo=cfg.valid_hi,
         info={
             "config": asdict(cfg),
             "report": report.to_dict(),

@@ -66,6 +66,10 @@ class Skill:
     action_lo: np.ndarray = field(default_factory=lambda: np.zeros(0))
     action_hi: np.ndarray = field(default_factory=lambda: np.zeros(0))
     info: dict[str, Any] = field(default_factory=dict)
+    # Per selected sensor, the reading a lost echo (lost_echo or more) counts as in every
+    # state, region and distance (`LearnConfig.lost_echo`); None: the raw reading (the paper's).
+    echo_cap: np.ndarray | None = None
+    lost_echo: float = 5.0
 
     def __post_init__(self) -> None:
         self.sensors = [int(i) for i in self.sensors]
@@ -75,6 +79,12 @@ class Skill:
         self.action_weights = tuple(float(w) for w in self.action_weights)
         n_x = len(self.sensors) * (self.p + 1)
         problems = []
+        if self.echo_cap is not None:
+            self.echo_cap = np.asarray(self.echo_cap, dtype=np.float64).reshape(-1)
+            if self.echo_cap.shape != (len(self.sensors),) or not np.isfinite(self.echo_cap).all():
+                problems.append(
+                    f"echo_cap must hold one finite reading per sensor ({len(self.sensors)})"
+                )
         if self.control.n_inputs != n_x or self.critic.n_inputs != n_x:
             problems.append(
                 f"networks take {self.control.n_inputs}/{self.critic.n_inputs} inputs, "
@@ -148,7 +158,10 @@ class Skill:
             raise ValueError(
                 "readings: expected finite values (a lost echo reads the maximum range)"
             )
-        return y[self.sensors]
+        p = y[self.sensors]
+        if self.echo_cap is not None:
+            p = np.where(p >= self.lost_echo, self.echo_cap, p)
+        return p
 
     def state(self, history: Sequence[np.ndarray]) -> np.ndarray:
         """x(t) = (y(t-d), ..., y(t-d-p)) over the selected sensors; `history` is y(0..t).
@@ -211,6 +224,9 @@ class Skill:
             "regions": regions_meta,
             "info": self.info,
         }
+        if self.echo_cap is not None:  # written only when used: older files stay as they were
+            meta["echo_cap"] = [float(v) for v in self.echo_cap]
+            meta["lost_echo"] = float(self.lost_echo)
         return tensors, meta
 
     def to_bytes(self) -> bytes:
@@ -354,6 +370,8 @@ class Skill:
                 action_lo=tensors["action_lo"].numpy(),
                 action_hi=tensors["action_hi"].numpy(),
                 info=meta.get("info", {}),
+                echo_cap=meta.get("echo_cap"),
+                lost_echo=float(meta.get("lost_echo", 5.0)),
             )
         except (KeyError, TypeError, ValueError, json.JSONDecodeError) as e:
             raise SkillFileError(f"{name}: inconsistent skill content ({e})") from e

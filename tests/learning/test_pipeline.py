@@ -143,3 +143,29 @@ def test_error_margin_is_the_resolution_plus_the_longest_demonstrated_step(corri
     assert skill.info["criteria"]["goal_half_width"] == pytest.approx(0.05 + 0.1)  # no task
     with pytest.raises(ValueError, match="error_margin"):
         LearnConfig(error_margin=-1.0)
+
+
+def test_lost_echoes_read_as_the_farthest_demonstrated_reading(corridor_demos, tmp_path):
+    from learning.skill import Skill
+
+    cfg = LearnConfig(rbf=RBFConfig(epochs=5), lost_echo="farthest")
+    raw, _ = learn_skill(corridor_demos, config=LearnConfig(rbf=RBFConfig(epochs=5)))
+    skill, _ = learn_skill(corridor_demos, config=cfg)
+    assert raw.echo_cap is None and skill.sensors == raw.sensors
+    ys = np.concatenate([y[:, skill.sensors] for y, _ in corridor_demos])
+    valid = (ys >= pp.VALID_LO) & (ys < pp.VALID_HI)
+    for i in range(len(skill.sensors)):
+        want = ys[valid[:, i], i].max() if valid[:, i].any() else pp.VALID_HI
+        assert skill.echo_cap[i] == want
+    y = corridor_demos[0][0][0].copy()
+    y[skill.sensors[0]] = pp.VALID_HI  # a lost echo
+    assert skill.perception(y)[0] == skill.echo_cap[0]
+    assert raw.perception(y)[0] == pp.VALID_HI
+    assert (
+        not (training_set(corridor_demos, config=cfg).states >= pp.VALID_HI).any()
+        or (skill.echo_cap >= pp.VALID_HI).any()
+    )
+    path = skill.save(tmp_path / "s.safetensors")
+    np.testing.assert_array_equal(Skill.load(path).echo_cap, skill.echo_cap)
+    with pytest.raises(ValueError, match="lost_echo"):
+        LearnConfig(lost_echo="missing")
