@@ -256,15 +256,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _episodes_on_disk(path: str, wanted: int) -> str:
-    from priamos_mj import demos
+    from experiments.files import episodes_kept
 
-    if not Path(path).exists():
-        return "nothing was written"
-    try:
-        n = len(demos.load(path).episodes)
-    except (OSError, ValueError):
-        return f"{path} could not be read back"
-    return f"{n} of {wanted} episodes kept in {path}"
+    return episodes_kept(path, wanted)
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -47,15 +47,9 @@ def _period(text: str) -> float:
 
 
 def _written(path: str, wanted: int) -> str:
-    from priamos_mj import demos
+    from experiments.files import episodes_kept
 
-    if not Path(path).exists():
-        return "nothing was written"
-    try:
-        n = len(demos.load(path).episodes)
-    except (OSError, ValueError):
-        return f"{path} could not be read back"
-    return f"{n} of {wanted} demonstrations kept in {path}"
+    return episodes_kept(path, wanted, "demonstrations")
 
 
 def add_parsers(demo_commands: argparse._SubParsersAction) -> None:

@@ -133,3 +133,16 @@ def check_distinct_inputs(paths: list[str], what: str) -> None:
         if key in seen:
             raise ValueError(f"{what}: {p} is given twice (also as {seen[key]})")
         seen[key] = p
+
+
+def episodes_kept(path: str | os.PathLike, wanted: int, noun: str = "episodes") -> str:
+    """What an interrupted recording left in `path`: how many of `wanted` it holds."""
+    from priamos_mj import demos
+
+    if not Path(path).exists():
+        return "nothing was written"
+    try:
+        n = len(demos.load(path).episodes)
+    except (OSError, ValueError):
+        return f"{path} could not be read back"
+    return f"{n} of {wanted} {noun} kept in {path}"

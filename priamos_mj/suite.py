@@ -358,16 +358,8 @@ class Physics(mujoco.Physics):
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
         """Whether the robot's centre lies in the box site `site` (and its heading within
         `yaw_tolerance` rad of the site's x axis, if given)."""
-        sid = self._site_id(site)
-        x, y, yaw = self._xy_yaw()
-        data = self.data.ptr
-        centre = data.site_xpos[sid]
-        frame = data.site_xmat[sid].reshape(3, 3)
-        local = frame.T @ (np.array([x, y, centre[2]]) - centre)
-        half = self.model.ptr.site_size[sid]
-        if abs(local[0]) > half[0] or abs(local[1]) > half[1]:
-            return False
-        return yaw_tolerance is None or abs(_wrap(yaw - self._site_yaw(sid))) <= yaw_tolerance
+        inside, _, yaw_error = self.goal_terms(site)
+        return inside and (yaw_tolerance is None or abs(yaw_error) <= yaw_tolerance)
 
     def goal_terms(self, site: str) -> tuple[bool, float, float]:
         """`in_region(site)`, `distance_to(site)` and `yaw_error(site)` from one reading of the
