@@ -28,7 +28,12 @@ import numpy as np
 from experiments.anatomy import COLUMNS, count_columns, notes
 from experiments.backends import Backend, run_tasks
 from experiments.files import write_json_atomic, write_text_atomic
-from experiments.refine import MAX_SEED, refine_in_suite, trial_seed  # fresh starts: k >= 100
+from experiments.refine import (
+    MAX_SEED,
+    refine_in_suite,
+    trial_end,
+    trial_seed,
+)  # fresh starts: k >= 100
 from experiments.seed_files import (
     OtherSettingsError,
     finished_seeds,
@@ -148,7 +153,7 @@ def _learn(
 
 
 def _after(
-    skill: Skill, task: str, seed: int, config: ReplicateConfig, r_min: float, demo_starts: list
+    skill: Skill, task: str, seed: int, config: ReplicateConfig, demo_starts: list
 ) -> dict[str, Any]:
     """The refined skill from fresh starts, exploration off, no refinement.
 
@@ -160,7 +165,9 @@ def _after(
 
     starts = config.after_starts
     seeds = [trial_seed(seed, 100 + j) for j in range(starts)]
-    runs = apply_in_suite(skill, task, seeds, r_min=r_min, task_kwargs=task_kwargs(task, config))
+    runs = apply_in_suite(
+        skill, task, seeds, r_min=config.refine.r_min, task_kwargs=task_kwargs(task, config)
+    )
     success = sum(r["success"] for r in runs)
     reached = sum(r["reached"] for r in runs)
     demo = np.asarray(demo_starts, dtype=np.float64).reshape(-1, 2)
@@ -185,14 +192,6 @@ def _after(
         "ends": count_kinds(r["end"] for r in runs),
         "runs": per_start,
     }
-
-
-def _trial_end(res: TrialResult, user) -> dict[str, Any]:
-    """A trial's `end` object: the skill's half from the result, the rest from the user's env."""
-    from experiments.anatomy import end_object
-    from priamos_mj.run_end import end_facts
-
-    return end_object(res.outcome, res.steps, res.anatomy, end_facts(user.env), user.reason)
 
 
 def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, poses) -> None:
@@ -240,7 +239,7 @@ def _refine_arm(
 
     def keep(k: int, res: TrialResult) -> None:
         poses.append(np.asarray(user.poses))  # the true path, for pictures only
-        ends.append(_trial_end(res, user))
+        ends.append(trial_end(res, user))
         if out is not None and config.rerun:
             _record_trial(Path(out), table, seed, k, task, res, user.poses)
 
@@ -248,7 +247,7 @@ def _refine_arm(
     refined, trials = refine_in_suite(skill, task, config.trials, seed, user, rcfg, keep, kwargs)
     return {
         "trials": [{**t.row(), "end": e} for t, e in zip(trials, ends, strict=True)],
-        "after": _after(refined, task, seed, config, rcfg.r_min, demo_starts),
+        "after": _after(refined, task, seed, config, demo_starts),
         "poses": poses,
     }
 
@@ -288,7 +287,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                 "trials": arm["trials"],
                 # The same fresh starts for the unrefined and the refined skill: what the
                 # evaluations changed, start by start.
-                "before": _after(skill, task, seed, config, config.refine.r_min, demo_starts),
+                "before": _after(skill, task, seed, config, demo_starts),
                 "after": arm["after"],
                 "paths": {
                     "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],

@@ -6,7 +6,8 @@ the goal region, the distance to it, a collision, the user's reason for an abort
 logs can produce as well:
 - `error_cause`: when e_S fired, the region that fired (a rule-1 error region) or, outside every
   known region, each selected sensor whose reading lay outside the known interval, with the bounds;
-- `novelty`: how many steps met a new situation (every unit of C_S below r_min);
+- novel steps (every unit of C_S below r_min; `ApplicationRecord.novel`, `TrialRecord.novel`),
+  counted by the caller;
 - `known_distance`: the distance from each state of the run to the nearest state C_S knows (its
   units' centres), in the sensor space the networks use, and the share of that distance that comes
   from lost echoes (a reading of the maximum range on either side), because a lost echo counts as
@@ -67,12 +68,6 @@ def error_cause(skill: Skill, readings: Sequence[float] | np.ndarray) -> dict[st
     return {"region": None, "sensors": out}
 
 
-def novel_steps(activation_max: Sequence[float] | np.ndarray, r_min: float) -> int:
-    """Steps where every unit's activation was below r_min (a new situation, Section 6)."""
-    a = np.asarray(activation_max, dtype=np.float64).reshape(-1)
-    return int((a < r_min).sum())
-
-
 def known_distance(
     centers: np.ndarray, states: np.ndarray, lost_echo: float = VALID_HI
 ) -> dict[str, float | None]:
@@ -111,7 +106,7 @@ def skill_side(
 ) -> dict[str, Any]:
     """The skill's half of a run's end: the e_S cause (for an `error` end), novelty, distance.
 
-    `novel`: the run's novel steps (`novel_steps`); `centers`: what C_S knew when the run began
+    `novel`: the run's novel steps; `centers`: what C_S knew when the run began
     (default: its centres now); `error`: the e_S cause as computed when it fired (default:
     computed now from `final_readings`).
     """

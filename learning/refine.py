@@ -164,10 +164,10 @@ class RefineConfig:
         pick = {
             "goal": (self.goal_half_width, built.get("goal_half_width", 0.15)),
             "error": (self.error_half_width, resolution),
-            "exclusion": (self.exclusion_half_width, self.exclusion_half_width),
             "known": (self.known_margin, built.get("error_margin", 0.1)),
         }
-        return {k: float(v if v is not None else default) for k, (v, default) in pick.items()}
+        out = {k: float(default if v is None else v) for k, (v, default) in pick.items()}
+        return {**out, "exclusion": float(self.exclusion_half_width)}
 
 
 # --------------------------------------------------------------------------------------------
@@ -471,7 +471,7 @@ def _run(
         if config.extend:  # toward new situations, C_S and r_S each by its own activations
             asked = corrective
             if asked is None and config.ask_user_action:
-                asked = _ask_action(skill, user, x, config)
+                asked = _ask_action(skill, user, x, novel)
             out = None if asked is None else np.asarray(asked, np.float64)[skill.actions]
             if extend_if_novel(skill.control, x, config.r_min, config.delta, out):
                 counts["C_S"] += 1
@@ -504,13 +504,13 @@ def _run(
         rec.readings.append(_reading(ts, skill, observation_key))
 
 
-def _ask_action(skill: Skill, user: User, x: np.ndarray, config: RefineConfig) -> Any:
+def _ask_action(skill: Skill, user: User, x: np.ndarray, novel: bool) -> Any:
     """A new unit's action from the user: `action_for` at every step, or, from a user who has
-    it, `new_situation` only where x is new, told the action cloning would give."""
+    it, `new_situation` only where x is new (`novel`), told the action cloning would give."""
     ask_new = getattr(user, "new_situation", None)
     if ask_new is None:
         return user.action_for(x)
-    if not bool(skill.control.is_novel(x, config.r_min)[0]):
+    if not novel:
         return None
     cloned = np.zeros(skill.n_actions)
     cloned[skill.actions] = _nearest_output(skill.control, x)

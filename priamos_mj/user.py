@@ -224,8 +224,9 @@ class SimulatedUser:
     def _moving_away(self, action: np.ndarray) -> bool:
         """Whether `action` would take the robot no nearer the goal's centre: it has come as
         close as it will (or stops), so a person waiting for t_S stops it here."""
-        x, y, yaw = self._privileged()["pose"]
-        goal = self._privileged()["goal"][:2]
+        info = self._privileged()
+        x, y, yaw = info["pose"]
+        goal = info["goal"][:2]
         c, s = np.cos(yaw), np.sin(yaw)
         dx, dy = float(action[0]), float(action[1])
         after = np.array([x + c * dx - s * dy, y + s * dx + c * dy])

@@ -334,32 +334,30 @@ class WindowUser(PersonUser):
         self._prompt("choose", question)
         index = 0
         self._say(f"question: {question} [{' | '.join(o.label for o in options)}]")
-        while True:
-            self.lines = (choice_line(options, index),)
-            key = self._wait_key()
-            if key in PREVIOUS:
-                index = max(index - 1, 0)
-            elif key in NEXT:
-                index = min(index + 1, len(options) - 1)
-            elif key in KEEP:
-                self._answered(options[index].label)
-                return options[index].value, "key"
+        index = self._select(index, len(options), lambda k: choice_line(options, k))
+        self._answered(options[index].label)
+        return options[index].value, "key"
 
     def scale(self, question: str) -> tuple[float, str]:
         self._prompt("scale", question)
         values = scale_values(self.window.scale_steps)
         index = len(values) // 2
         self._say(f"evaluation: {question} [{' | '.join(f'{v:+.2f}' for v in values)}]")
+        index = self._select(index, len(values), lambda k: scale_line(values, k))
+        self._answered(f"evaluation {values[index]:+.2f}")
+        return float(values[index]), "key"
+
+    def _select(self, index: int, count: int, line: Any) -> int:
+        """Left/Right move along `count` answers, shown by `line(index)`; Enter gives one."""
         while True:
-            self.lines = (scale_line(values, index),)
+            self.lines = (line(index),)
             key = self._wait_key()
             if key in PREVIOUS:
                 index = max(index - 1, 0)
             elif key in NEXT:
-                index = min(index + 1, len(values) - 1)
+                index = min(index + 1, count - 1)
             elif key in KEEP:
-                self._answered(f"evaluation {values[index]:+.2f}")
-                return float(values[index]), "key"
+                return index
 
     def drive(self, question: str, kept: np.ndarray | None) -> tuple[np.ndarray | None, str]:
         self._prompt("drive", question)

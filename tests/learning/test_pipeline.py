@@ -161,10 +161,13 @@ def test_lost_echoes_read_as_the_farthest_demonstrated_reading(corridor_demos, t
     y[skill.sensors[0]] = pp.VALID_HI  # a lost echo
     assert skill.perception(y)[0] == skill.echo_cap[0]
     assert raw.perception(y)[0] == pp.VALID_HI
-    assert (
-        not (training_set(corridor_demos, config=cfg).states >= pp.VALID_HI).any()
-        or (skill.echo_cap >= pp.VALID_HI).any()
-    )
+    # No state the networks learn from holds a lost echo on a sensor that ever read a wall;
+    # the raw training set does.
+    measured = skill.echo_cap < pp.VALID_HI  # cfg.p = 0: one state column per sensor
+    states = training_set(corridor_demos, config=cfg).states
+    assert not (states[:, measured] >= pp.VALID_HI).any()
+    raw_states = training_set(corridor_demos, config=LearnConfig(rbf=RBFConfig(epochs=5))).states
+    assert (raw_states[:, measured] >= pp.VALID_HI).any()
     path = skill.save(tmp_path / "s.safetensors")
     np.testing.assert_array_equal(Skill.load(path).echo_cap, skill.echo_cap)
     with pytest.raises(ValueError, match="lost_echo"):

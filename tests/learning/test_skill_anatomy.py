@@ -47,9 +47,18 @@ def test_error_region_that_fired_is_named_and_a_known_state_names_nothing(corrid
     assert anatomy.error_cause(skill, y) == {"region": 0, "sensors": []}
 
 
-def test_novel_steps_count_activations_below_r_min():
-    assert anatomy.novel_steps([0.9, 0.4, 0.49, 0.5, 0.1], 0.5) == 3
-    assert anatomy.novel_steps([], 0.5) == 0
+def test_novel_steps_count_states_where_every_activation_is_below_r_min():
+    from learning.apply import ApplicationRecord
+
+    activations = np.array([[0.9, 0.1], [0.4, 0.3], [0.49, 0.0], [0.5, 0.2], [0.1, 0.05]])
+    rec = ApplicationRecord(
+        np.zeros((6, 1)), np.zeros((5, 1)), np.zeros((5, 3)), activations, np.zeros(5)
+    )
+    assert int(rec.novel(0.5).sum()) == 3
+    empty = ApplicationRecord(
+        np.zeros((1, 1)), np.zeros((0, 1)), np.zeros((0, 3)), np.zeros((0, 2)), np.zeros(0)
+    )
+    assert int(empty.novel(0.5).sum()) == 0
 
 
 def test_known_distance_and_its_lost_echo_share_by_hand():
