@@ -167,6 +167,9 @@ class DataViews:
     qfrc_applied: np.ndarray
     xfrc_applied: np.ndarray
     qacc_warmstart: np.ndarray
+    ctrl: np.ndarray
+    qvel: np.ndarray
+    sensordata: np.ndarray
 
     @classmethod
     def of(cls, data: mujoco.MjData) -> DataViews:
@@ -176,6 +179,9 @@ class DataViews:
             qfrc_applied=data.qfrc_applied,
             xfrc_applied=data.xfrc_applied,
             qacc_warmstart=data.qacc_warmstart,
+            ctrl=data.ctrl,
+            qvel=data.qvel,
+            sensordata=data.sensordata,
         )
 
 
@@ -207,6 +213,8 @@ class StepLayout:
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
     qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
     qpos_list: list[int]  # the same, as a list (numpy indexes with a list fastest)
+    actuators_int32: np.ndarray  # actuators and dofs as the compiled sub-steps take them
+    dofs_int32: np.ndarray
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -231,6 +239,8 @@ class StepLayout:
             qvel_slice=_as_slice(before_qvel + dofs),
             qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
             qpos_list=[int(a) for a in joint_qpos_addresses(model)],
+            actuators_int32=np.ascontiguousarray(actuators, dtype=np.int32),
+            dofs_int32=np.ascontiguousarray(dofs, dtype=np.int32),
         )
 
     def views(self, data: mujoco.MjData) -> DataViews:
@@ -239,15 +249,6 @@ class StepLayout:
         if views is None or views.data is not data:
             views = self._cache["views"] = DataViews.of(data)
         return views
-
-    def substep_times(self, nstep: int) -> np.ndarray:
-        """`timestep * [1, ..., nstep]`: the sub-steps' times after the period's start."""
-        key = ("times", nstep)
-        times = self._cache.get(key)
-        if times is None:
-            times = self._cache[key] = self.model.opt.timestep * np.arange(1, nstep + 1)
-            times.flags.writeable = False
-        return times
 
     def rollout_buffers(self, nstep: int) -> RolloutBuffers:
         """Buffers for a rollout of `nstep` sub-steps (one set per length, reused)."""

@@ -10,6 +10,7 @@ times the mean speed of the period.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import mujoco
@@ -47,6 +48,24 @@ class OffsetCommand:
         or (len(t), 3) for an array of times."""
         blend = minimum_jerk((np.asarray(t) - self.t0) / self.duration)
         return self.start + np.multiply.outer(blend, self.target - self.start)
+
+    def period_setpoints(self, time: float, nstep: int, timestep: float) -> np.ndarray:
+        """`setpoint(time + timestep * [1, ..., nstep])`, the set-points of a period's
+        sub-steps, bit for bit: the blend depends only on the times, and a replication's
+        episodes repeat the same times, so it is computed once per (time, command start,
+        duration, sub-steps) and kept."""
+        blend = _period_blend(float(time), float(self.t0), float(self.duration), nstep, timestep)
+        return self.start + np.multiply.outer(blend, self.target - self.start)
+
+
+@functools.lru_cache(maxsize=4096)  # a minute of periods from each of a few start times
+def _period_blend(time: float, t0: float, duration: float, nstep: int, timestep: float):
+    """The minimum-jerk blend at a period's sub-step times, as `OffsetCommand.setpoint`
+    computes it (read-only: it is shared)."""
+    t = time + timestep * np.arange(1, nstep + 1)
+    blend = minimum_jerk((np.asarray(t) - t0) / duration)
+    blend.flags.writeable = False
+    return blend
 
 
 def plan_offset(physics: Any, offset: Any, duration: float) -> OffsetCommand:

@@ -29,6 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from priamos_mj import sonar_kernel
 from priamos_mj._physics import ROBOT_BODY, name_id, raw
 from priamos_mj.wall_rays import WallSet
 
@@ -116,12 +117,36 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
 
     The same readings, bit for bit, as `priamos_mj.sonar_reference.scan` (the scan as first
     written, which the tests hold this one to). Where every geom a ray could reach is an
-    upright static wall, the rays' hits are computed on arrays with MuJoCo's own arithmetic
-    (`priamos_mj.wall_rays`); elsewhere (the operator walking in the sensors' plane, a scene of
-    other shapes) MuJoCo casts them.
+    upright static wall, the compiled kernel (`priamos_mj.sonar_kernel`) scans, or where it
+    is not built, numpy computes the rays' hits with MuJoCo's own arithmetic
+    (`priamos_mj.wall_rays`); elsewhere (the operator walking in the sensors' plane, a scene
+    of other shapes) MuJoCo casts them.
     """
     model, data = raw(physics)
     layout = _layout(model)
+    noise = None
+    if random is not None and config.noise_std > 0:
+        # Drawn for every sensor, echo or not, so the random stream does not depend on the scene.
+        noise = random.normal(0.0, config.noise_std, NUM_SENSORS)
+    plan = layout.plan_for(config)
+    if plan is not None:
+        readings = np.empty(NUM_SENSORS)
+        echo_geoms = np.empty(NUM_SENSORS, dtype=np.int64)
+        state = data.site_xpos, data.site_xmat, data.geom_xpos, data.geom_xmat
+        if plan.scan(*state, noise, readings, echo_geoms):
+            return Scan(readings=readings, echo_geoms=echo_geoms)
+    return _scan_arrays(model, data, layout, noise, config)
+
+
+def _scan_arrays(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    layout: _Layout,
+    noise: np.ndarray | None,
+    config: SonarConfig,
+) -> Scan:
+    """`scan` with numpy: the rays' hits from `wall_rays` where it covers the state, else
+    from MuJoCo's casts; leaves a compiled plan for the next scan where the walls allow."""
     n = config.rays_per_sensor
     cos_fan, sin_fan = _fan(config)
     cos_crit, _ = _cosines(config)
@@ -134,6 +159,7 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     body = layout.body
     walls = layout.walls(model, data, origins)
     if walls is not None:
+        layout.keep_plan(model, walls, config)
         geom_id, dist, normal = walls.cast(origins, rays.reshape(-1, 3), config.max_range, n)
         geom_id, dist = geom_id.reshape(NUM_SENSORS, n), dist.reshape(NUM_SENSORS, n)
         normal = normal.reshape(NUM_SENSORS, n, 3)
@@ -180,9 +206,7 @@ def scan(physics: Any, random: Any = None, config: SonarConfig = DEFAULT_CONFIG)
     readings = np.where(heard, best, config.max_range)
     echo_geoms = np.where(heard, geom_id[_SENSORS, first], _NO_GEOM).astype(np.int64)
 
-    if random is not None and config.noise_std > 0:
-        # Draw for every sensor, echo or not, so the random stream does not depend on the scene.
-        noise = random.normal(0.0, config.noise_std, NUM_SENSORS)
+    if noise is not None:
         echoed = echo_geoms != _NO_GEOM
         readings[echoed] = np.clip(readings[echoed] + noise[echoed], 0.0, config.max_range)
         echo_geoms[readings >= config.max_range] = _NO_GEOM
@@ -220,6 +244,9 @@ class _Layout:
     sites: np.ndarray
     _buffers: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
     _walls: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    # Per SonarConfig scanned (by identity: hashing one costs more than a lookup), the config,
+    # its compiled plan (None: the numpy path) and the WallSet it was compiled from.
+    _plans: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def walls(
         self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray
@@ -232,11 +259,41 @@ class _Layout:
         walls = self._walls[heights]
         return walls if walls is not None and walls.covers(data, heights) else None
 
+    def plan_for(self, config: SonarConfig) -> Any | None:
+        """The compiled plan kept for `config` (the same object as last scan's), or None."""
+        kept = self._plans.get(id(config))
+        if kept is None or kept[0] is not config or not sonar_kernel.enabled():
+            return None
+        return kept[1]
+
+    def keep_plan(self, model: mujoco.MjModel, walls: WallSet, config: SonarConfig) -> None:
+        """Compile `walls` and `config` into the plan the next scan tries first (called where
+        the numpy path found the walls cover the state, so the kept plan did not serve)."""
+        kept = self._plans.get(id(config))
+        if kept is not None and kept[0] is config and kept[1] is not None:
+            same = kept[2]
+            if all(np.array_equal(getattr(same, k), getattr(walls, k)) for k in _SAME_WALLS):
+                # The same walls from sensors a rounding higher or lower (the robot's sensor
+                # heights differ in their last bits with its heading): one plan serves both.
+                kept[1].accept(walls.heights)
+                return
+        if len(self._plans) >= _MAX_PLANS:
+            self._plans.clear()
+        cos_crit, cos_beam = _cosines(config)
+        plan = sonar_kernel.plan(
+            walls, self.sites, model.nsite, model.ngeom, _fan(config), config, cos_crit, cos_beam
+        )
+        self._plans[id(config)] = (config, plan, walls)
+
     def ray_buffers(self, n: int) -> _RayBuffers:
         buffers = self._buffers.get(n)
         if buffers is None:
             buffers = self._buffers[n] = _RayBuffers.of(n)
         return buffers
+
+
+_MAX_PLANS = 32  # SonarConfigs with a compiled plan kept, per model
+_SAME_WALLS = ("geoms", "static", "moving")  # WallSets with these equal hold the same tables
 
 
 _LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()

@@ -18,6 +18,7 @@ from dm_env import specs
 
 from priamos_mj import base as omnibase
 from priamos_mj import sonar as sonar_model
+from priamos_mj import substep_kernel
 from priamos_mj._physics import (
     CONTROL_SPEC,
     STATE_SPEC,
@@ -174,6 +175,8 @@ class Physics(mujoco.Physics):
     # Whether the robot touched anything during the last `step` (a contact mid-period that is
     # gone by its end is still a collision).
     _touched: bool = False
+    # The last goal_terms: ((site id, x, y, yaw), its answer, the model), for a static site.
+    _goal_terms_kept: tuple | None = None
     # Called every `substep_callback_every` sub-steps if set, e.g. an interactive viewer's sync.
     substep_callback: Callable[[], None] | None = None
     substep_callback_every: int = 10
@@ -221,9 +224,11 @@ class Physics(mujoco.Physics):
         A diverging simulation does not raise: it is rolled back to the last good state and
         `diverged` is set, so that the task can end the episode cleanly. This is the hot loop
         of the suite: the period's set-points are computed at once and the sub-steps run in
-        one `mujoco.rollout` call, which also returns every sub-step's state (for the speed
-        check) and the robot's contact sensor (for collisions within the period). With a
-        sub-step callback, or a model without the contact sensor, they run one by one.
+        one compiled call of MuJoCo's mj_step (`substep_kernel`), which checks the speed and
+        the robot's contact sensor (for collisions within the period) after each; where it
+        is not built, in one `mujoco.rollout` call. With a sub-step callback, or a model
+        without the contact sensor, they run one by one in Python. All three give the same
+        trajectory bit for bit.
         """
         Physics.sub_steps_taken += nstep  # all instances: what a benchmark compares against
         if self.diverged:
@@ -235,11 +240,14 @@ class Physics(mujoco.Physics):
         if self._command is None:
             setpoints = np.tile(data.ctrl[ids.actuators], (nstep, 1))
         else:
-            setpoints = self._command.setpoint(data.time + ids.substep_times(nstep))
-        outcome = None
+            setpoints = self._command.period_setpoints(data.time, nstep, model.opt.timestep)
+        outcome = saved = None
         if self.substep_callback is None and ids.contact_sensor >= 0:
-            outcome = self._rollout(setpoints, ids, views)
-        saved = None
+            if substep_kernel.available():
+                saved = self.get_state()
+                outcome = self._compiled_substeps(setpoints, ids, views)
+            else:
+                outcome = self._rollout(setpoints, ids, views)
         if outcome is None:
             # Only the sub-step loop can stop mid-period; the rollout leaves the state as it
             # found it whenever it declines, so this is the period's starting state either way.
@@ -253,6 +261,27 @@ class Physics(mujoco.Physics):
             return
         mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
         self._touched = touched
+
+    def _compiled_substeps(
+        self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
+    ) -> tuple[bool, bool]:
+        """`_substeps` without a callback, in one compiled call (`substep_kernel`): (robot
+        touched anything, robot too fast); it stops where `_substeps` stops."""
+        _, touched, too_fast = substep_kernel.run(
+            self.model.ptr,
+            self.data.ptr,
+            np.ascontiguousarray(setpoints, dtype=np.float64),
+            views.ctrl,
+            ids.actuators_int32,
+            views.qvel,
+            ids.dofs_int32,
+            views.sensordata,
+            ids.contact_sensor,
+            views.warnings,
+            int(mj.mjtWarning.mjWARN_BADQACC),
+            _DIVERGED_SPEED,
+        )
+        return touched, too_fast
 
     def _rollout(
         self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
@@ -366,6 +395,18 @@ class Physics(mujoco.Physics):
         pose (the same operations, so the same values)."""
         sid = self._site_id(site)
         x, y, yaw = self._xy_yaw()
+        # The reward and the termination both ask, from the same pose: the second is the
+        # first's answer, where the site cannot have moved (it is welded to the world).
+        key = (sid, x, y, yaw)
+        kept = self._goal_terms_kept
+        if kept is not None and kept[0] == key and kept[2] is self.model.ptr:
+            return kept[1]
+        terms = self._goal_terms(sid, x, y, yaw)
+        if self._site_is_static(sid):
+            self._goal_terms_kept = (key, terms, self.model.ptr)
+        return terms
+
+    def _goal_terms(self, sid: int, x: float, y: float, yaw: float) -> tuple[bool, float, float]:
         data = self.data.ptr
         centre = data.site_xpos[sid]
         frame = data.site_xmat[sid].reshape(3, 3)
@@ -374,6 +415,11 @@ class Physics(mujoco.Physics):
         inside = not (abs(local[0]) > half[0] or abs(local[1]) > half[1])
         distance = float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
         return inside, distance, _wrap(yaw - self._site_yaw(sid))
+
+    def _site_is_static(self, sid: int) -> bool:
+        """Whether site `sid` is welded to the world (no joint, not mocap): it never moves."""
+        model = self.model.ptr
+        return bool(model.body_weldid[model.site_bodyid[sid]] == 0)
 
     def yaw_error(self, site: str) -> float:
         """The robot's heading minus the site's x-axis heading, wrapped (rad)."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -426,3 +427,69 @@ def test_scan_reads_what_the_reference_scan_reads_bit_for_bit(task) -> None:
             np.testing.assert_array_equal(got.echo_geoms, want.echo_geoms)
     # Both ways were taken: the walls' arrays (operator parked), MuJoCo (operator beside).
     assert 0 < fast < 80
+
+
+# -- the compiled scan against the numpy scan -----------------------------------------------
+
+
+@pytest.mark.parametrize("task", ["corner_t", "corner_l", "docking"])
+def test_compiled_scan_reads_what_the_numpy_scan_reads_bit_for_bit(task) -> None:
+    """Seeded poses all over each scene (against walls, in corners, inside walls), every
+    config of CONFIGS, with noise and without: the kernel's readings and echo geoms are the
+    numpy path's; and the kernel did scan (it declines only with the operator beside)."""
+    from priamos_mj import sonar_kernel, suite
+
+    if not sonar_kernel.enabled():
+        pytest.skip(sonar_kernel.status())
+    env = suite.load(task, {"random": 0})
+    physics = env.physics
+    model, data = physics.model.ptr, physics.data.ptr
+    layout = sonar._layout(model)
+    rng = np.random.default_rng(23)
+    compiled = declined = corner = 0
+    for k in range(150):
+        set_pose(physics, *rng.uniform(-3.5, 6.0, 2), rng.uniform(-np.pi, np.pi))
+        follow(physics, OperatorConfig(enabled=k % 10 == 0))
+        for config in CONFIGS:
+            sonar.scan(physics, None, config)  # leaves a plan where the walls allow
+            old = sonar_kernel.set_enabled(False)
+            try:
+                want = sonar.scan(physics, np.random.RandomState(k), config)
+                straight = sonar.scan(physics, None, replace(config, corner_echoes=False))
+            finally:
+                sonar_kernel.set_enabled(old)
+            got = sonar.scan(physics, np.random.RandomState(k), config)
+            np.testing.assert_array_equal(got.readings, want.readings)
+            np.testing.assert_array_equal(got.echo_geoms, want.echo_geoms)
+            plan = layout.plan_for(config)
+            readings, geoms = np.empty(24), np.empty(24, dtype=np.int64)
+            state = data.site_xpos, data.site_xmat, data.geom_xpos, data.geom_xmat
+            if plan is not None and plan.scan(*state, None, readings, geoms):
+                compiled += 1
+                corner += int(np.sum(readings < straight.readings))
+            else:
+                declined += 1
+    assert compiled > 500 and corner > 0, (compiled, corner)
+    assert 0 < declined <= 15 * len(CONFIGS), declined  # only with the operator beside
+
+
+def test_compiled_plan_refuses_bad_arrays() -> None:
+    from priamos_mj import sonar_kernel, suite
+
+    if not sonar_kernel.enabled():
+        pytest.skip(sonar_kernel.status())
+    physics = suite.load("corner_t", {"random": 0}).physics
+    data = physics.data.ptr
+    sonar.scan(physics)
+    plan = sonar._layout(physics.model.ptr).plan_for(sonar.DEFAULT_CONFIG)
+    readings, geoms = np.empty(24), np.empty(24, dtype=np.int64)
+    state = [data.site_xpos, data.site_xmat, data.geom_xpos, data.geom_xmat]
+    with pytest.raises(ValueError, match="site_xpos: expected"):
+        plan.scan(data.site_xpos[:-1], *state[1:], None, readings, geoms)
+    with pytest.raises(ValueError, match="readings: expected 24 items"):
+        plan.scan(*state, None, np.empty(23), geoms)
+    with pytest.raises(ValueError, match="geoms: expected"):
+        plan.scan(*state, None, readings, np.empty(24, dtype=np.int32))
+    with pytest.raises(TypeError, match="7 arguments"):
+        plan.scan(*state)
+    assert plan.scan(*state, None, readings, geoms)

@@ -1,0 +1,143 @@
+/* A control period's physics sub-steps, compiled: `priamos_mj.substep_kernel`.
+ *
+ * What `suite.Physics._substeps` does in Python, one call per period: per sub-step, set the
+ * actuators' set-points, call MuJoCo's own mj_step, note whether the robot touched anything
+ * (its contact sensor), and stop early where the robot is too fast or MuJoCo warned of a bad
+ * acceleration. The arithmetic is all MuJoCo's: this file only calls mj_step and copies
+ * set-points, so the trajectory is the one `_substeps` and `mujoco.rollout` give, bit for
+ * bit, without the rollout's per-sub-step state copies and set-up.
+ *
+ * mj_step is called through the address the caller resolved in the libmujoco that the
+ * `mujoco` package loaded (so this file needs neither MuJoCo's headers nor its struct
+ * layouts: every array it touches is passed as a buffer of the MjData).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+typedef void (*mj_step_fn)(const void *model, void *data);
+
+/* `strided`: a one-dimensional view with a stride of its own (MjData's warning counters sit
+ * in an array of structs); else C-contiguous. */
+static int get_buffer(PyObject *obj, Py_buffer *view, const char *name, Py_ssize_t itemsize,
+                      int writable, int strided)
+{
+    int flags = (strided ? PyBUF_STRIDES : PyBUF_C_CONTIGUOUS) | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) {
+        PyErr_Format(PyExc_TypeError, "%s: expected a %s%s array", name,
+                     strided ? "one-dimensional" : "C-contiguous", writable ? " writable" : "");
+        return -1;
+    }
+    if (strided && view->ndim != 1) {
+        PyErr_Format(PyExc_ValueError, "%s: expected one dimension, got %d", name, view->ndim);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    if (view->itemsize != itemsize || view->len % itemsize) {
+        PyErr_Format(PyExc_ValueError, "%s: expected items of %zd bytes, got %zd", name,
+                     itemsize, view->itemsize);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* run(mj_step, model, data, setpoints, ctrl, actuators, qvel, dofs, sensordata, contact,
+ *     warnings, bad_warning, speed_limit) -> (steps, touched, too_fast) */
+static PyObject *run(PyObject *module, PyObject *args)
+{
+    (void)module;
+    unsigned long long step_addr, model_addr, data_addr;
+    PyObject *objs[7];
+    Py_ssize_t contact, bad;
+    double speed_limit;
+    if (!PyArg_ParseTuple(args, "KKKOOOOOOnOnd", &step_addr, &model_addr, &data_addr,
+                          &objs[0], &objs[1], &objs[2], &objs[3], &objs[4], &objs[5],
+                          &contact, &objs[6], &bad, &speed_limit))
+        return NULL;
+    if (!step_addr || !model_addr || !data_addr) {
+        PyErr_SetString(PyExc_ValueError, "run: mj_step, model and data must be addresses");
+        return NULL;
+    }
+    const char *names[7] = {"setpoints", "ctrl", "actuators", "qvel", "dofs", "sensordata",
+                            "warnings"};
+    const Py_ssize_t sizes[7] = {8, 8, 4, 8, 4, 8, 4};
+    Py_buffer v[7];
+    int got = 0;
+    PyObject *result = NULL;
+    for (; got < 7; ++got)
+        if (get_buffer(objs[got], &v[got], names[got], sizes[got], got == 1, got == 6) < 0)
+            goto done;
+    const Py_ssize_t nu = v[1].len / 8, n_act = v[2].len / 4, nv = v[3].len / 8,
+                     n_dofs = v[4].len / 4, nsensor = v[5].len / 8, nwarn = v[6].len / 4;
+    const int32_t *act = v[2].buf, *dofs = v[4].buf;
+    if (n_act < 1 || v[0].len / 8 % n_act) {
+        PyErr_SetString(PyExc_ValueError, "setpoints: expected rows of one value per actuator");
+        goto done;
+    }
+    for (Py_ssize_t j = 0; j < n_act; ++j)
+        if (act[j] < 0 || act[j] >= nu) {
+            PyErr_SetString(PyExc_ValueError, "actuators: an id is out of range of ctrl");
+            goto done;
+        }
+    for (Py_ssize_t j = 0; j < n_dofs; ++j)
+        if (dofs[j] < 0 || dofs[j] >= nv) {
+            PyErr_SetString(PyExc_ValueError, "dofs: an id is out of range of qvel");
+            goto done;
+        }
+    if (contact < 0 || contact >= nsensor || bad < 0 || bad >= nwarn) {
+        PyErr_SetString(PyExc_ValueError, "contact or bad_warning: out of range");
+        goto done;
+    }
+    const mj_step_fn step = (mj_step_fn)(uintptr_t)step_addr;
+    const void *model = (const void *)(uintptr_t)model_addr;
+    void *data = (void *)(uintptr_t)data_addr;
+    const double *setpoints = v[0].buf, *qvel = v[3].buf, *sensordata = v[5].buf;
+    double *ctrl = v[1].buf;
+    const volatile int32_t *bad_counter =
+        (const int32_t *)((const char *)v[6].buf + bad * v[6].strides[0]);
+    const int32_t bad_before = *bad_counter;
+    const Py_ssize_t nstep = v[0].len / 8 / n_act;
+    int touched = 0, too_fast = 0;
+    Py_ssize_t k = 0;
+    while (k < nstep) {
+        for (Py_ssize_t j = 0; j < n_act; ++j) ctrl[act[j]] = setpoints[k * n_act + j];
+        step(model, data);
+        ++k;
+        if (sensordata[contact] != 0.0) touched = 1; /* np.any: NaN counts as touching */
+        /* np.abs(qvel[dofs]).max() > limit: a NaN makes the max NaN, and the test false. */
+        double fastest = 0.0;
+        int nan = 0;
+        for (Py_ssize_t j = 0; j < n_dofs; ++j) {
+            const double speed = fabs(qvel[dofs[j]]);
+            if (isnan(speed)) nan = 1;
+            else if (speed > fastest) fastest = speed;
+        }
+        if (!nan && fastest > speed_limit) {
+            too_fast = 1;
+            break;
+        }
+        if (*bad_counter > bad_before) break;
+    }
+    result = Py_BuildValue("(nOO)", k, touched ? Py_True : Py_False,
+                           too_fast ? Py_True : Py_False);
+done:
+    for (int j = 0; j < got; ++j) PyBuffer_Release(&v[j]);
+    return result;
+}
+
+static PyMethodDef module_methods[] = {
+    {"run", run, METH_VARARGS,
+     "run(mj_step, model, data, setpoints, ctrl, actuators, qvel, dofs, sensordata, contact, "
+     "warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)\n\n"
+     "Step the MjData at address `data` once per row of `setpoints` (see the module)."},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module_def = {
+    PyModuleDef_HEAD_INIT, "priamos_mj._substep_kernel",
+    "A control period's sub-steps, compiled (see priamos_mj.substep_kernel).", -1,
+    module_methods};
+
+PyMODINIT_FUNC PyInit__substep_kernel(void) { return PyModule_Create(&module_def); }
