@@ -11,8 +11,9 @@ Absolute times are reported too, labelled as this machine's: they say nothing ab
 
 Those two, and `replicate_over_physics`, are also timed "before": the control step as it was
 before the second speed step (`experiments.bench_reference`, which gives the same trajectories
-bit for bit) and the sonar scan as first written (`priamos_mj.sonar_reference`), interleaved
-with the current ones repeat by repeat on the same states, so that both columns come from one
+bit for bit) and the sonar scan as first written (`priamos_mj.sonar_reference`), in the same
+run as the current ones (the control steps in alternating blocks, each over its own bare
+physics; the scans repeat by repeat on the same states), so that both columns come from one
 run.
 - `rbf_forward_batch_over_loop`: the corner skill's C_S on a batch of states, over one forward
   per state.
@@ -46,6 +47,7 @@ MIN_REPEATS = 5
 TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}
 REPLICATION_FIGURES = ("replicate_over_physics", "parallel_speedup")
 _WARMUP = 3
+_BLOCK = 5  # control steps of one implementation timed in a row (env_step_over_physics)
 _PROFILE_STEPS = 50
 _PROFILE_TOP = 8
 _VERSIONS = ("priamos", "mujoco", "dm-control", "numpy", "torch", "scipy")
@@ -72,9 +74,11 @@ def _figure(
     numerator: Sequence[float],
     denominator: Sequence[float],
     before: Sequence[float] | None = None,
+    before_denominator: Sequence[float] | None = None,
 ) -> dict[str, float]:
     """Median of the per-repeat ratios, and the medians of both times; with `before` (the old
-    implementation's times, taken in the same repeats), its ratio and time too."""
+    implementation's times, taken in the same run), its ratio and time too, over its own
+    `before_denominator` where it has one (else over `denominator`)."""
     a, b = np.asarray(numerator), np.asarray(denominator)
     figure = {
         "ratio": float(np.median(a / b)),
@@ -83,7 +87,8 @@ def _figure(
     }
     if before is not None:
         old = np.asarray(before)
-        figure["before_ratio"] = float(np.median(old / b))
+        old_b = b if before_denominator is None else np.asarray(before_denominator)
+        figure["before_ratio"] = float(np.median(old / old_b))
         figure["before_numerator_s"] = float(np.median(old))
     return figure
 
@@ -121,32 +126,39 @@ class _Stepper:
         mujoco.mj_step(self.model, self.scratch, self.n_sub * n_periods)
 
 
+def _timed_step(stepper: _Stepper) -> tuple[float, float]:
+    """One control step of `stepper` and the bare physics of its period from the same state."""
+    action = stepper.action()
+    stepper.copy_state()
+    t_step = _timed(lambda: stepper.step(action))
+    # The period's last set-point drives the bare physics, so the robot moves there too.
+    stepper.scratch.ctrl[:] = stepper.data.ctrl
+    return t_step, _timed(stepper.bare_physics)
+
+
 def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
     """One control step of `task` over the bare physics of one period from the same state;
-    and the step as it was, in the same repeats (an environment of its own in lockstep: both
-    follow the same trajectory, bit for bit)."""
-    s, old = _Stepper(task), _Stepper(task, before=True)
-    steps, old_steps, physics = [], [], []
-    for k in range(_WARMUP + repeats):
-        action = s.action()
-        if old.timestep.last():
-            old.timestep = old.env.reset()
-        s.copy_state()
-        # Alternate which goes first, so that neither always finds the caches warm.
-        if k % 2:
-            t_old = _timed(lambda a=action: old.step(a))
-            t_step = _timed(lambda a=action: s.step(a))
-        else:
-            t_step = _timed(lambda a=action: s.step(a))
-            t_old = _timed(lambda a=action: old.step(a))
-        # The period's last set-point drives the bare physics, so the robot moves there too.
-        s.scratch.ctrl[:] = s.data.ctrl
-        t_physics = _timed(s.bare_physics)
-        if k >= _WARMUP:
-            steps.append(t_step)
-            old_steps.append(t_old)
-            physics.append(t_physics)
-    return {**_figure(steps, physics, old_steps), "sub_steps": s.n_sub}
+    and the step as it was, in the same run, each over its own bare physics (the two follow
+    the same trajectory, bit for bit: the same seed, the same actions).
+
+    The two alternate in blocks of `_BLOCK` steps, not step by step: a step timed right
+    after the other implementation's finds the caches filled with that one's data and code,
+    which slows the faster one most (measured: corner_t 1.19 alone, 1.24 right after the
+    old step; docking 1.22 and 1.36). Blocks keep both in the same minutes of the run, so
+    that a machine busy for a while slows both alike."""
+    steppers = (_Stepper(task), _Stepper(task, before=True))
+    times: tuple[list[float], ...] = ([], [], [], [])  # step, physics; old step, old physics
+    blocks = -(-(_WARMUP + repeats) // _BLOCK)
+    for block in range(blocks):
+        # Alternate which goes first, so that neither always follows the other.
+        for which in (0, 1) if block % 2 == 0 else (1, 0):
+            for k in range(_BLOCK):
+                t_step, t_physics = _timed_step(steppers[which])
+                if block * _BLOCK + k >= _WARMUP:
+                    times[2 * which].append(t_step)
+                    times[2 * which + 1].append(t_physics)
+    steps, physics, old_steps, old_physics = (t[:repeats] for t in times)
+    return {**_figure(steps, physics, old_steps, old_physics), "sub_steps": steppers[0].n_sub}
 
 
 def sonar_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]:

@@ -18,6 +18,9 @@ ACTUATORS = ("act_x", "act_y", "act_th")
 
 def raw(physics: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:
     """Return (MjModel, MjData) for a dm_control Physics or any object with raw model/data."""
+    model = getattr(physics, "raw_model", None)  # the suite's Physics keeps them at hand
+    if model is not None:
+        return model, physics.raw_data
     model, data = physics.model, physics.data
     model = getattr(model, "ptr", model)
     data = getattr(data, "ptr", data)
@@ -118,6 +121,13 @@ CONTROL_SPEC = (
     | mujoco.mjtState.mjSTATE_MOCAP_POS
     | mujoco.mjtState.mjSTATE_MOCAP_QUAT
 )
+# dm_control's get_state: qpos, qvel, act and the plugins' state (none where there are none).
+SAVED_STATE_SPEC = (
+    mujoco.mjtState.mjSTATE_QPOS
+    | mujoco.mjtState.mjSTATE_QVEL
+    | mujoco.mjtState.mjSTATE_ACT
+    | mujoco.mjtState.mjSTATE_PLUGIN
+)
 CONTACT_SENSOR = "robot_contact"
 _runners = threading.local()
 
@@ -167,9 +177,8 @@ class DataViews:
     qfrc_applied: np.ndarray
     xfrc_applied: np.ndarray
     qacc_warmstart: np.ndarray
-    ctrl: np.ndarray
-    qvel: np.ndarray
-    sensordata: np.ndarray
+    saved: np.ndarray  # the period's starting state, as dm_control's get_state gives it
+    _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, data: mujoco.MjData) -> DataViews:
@@ -179,10 +188,33 @@ class DataViews:
             qfrc_applied=data.qfrc_applied,
             xfrc_applied=data.xfrc_applied,
             qacc_warmstart=data.qacc_warmstart,
-            ctrl=data.ctrl,
-            qvel=data.qvel,
-            sensordata=data.sensordata,
+            saved=np.empty(
+                data.qpos.size + data.qvel.size + data.act.size + data.plugin_state.size
+            ),
         )
+
+    def save_state(self, model: mujoco.MjModel) -> np.ndarray:
+        """The state dm_control's `Physics.get_state` returns (qpos, qvel, act and, with
+        plugins, their state, in that order), into a buffer kept for it."""
+        mujoco.mj_getState(model, self.data, self.saved, SAVED_STATE_SPEC)
+        return self.saved
+
+    def substep_loop(self, layout: StepLayout, speed_limit: float) -> Any:
+        """The compiled sub-step loop bound to this MjData (`substep_kernel.Loop`)."""
+        loop = self._cache.get("loop")
+        if loop is None:
+            from priamos_mj.substep_kernel import Loop
+
+            loop = self._cache["loop"] = Loop(
+                layout.model,
+                self.data,
+                layout.actuators,
+                layout.dofs,
+                layout.contact_sensor,
+                mujoco.mjtWarning.mjWARN_BADQACC,
+                speed_limit,
+            )
+        return loop
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,8 +245,6 @@ class StepLayout:
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
     qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
     qpos_list: list[int]  # the same, as a list (numpy indexes with a list fastest)
-    actuators_int32: np.ndarray  # actuators and dofs as the compiled sub-steps take them
-    dofs_int32: np.ndarray
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -239,8 +269,6 @@ class StepLayout:
             qvel_slice=_as_slice(before_qvel + dofs),
             qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
             qpos_list=[int(a) for a in joint_qpos_addresses(model)],
-            actuators_int32=np.ascontiguousarray(actuators, dtype=np.int32),
-            dofs_int32=np.ascontiguousarray(dofs, dtype=np.int32),
         )
 
     def views(self, data: mujoco.MjData) -> DataViews:

@@ -27,9 +27,20 @@
 #define MINVAL 1e-15 /* MuJoCo's mjMINVAL */
 #define MAX_RAYS 64  /* rays per sensor a plan accepts */
 #define SLACK 1e-9   /* m, and relative: see cast_ray's culling */
-#define MAX_HEIGHTS 16 /* sensor height bands a plan serves (they differ by roundings) */
+#define MAX_HEIGHTS 16
+#define MAX_FAN_WALLS 512 /* walls culled per sensor; scenes with more cull per ray only */ /* sensor height bands a plan serves (they differ by roundings) */
 
 enum { SUM_01_2 = 0, SUM_02_1 = 1, SUM_0_12 = 2, SUM_FMA = 3 };
+
+/* On x86-64, the scan is also compiled for CPUs with fused multiply-add instructions and the
+ * loader picks the build for this CPU: there fma() is one instruction instead of a call into
+ * libm. Both builds compute the same (fma is exact either way; -ffp-contract=off keeps the
+ * compiler from fusing anything else). */
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__APPLE__)
+#define SCAN_CLONES __attribute__((target_clones("fma", "default")))
+#else
+#define SCAN_CLONES
+#endif
 
 typedef struct {
     PyObject_HEAD
@@ -51,7 +62,7 @@ typedef struct {
 } Plan;
 
 /* Three-term sums in the orders numpy uses (see the module comment). */
-static inline double sum3(const double a[3], const double b[3], int order)
+static inline __attribute__((always_inline)) double sum3(const double a[3], const double b[3], int order)
 {
     switch (order) {
     case SUM_02_1: return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1];
@@ -63,8 +74,9 @@ static inline double sum3(const double a[3], const double b[3], int order)
 
 /* wall_rays.WallSet.cast for one ray: the face index (4W where nothing is hit) and the
  * distance (-1 where nothing is hit). With `use_cutoff`, mj_multiRay's bounding-sphere skip. */
-static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], int use_cutoff,
-                     int *face_out, double *dist_out)
+static inline __attribute__((always_inline)) void cast_ray(
+    const Plan *p, const double pnt[3], const double vec[3], int use_cutoff,
+    const int *walls, int n_walls, int *face_out, double *dist_out)
 {
     double best_all = INFINITY;
     int best_wall = 0, best_which = 0;
@@ -77,7 +89,8 @@ static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], in
      * unit horizontal ray only (the sonar's; anything else is cast in full). */
     const double norm2 = vec[0] * vec[0] + vec[1] * vec[1];
     const int cull = fabs(norm2 - 1.0) < 1e-9 && fabs(vec[2]) < 1e-9;
-    for (int w = 0; w < p->n_walls; ++w) {
+    for (int i = 0; i < n_walls; ++i) {
+        const int w = walls ? walls[i] : i;
         const double *t = p->walls + 10 * w;
         const double px = t[0], py = t[1], pz = t[2], m0 = t[3], m1 = t[4], m3 = t[5],
                      m4 = t[6], s0 = t[7], s1 = t[8], reach = t[9];
@@ -94,20 +107,31 @@ static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], in
         lp0 += m3 * d1;
         double lp1 = m1 * d0;
         lp1 += m4 * d1;
-        int far = 0;
+        if (cull && best_all < INFINITY) {
+            /* A hit lies in the box, so no nearer than the origin's distance to it (in the
+             * box's frame, from the local coordinates MuJoCo computes anyway). */
+            const double ex = fabs(lp0) - s0, ey = fabs(lp1) - s1;
+            const double gx = ex > 0.0 ? ex : 0.0, gy = ey > 0.0 ? ey : 0.0;
+            const double reach_best = best_all * (1.0 + SLACK) + SLACK;
+            if (gx * gx + gy * gy > reach_best * reach_best) continue;
+        }
         if (use_cutoff) {
             const double d2 = pnt[2] - pz;
             double dist2 = d0 * d0;
             dist2 += d1 * d1;
             dist2 += d2 * d2;
-            far = sqrt(dist2) > reach + p->max_range;
+            /* sqrt(dist2) > limit, with the square root taken only near the limit. */
+            const double limit = reach + p->max_range;
+            const double below = limit * (1.0 - SLACK), above = limit * (1.0 + SLACK);
+            if (dist2 > above * above) continue; /* beyond the cutoff: no face */
+            if (!(dist2 < below * below) && sqrt(dist2) > limit) continue;
         }
         double lv0 = m0 * vec[0];
         lv0 += m3 * vec[1];
         double lv1 = m1 * vec[0];
         lv1 += m4 * vec[1];
-        const double lv0n = (fabs(lv0) <= MINVAL || far) ? NAN : lv0;
-        const double lv1n = (fabs(lv1) <= MINVAL || far) ? NAN : lv1;
+        const double lv0n = fabs(lv0) <= MINVAL ? NAN : lv0;
+        const double lv1n = fabs(lv1) <= MINVAL ? NAN : lv1;
         const double side[4] = {-s0, s0, -s1, s1};
         const double *lp[4] = {&lp0, &lp0, &lp1, &lp1};
         const double lv[4] = {lv0n, lv0n, lv1n, lv1n};
@@ -117,8 +141,13 @@ static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], in
         double best = INFINITY;
         int which = 0;
         for (int face = 0; face < 4; ++face) {
+            const double l = lv[face];
+            if (isnan(l)) continue; /* the ray runs parallel to these faces: sol is NaN */
             const double num = side[face] - *lp[face];
-            const double sol = num / lv[face];
+            /* num and l of opposite signs: sol < 0, and since |l| <= 1 for a unit ray it
+             * cannot round to -0 (num is 0 or at least an ulp of the wall's size). */
+            if (cull && num != 0.0 && (num > 0.0) != (l > 0.0)) continue;
+            const double sol = num / l;
             double cross = sol * lv_o[face];
             cross += *lp_o[face];
             if (fabs(cross) <= size_o[face] && sol >= 0.0 && sol < best) {
@@ -126,7 +155,8 @@ static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], in
                 which = face;
             }
         }
-        if (best < best_all) { /* argmin: the first of equals */
+        /* argmin: the first of equals by wall index (the walls may come nearest first) */
+        if (best < best_all || (best == best_all && best < INFINITY && w < best_wall)) {
             best_all = best;
             best_wall = w;
             best_which = which;
@@ -137,14 +167,17 @@ static void cast_ray(const Plan *p, const double pnt[3], const double vec[3], in
     *dist_out = hit ? best_all : -1.0;
 }
 
-static inline double dot3(const double a[3], const double b[3], int order)
+static inline __attribute__((always_inline)) double dot3(const double a[3], const double b[3], int order)
 {
     return sum3(a, b, order);
 }
 
-/* sonar._corner_echoes for one candidate ray. */
-static double corner_echo(const Plan *p, const double origin[3], const double axis[3],
-                          const double ray[3], double dist, const double normal[3])
+/* sonar._corner_echoes for one candidate ray. numpy computes every term for every candidate
+ * and selects at the end; here a candidate returns as soon as its outcome is known (no echo
+ * unless heard; a traced echo wins over the image source), which selects the same values. */
+static inline __attribute__((always_inline)) double corner_echo(
+    const Plan *p, const double origin[3], const double axis[3], const double ray[3],
+    double dist, const double normal[3])
 {
     const int dot = p->dot_order;
     double hit1[3], out1[3], starts[3];
@@ -154,21 +187,22 @@ static double corner_echo(const Plan *p, const double origin[3], const double ax
     for (int j = 0; j < 3; ++j) starts[j] = hit1[j] + 1e-6 * out1[j];
     int face2;
     double dist2;
-    cast_ray(p, starts, out1, 0, &face2, &dist2);
+    cast_ray(p, starts, out1, 0, NULL, p->n_walls, &face2, &dist2);
     const double *normal2 = p->normals + 3 * face2;
     const double facing = dot3(out1, normal2, dot);
-    int heard = (dist2 >= 0) && (facing < 0) && (dist + dist2 < 2.0 * p->max_range);
+    /* No second wall, or the ray left through the inside of one (it hit the vertex itself). */
+    if (!((dist2 >= 0) && (facing < 0) && (dist + dist2 < 2.0 * p->max_range))) return INFINITY;
     double hit2[3], out2[3], back[3], off[3];
     for (int j = 0; j < 3; ++j) hit2[j] = hit1[j] + dist2 * out1[j];
     const double f2 = 2.0 * facing;
     for (int j = 0; j < 3; ++j) out2[j] = out1[j] - f2 * normal2[j];
     for (int j = 0; j < 3; ++j) back[j] = origin[j] - hit2[j];
     const double along = dot3(back, out2, dot);
-    heard = heard && along > 0;
+    if (!(along > 0)) return INFINITY;
     for (int j = 0; j < 3; ++j) off[j] = back[j] - along * out2[j];
     const double miss = sqrt(dot3(off, off, dot));
-    const int traced = heard && miss <= p->corner_tolerance;
-    const double echoes = traced ? 0.5 * ((dist + dist2) + sqrt(dot3(back, back, dot))) : INFINITY;
+    if (miss <= p->corner_tolerance) /* traced: it returns beside the transducer */
+        return 0.5 * ((dist + dist2) + sqrt(dot3(back, back, dot)));
     /* Image source: the transducer reflected in the first wall, then in the second. */
     double rel[3], image[3], to_origin[3];
     for (int j = 0; j < 3; ++j) rel[j] = origin[j] - hit1[j];
@@ -179,15 +213,15 @@ static double corner_echo(const Plan *p, const double origin[3], const double ax
     for (int j = 0; j < 3; ++j) image[j] = image[j] - k2 * normal2[j];
     for (int j = 0; j < 3; ++j) to_origin[j] = origin[j] - image[j];
     const double path = sqrt(dot3(to_origin, to_origin, dot));
-    int imaged = heard && !traced && (path > 0.0);
+    if (!(path > 0.0)) return INFINITY;
     double arriving[3], emitted[3];
     for (int j = 0; j < 3; ++j) arriving[j] = to_origin[j] / path;
     const double k3 = 2.0 * dot3(arriving, normal2, dot);
     for (int j = 0; j < 3; ++j) emitted[j] = arriving[j] - k3 * normal2[j];
     const double k4 = 2.0 * dot3(emitted, normal, dot);
     for (int j = 0; j < 3; ++j) emitted[j] = emitted[j] - k4 * normal[j];
-    imaged = imaged && !(dot3(emitted, axis, dot) < p->cos_beam_limit);
-    return imaged ? 0.5 * path : echoes;
+    /* Heard where the ray it was emitted along lies in the beam (NaN counts as in it). */
+    return (dot3(emitted, axis, dot) < p->cos_beam_limit) ? INFINITY : 0.5 * path;
 }
 
 /* WallSet.covers, from the state's arrays. */
@@ -218,7 +252,7 @@ static int covers(const Plan *p, const double *site_xpos, const double *geom_xpo
     return 1;
 }
 
-static void scan_sensor(const Plan *p, const double origin[3], const double *xmat,
+SCAN_CLONES static void scan_sensor(const Plan *p, const double origin[3], const double *xmat,
                         double *reading, int64_t *geom_out)
 {
     const int n = p->n_rays;
@@ -236,11 +270,46 @@ static void scan_sensor(const Plan *p, const double origin[3], const double *xma
 
     double rays[MAX_RAYS][3], dist[MAX_RAYS], echo[MAX_RAYS];
     int face[MAX_RAYS], hit[MAX_RAYS], direct[MAX_RAYS];
+    /* The walls some ray of the fan may reach: a wall's bounding circle must reach into the
+     * wedge between the fan's outermost rays (each edge's inward normal, and ahead of the
+     * transducer), with the same margin as cast_ray's culling. The wedge is the fan's own
+     * (its extreme angles' cosine and sine), so every ray lies in it up to roundings. */
+    int in_fan[MAX_FAN_WALLS];
+    double fan_nearest[MAX_FAN_WALLS];
+    const int *walls = NULL;
+    int n_walls = p->n_walls;
+    if (p->n_walls <= MAX_FAN_WALLS && fabs(axis[2]) < 1e-9 && fabs(side[2]) < 1e-9) {
+        const double c = p->fan[n - 1], s = fabs(p->fan[2 * n - 1]);
+        const double inner_plus[2] = {s * axis[0] - c * side[0], s * axis[1] - c * side[1]};
+        const double inner_minus[2] = {s * axis[0] + c * side[0], s * axis[1] + c * side[1]};
+        n_walls = 0;
+        for (int w = 0; w < p->n_walls; ++w) {
+            const double *t = p->walls + 10 * w;
+            const double cx = t[0] - origin[0], cy = t[1] - origin[1];
+            const double slack = t[9] * (1.0 + SLACK) + SLACK;
+            if (cx * inner_plus[0] + cy * inner_plus[1] < -slack ||
+                cx * inner_minus[0] + cy * inner_minus[1] < -slack ||
+                cx * axis[0] + cy * axis[1] < -slack)
+                continue;
+            /* Nearest first (by the nearest its circle comes), so that later walls are
+             * culled against a near hit; ties are still decided by wall index. */
+            const double nearest = sqrt(cx * cx + cy * cy) - slack;
+            int k = n_walls++;
+            while (k > 0 && fan_nearest[k - 1] > nearest) {
+                in_fan[k] = in_fan[k - 1];
+                fan_nearest[k] = fan_nearest[k - 1];
+                --k;
+            }
+            in_fan[k] = w;
+            fan_nearest[k] = nearest;
+        }
+        walls = in_fan;
+    }
     double best_direct = INFINITY;
     for (int i = 0; i < n; ++i) {
         const double c = p->fan[i], s = p->fan[n + i];
         for (int j = 0; j < 3; ++j) rays[i][j] = c * axis[j] + s * side[j];
-        cast_ray(p, origin, rays[i], 1, &face[i], &dist[i]);
+        cast_ray(p, origin, rays[i], 1, walls, n_walls, &face[i], &dist[i]);
         const double *normal = p->normals + 3 * face[i];
         hit[i] = dist[i] >= 0;
         const double cos_inc = fabs(sum3(rays[i], normal, p->einsum_order));

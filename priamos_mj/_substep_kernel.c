@@ -1,9 +1,10 @@
 /* A control period's physics sub-steps, compiled: `priamos_mj.substep_kernel`.
  *
  * What `suite.Physics._substeps` does in Python, one call per period: per sub-step, set the
- * actuators' set-points, call MuJoCo's own mj_step, note whether the robot touched anything
+ * actuators' set-points (the period's minimum-jerk blend between two set-points, with the
+ * arithmetic of `base.OffsetCommand.setpoint`), call MuJoCo's own mj_step, note whether the robot touched anything
  * (its contact sensor), and stop early where the robot is too fast or MuJoCo warned of a bad
- * acceleration. The arithmetic is all MuJoCo's: this file only calls mj_step and copies
+ * acceleration. The physics is all MuJoCo's: this file only calls mj_step and sets
  * set-points, so the trajectory is the one `_substeps` and `mujoco.rollout` give, bit for
  * bit, without the rollout's per-sub-step state copies and set-up.
  *
@@ -44,37 +45,53 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *name, Py_ssize
     return 0;
 }
 
-/* run(mj_step, model, data, setpoints, ctrl, actuators, qvel, dofs, sensordata, contact,
- *     warnings, bad_warning, speed_limit) -> (steps, touched, too_fast) */
+/* run(mj_step, model, data, blend, start, target, nstep, ctrl, actuators, qvel, dofs,
+ *     sensordata, contact, warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)
+ *
+ * Sub-step k's set-point is `start + blend[k] * (target - start)` per actuator, as
+ * `base.OffsetCommand.setpoint` computes it; with blend None, ctrl keeps its set-points. */
 static PyObject *run(PyObject *module, PyObject *args)
 {
     (void)module;
     unsigned long long step_addr, model_addr, data_addr;
-    PyObject *objs[7];
-    Py_ssize_t contact, bad;
+    PyObject *blend_obj, *objs[8];
+    Py_ssize_t nstep, contact, bad;
     double speed_limit;
-    if (!PyArg_ParseTuple(args, "KKKOOOOOOnOnd", &step_addr, &model_addr, &data_addr,
-                          &objs[0], &objs[1], &objs[2], &objs[3], &objs[4], &objs[5],
-                          &contact, &objs[6], &bad, &speed_limit))
+    if (!PyArg_ParseTuple(args, "KKKOOOnOOOOOnOnd", &step_addr, &model_addr, &data_addr,
+                          &blend_obj, &objs[0], &objs[1], &nstep, &objs[2], &objs[3],
+                          &objs[4], &objs[5], &objs[6], &contact, &objs[7], &bad,
+                          &speed_limit))
         return NULL;
     if (!step_addr || !model_addr || !data_addr) {
         PyErr_SetString(PyExc_ValueError, "run: mj_step, model and data must be addresses");
         return NULL;
     }
-    const char *names[7] = {"setpoints", "ctrl", "actuators", "qvel", "dofs", "sensordata",
-                            "warnings"};
-    const Py_ssize_t sizes[7] = {8, 8, 4, 8, 4, 8, 4};
-    Py_buffer v[7];
-    int got = 0;
+    if (nstep < 0) {
+        PyErr_SetString(PyExc_ValueError, "nstep: expected a count >= 0");
+        return NULL;
+    }
+    const char *names[8] = {"start", "target", "ctrl", "actuators", "qvel", "dofs",
+                            "sensordata", "warnings"};
+    const Py_ssize_t sizes[8] = {8, 8, 8, 4, 8, 4, 8, 4};
+    Py_buffer v[8], blend_view;
+    int got = 0, has_blend = blend_obj != Py_None, got_blend = 0;
     PyObject *result = NULL;
-    for (; got < 7; ++got)
-        if (get_buffer(objs[got], &v[got], names[got], sizes[got], got == 1, got == 6) < 0)
+    for (; got < 8; ++got)
+        if (get_buffer(objs[got], &v[got], names[got], sizes[got], got == 2, got == 7) < 0)
             goto done;
-    const Py_ssize_t nu = v[1].len / 8, n_act = v[2].len / 4, nv = v[3].len / 8,
-                     n_dofs = v[4].len / 4, nsensor = v[5].len / 8, nwarn = v[6].len / 4;
-    const int32_t *act = v[2].buf, *dofs = v[4].buf;
-    if (n_act < 1 || v[0].len / 8 % n_act) {
-        PyErr_SetString(PyExc_ValueError, "setpoints: expected rows of one value per actuator");
+    if (has_blend) {
+        if (get_buffer(blend_obj, &blend_view, "blend", 8, 0, 0) < 0) goto done;
+        got_blend = 1;
+        if (blend_view.len / 8 != nstep) {
+            PyErr_SetString(PyExc_ValueError, "blend: expected one value per sub-step");
+            goto done;
+        }
+    }
+    const Py_ssize_t n_act = v[3].len / 4, nu = v[2].len / 8, nv = v[4].len / 8,
+                     n_dofs = v[5].len / 4, nsensor = v[6].len / 8, nwarn = v[7].len / 4;
+    const int32_t *act = v[3].buf, *dofs = v[5].buf;
+    if (v[0].len / 8 != n_act || v[1].len / 8 != n_act) {
+        PyErr_SetString(PyExc_ValueError, "start, target: expected one value per actuator");
         goto done;
     }
     for (Py_ssize_t j = 0; j < n_act; ++j)
@@ -94,16 +111,24 @@ static PyObject *run(PyObject *module, PyObject *args)
     const mj_step_fn step = (mj_step_fn)(uintptr_t)step_addr;
     const void *model = (const void *)(uintptr_t)model_addr;
     void *data = (void *)(uintptr_t)data_addr;
-    const double *setpoints = v[0].buf, *qvel = v[3].buf, *sensordata = v[5].buf;
-    double *ctrl = v[1].buf;
+    const double *blend = has_blend ? blend_view.buf : NULL;
+    const double *start = v[0].buf, *target = v[1].buf;
+    const double *qvel = v[4].buf, *sensordata = v[6].buf;
+    double *ctrl = v[2].buf;
     const volatile int32_t *bad_counter =
-        (const int32_t *)((const char *)v[6].buf + bad * v[6].strides[0]);
+        (const int32_t *)((const char *)v[7].buf + bad * v[7].strides[0]);
     const int32_t bad_before = *bad_counter;
-    const Py_ssize_t nstep = v[0].len / 8 / n_act;
+    double diff[64];
+    if (n_act > 64) {
+        PyErr_SetString(PyExc_ValueError, "actuators: at most 64");
+        goto done;
+    }
+    for (Py_ssize_t j = 0; j < n_act; ++j) diff[j] = target[j] - start[j];
     int touched = 0, too_fast = 0;
     Py_ssize_t k = 0;
     while (k < nstep) {
-        for (Py_ssize_t j = 0; j < n_act; ++j) ctrl[act[j]] = setpoints[k * n_act + j];
+        if (blend)
+            for (Py_ssize_t j = 0; j < n_act; ++j) ctrl[act[j]] = start[j] + blend[k] * diff[j];
         step(model, data);
         ++k;
         if (sensordata[contact] != 0.0) touched = 1; /* np.any: NaN counts as touching */
@@ -125,14 +150,15 @@ static PyObject *run(PyObject *module, PyObject *args)
                            too_fast ? Py_True : Py_False);
 done:
     for (int j = 0; j < got; ++j) PyBuffer_Release(&v[j]);
+    if (got_blend) PyBuffer_Release(&blend_view);
     return result;
 }
 
 static PyMethodDef module_methods[] = {
     {"run", run, METH_VARARGS,
-     "run(mj_step, model, data, setpoints, ctrl, actuators, qvel, dofs, sensordata, contact, "
-     "warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)\n\n"
-     "Step the MjData at address `data` once per row of `setpoints` (see the module)."},
+     "run(mj_step, model, data, blend, start, target, nstep, ctrl, actuators, qvel, dofs, "
+     "sensordata, contact, warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)"
+     "\n\nStep the MjData at address `data` nstep times (see the module)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module_def = {

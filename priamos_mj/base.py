@@ -49,12 +49,16 @@ class OffsetCommand:
         blend = minimum_jerk((np.asarray(t) - self.t0) / self.duration)
         return self.start + np.multiply.outer(blend, self.target - self.start)
 
-    def period_setpoints(self, time: float, nstep: int, timestep: float) -> np.ndarray:
-        """`setpoint(time + timestep * [1, ..., nstep])`, the set-points of a period's
-        sub-steps, bit for bit: the blend depends only on the times, and a replication's
+    def period_blend(self, time: float, nstep: int, timestep: float) -> np.ndarray:
+        """The blend of `setpoint` at the period's sub-step times `time + timestep * [1, ...,
+        nstep]`, bit for bit (read-only). It depends only on the times, and a replication's
         episodes repeat the same times, so it is computed once per (time, command start,
         duration, sub-steps) and kept."""
-        blend = _period_blend(float(time), float(self.t0), float(self.duration), nstep, timestep)
+        return _period_blend(float(time), float(self.t0), float(self.duration), nstep, timestep)
+
+    def period_setpoints(self, time: float, nstep: int, timestep: float) -> np.ndarray:
+        """`setpoint(time + timestep * [1, ..., nstep])`: (nstep, 3), bit for bit."""
+        blend = self.period_blend(time, nstep, timestep)
         return self.start + np.multiply.outer(blend, self.target - self.start)
 
 

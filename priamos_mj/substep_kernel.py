@@ -75,36 +75,42 @@ def status() -> str:
     return "compiled (mj_step in a loop)" if address else f"mujoco.rollout: {why}"
 
 
-def run(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    setpoints: np.ndarray,
-    ctrl: np.ndarray,
-    actuators: np.ndarray,
-    qvel: np.ndarray,
-    dofs: np.ndarray,
-    sensordata: np.ndarray,
-    contact: int,
-    warnings: np.ndarray,
-    bad_warning: int,
-    speed_limit: float,
-) -> tuple[int, bool, bool]:
-    """Step `data` once per row of `setpoints` (its actuators' set-points): (sub-steps run,
-    the robot touched anything, the robot got faster than `speed_limit`). Stops after the
-    sub-step where it got too fast or MuJoCo's `bad_warning` counter rose. `ctrl`, `qvel`,
-    `sensordata` and `warnings` are `data`'s own arrays (their views)."""
-    return _substep_kernel.run(
-        _mj_step_address()[0],
-        model._address,
-        data._address,
-        setpoints,
-        ctrl,
-        actuators,
-        qvel,
-        dofs,
-        sensordata,
-        contact,
-        warnings,
-        bad_warning,
-        speed_limit,
-    )
+class Loop:
+    """The compiled sub-step loop bound to one MjData and what stays fixed for it: called
+    once per control period with that period's set-points."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        actuators: np.ndarray,
+        dofs: np.ndarray,
+        contact: int,
+        bad_warning: int,
+        speed_limit: float,
+    ) -> None:
+        self._model, self._data = model, data  # kept alive while their addresses are used
+        self._head = (_mj_step_address()[0], model._address, data._address)
+        self._ctrl = data.ctrl
+        self._tail = (
+            np.ascontiguousarray(actuators, dtype=np.int32),
+            data.qvel,
+            np.ascontiguousarray(dofs, dtype=np.int32),
+            data.sensordata,
+            int(contact),
+            data.warning.number,
+            int(bad_warning),
+            float(speed_limit),
+        )
+
+    def __call__(
+        self, blend: np.ndarray | None, start: np.ndarray, target: np.ndarray, nstep: int
+    ) -> tuple[int, bool, bool]:
+        """Step `nstep` times: sub-step k's set-points are `start + blend[k] * (target -
+        start)` (`base.OffsetCommand.setpoint`'s arithmetic), or, with `blend` None, the ones
+        ctrl holds. Returns (sub-steps run, the robot touched anything, it got faster than
+        the speed limit); stops after the sub-step where it got too fast or MuJoCo's
+        `bad_warning` counter rose, as `suite.Physics._substeps` does."""
+        return _substep_kernel.run(
+            *self._head, blend, start, target, nstep, self._ctrl, *self._tail
+        )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -41,21 +42,30 @@ _INCLUDED = ("priamos.xml", "operator.xml")
 # its top speed, still under 5 cm per 5 ms sub-step, so nothing can pass through a 0.15 m wall
 # unnoticed. Faster means the simulation has gone wrong.
 _DIVERGED_SPEED = 10.0
+_NO_OFFSET = np.zeros(3)  # start and target of the compiled loop when no command is running
 
 SUITE = containers.TaggedTasks()
 
 # dm_control's `rewards.tolerance(..., sigmoid="gaussian", value_at_margin=0.1)` scale.
-_GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))
+_GAUSSIAN_SCALE = float(np.sqrt(-2 * np.log(0.1)))
 
 
 def gaussian_tolerance(x: float, lower: float, upper: float, margin: float) -> float:
     """`rewards.tolerance(x, (lower, upper), margin, "gaussian", 0.1)` for a scalar `x`, with
     the same operations in the same order (so the same bits), without its argument checks
-    and array round trips: a reward is two of these per control step."""
+    and array round trips: a reward is two of these per control step. The arithmetic is on
+    Python floats (IEEE doubles, as numpy's scalars; ** is C's pow in both); the exponential
+    stays numpy's, whose own implementation may differ from the math module's."""
     if lower <= x <= upper:
         return 1.0
-    d = np.float64(lower - x if x < lower else x - upper) / margin
+    d = float(lower - x if x < lower else x - upper) / margin
     return float(np.exp(-0.5 * (d * _GAUSSIAN_SCALE) ** 2))
+
+
+def cos_sin(angle: float) -> tuple[float, float]:
+    """numpy's cosine and sine of `angle`, as Python floats (numpy's own implementation may
+    differ from the math module's in the last bit, and trajectories are kept bit for bit)."""
+    return float(np.cos(angle)), float(np.sin(angle))
 
 
 def _wrap(angle: float) -> float:
@@ -175,11 +185,24 @@ class Physics(mujoco.Physics):
     # Whether the robot touched anything during the last `step` (a contact mid-period that is
     # gone by its end is still a collision).
     _touched: bool = False
-    # The last goal_terms: ((site id, x, y, yaw), its answer, the model), for a static site.
+    # The last goal_terms: ((site id, x, y, yaw), its answer), for a static site.
     _goal_terms_kept: tuple | None = None
     # Called every `substep_callback_every` sub-steps if set, e.g. an interactive viewer's sync.
     substep_callback: Callable[[], None] | None = None
     substep_callback_every: int = 10
+
+    # The raw MjModel and MjData (dm_control's `.model.ptr` and `.data.ptr`, three properties
+    # deep, read a dozen times per control step), set whenever dm_control loads new data.
+    raw_model: mj.MjModel
+    raw_data: mj.MjData
+    # What is looked up once per model; forgotten with the model.
+    _PER_MODEL = ("_ids_cache", "_site_ids", "_static_sites", "_goal_terms_kept")
+
+    def _reload_from_data(self, data: wrapper.MjData) -> None:
+        super()._reload_from_data(data)
+        self.raw_model, self.raw_data = data.model.ptr, data.ptr
+        for name in self._PER_MODEL:
+            self.__dict__.pop(name, None)
 
     @classmethod
     def from_xml_string(cls, xml_string: str, assets: dict | None = None) -> Physics:
@@ -196,20 +219,31 @@ class Physics(mujoco.Physics):
 
     def planar_qpos(self) -> np.ndarray:
         """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""
-        return self.data.ptr.qpos[self._ids().qpos_list]
+        return self.raw_data.qpos[self._ids().qpos_list]
 
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
         self._command = omnibase.plan_offset(self, offset, duration)
 
-    def command_clipped_offset(self, offset: np.ndarray, duration: float) -> None:
+    def command_clipped_offset(
+        self,
+        offset: np.ndarray,
+        duration: float,
+        start: np.ndarray | None = None,
+        heading: tuple[float, float] | None = None,
+    ) -> None:
         """`command_offset` for an offset already checked and within the speed limits (the
-        task's clipped action): `base.plan_offset`'s arithmetic without its checks."""
-        start = self.planar_qpos()
-        c, s = np.cos(start[2]), np.sin(start[2])
-        delta = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+        task's clipped action): `base.plan_offset`'s arithmetic without its checks. `start`
+        (`planar_qpos()` now) and `heading` (the cosine and sine of its yaw) may be passed
+        where the caller has them."""
+        if start is None:
+            start = self.planar_qpos()
+        c, s = heading if heading is not None else cos_sin(start[2])
+        # Python floats: the same IEEE operations as numpy's scalars, at a third of the cost.
+        dx, dy, dalpha = np.asarray(offset, dtype=np.float64).tolist()
+        delta = np.array([c * dx - s * dy, s * dx + c * dy, dalpha])
         self._command = omnibase.OffsetCommand(
-            start=start, target=start + delta, t0=float(self.data.ptr.time), duration=duration
+            start=start, target=start + delta, t0=float(self.raw_data.time), duration=duration
         )
 
     def clear_command(self) -> None:
@@ -233,27 +267,24 @@ class Physics(mujoco.Physics):
         Physics.sub_steps_taken += nstep  # all instances: what a benchmark compares against
         if self.diverged:
             return
-        model, data = self.model.ptr, self.data.ptr
+        model, data = self.raw_model, self.raw_data
         ids = self._ids()
         views = ids.views(data)
         bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
-        if self._command is None:
-            setpoints = np.tile(data.ctrl[ids.actuators], (nstep, 1))
+        if self.substep_callback is None and ids.contact_sensor >= 0 and substep_kernel.available():
+            saved = views.save_state(model)
+            touched, too_fast = self._compiled_substeps(nstep, ids, views)
         else:
-            setpoints = self._command.period_setpoints(data.time, nstep, model.opt.timestep)
-        outcome = saved = None
-        if self.substep_callback is None and ids.contact_sensor >= 0:
-            if substep_kernel.available():
-                saved = self.get_state()
-                outcome = self._compiled_substeps(setpoints, ids, views)
-            else:
+            setpoints = self._period_setpoints(nstep)
+            outcome = None
+            if self.substep_callback is None and ids.contact_sensor >= 0:
                 outcome = self._rollout(setpoints, ids, views)
-        if outcome is None:
-            # Only the sub-step loop can stop mid-period; the rollout leaves the state as it
-            # found it whenever it declines, so this is the period's starting state either way.
-            saved = self.get_state()
-            outcome = self._substeps(setpoints, ids)
-        touched, too_fast = outcome
+            if outcome is None:
+                # Only the sub-step loop can stop mid-period; the rollout leaves the state as
+                # it found it whenever it declines, so this is the period's start either way.
+                saved = self.get_state()
+                outcome = self._substeps(setpoints, ids)
+            touched, too_fast = outcome
         if too_fast or views.warnings[mj.mjtWarning.mjWARN_BADQACC] > bad_before:
             self.set_state(saved)
             self.forward()
@@ -262,25 +293,25 @@ class Physics(mujoco.Physics):
         mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
         self._touched = touched
 
+    def _period_setpoints(self, nstep: int) -> np.ndarray:
+        """The set-points of the period's sub-steps, (nstep, actuators)."""
+        model, data = self.raw_model, self.raw_data
+        if self._command is None:
+            return np.tile(data.ctrl[self._ids().actuators], (nstep, 1))
+        return self._command.period_setpoints(data.time, nstep, model.opt.timestep)
+
     def _compiled_substeps(
-        self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
+        self, nstep: int, ids: StepLayout, views: DataViews
     ) -> tuple[bool, bool]:
         """`_substeps` without a callback, in one compiled call (`substep_kernel`): (robot
         touched anything, robot too fast); it stops where `_substeps` stops."""
-        _, touched, too_fast = substep_kernel.run(
-            self.model.ptr,
-            self.data.ptr,
-            np.ascontiguousarray(setpoints, dtype=np.float64),
-            views.ctrl,
-            ids.actuators_int32,
-            views.qvel,
-            ids.dofs_int32,
-            views.sensordata,
-            ids.contact_sensor,
-            views.warnings,
-            int(mj.mjtWarning.mjWARN_BADQACC),
-            _DIVERGED_SPEED,
-        )
+        loop = views.substep_loop(ids, _DIVERGED_SPEED)
+        command = self._command
+        if command is None:  # the servos hold the set-points ctrl has
+            _, touched, too_fast = loop(None, _NO_OFFSET, _NO_OFFSET, nstep)
+        else:
+            blend = command.period_blend(self.raw_data.time, nstep, self.raw_model.opt.timestep)
+            _, touched, too_fast = loop(blend, command.start, command.target, nstep)
         return touched, too_fast
 
     def _rollout(
@@ -293,7 +324,7 @@ class Physics(mujoco.Physics):
         the first MuJoCo warning where stepping on would continue from MuJoCo's reset; and
         None where the period diverged, so that `_substeps` rolls back from the same step.
         """
-        model, data = self.model.ptr, self.data.ptr
+        model, data = self.raw_model, self.raw_data
         if views.qfrc_applied.any() or views.xfrc_applied.any():
             return None
         if model.neq and not np.array_equal(data.eq_active, model.eq_active0):
@@ -339,7 +370,7 @@ class Physics(mujoco.Physics):
 
     def _substeps(self, setpoints: np.ndarray, ids: StepLayout) -> tuple[bool, bool]:
         """Run the sub-steps one by one, with the callback; stops early when too fast."""
-        model, data = self.model.ptr, self.data.ptr
+        model, data = self.raw_model, self.raw_data
         touched = False
         bad_before = data.warning[mj.mjtWarning.mjWARN_BADQACC].number
         for k, setpoint in enumerate(setpoints):
@@ -360,13 +391,13 @@ class Physics(mujoco.Physics):
     def _ids(self) -> StepLayout:
         """Ids and sizes the step needs, looked up once per model."""
         ids = getattr(self, "_ids_cache", None)
-        if ids is None or ids.model is not self.model.ptr:
-            ids = self._ids_cache = StepLayout.of(self.model.ptr)
+        if ids is None:
+            ids = self._ids_cache = StepLayout.of(self.raw_model)
         return ids
 
     def _site_id(self, site: str) -> int:
         """The id of a named site, looked up once per model (several calls per control step)."""
-        model = self.model.ptr
+        model = self.raw_model
         cache = getattr(self, "_site_ids", None)
         if cache is None or cache[0] is not model:
             cache = self._site_ids = (model, {})
@@ -377,7 +408,7 @@ class Physics(mujoco.Physics):
 
     def _xy_yaw(self) -> tuple[float, float, float]:
         """`get_pose(self)`, with the qpos addresses looked up once per model."""
-        qpos = self.data.ptr.qpos
+        qpos = self.raw_data.qpos
         ix, iy, ith = self._ids().qpos_addresses
         x, y, th = qpos[ix], qpos[iy], qpos[ith]
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
@@ -399,27 +430,47 @@ class Physics(mujoco.Physics):
         # first's answer, where the site cannot have moved (it is welded to the world).
         key = (sid, x, y, yaw)
         kept = self._goal_terms_kept
-        if kept is not None and kept[0] == key and kept[2] is self.model.ptr:
+        if kept is not None and kept[0] == key:
             return kept[1]
         terms = self._goal_terms(sid, x, y, yaw)
-        if self._site_is_static(sid):
-            self._goal_terms_kept = (key, terms, self.model.ptr)
+        if self._static_site(sid) is not None:
+            self._goal_terms_kept = (key, terms)
         return terms
 
     def _goal_terms(self, sid: int, x: float, y: float, yaw: float) -> tuple[bool, float, float]:
-        data = self.data.ptr
-        centre = data.site_xpos[sid]
-        frame = data.site_xmat[sid].reshape(3, 3)
-        local = frame.T @ (np.array([x, y, centre[2]]) - centre)
-        half = self.model.ptr.site_size[sid]
+        site = self._static_site(sid)
+        if site is None:
+            data = self.raw_data
+            site = _SiteFrame.of(data.site_xpos[sid], data.site_xmat[sid], self.raw_model, sid)
+        centre = site.centre
+        local = site.frame.T @ (np.array([x, y, centre[2]]) - centre)
+        half = site.half
         inside = not (abs(local[0]) > half[0] or abs(local[1]) > half[1])
-        distance = float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
-        return inside, distance, _wrap(yaw - self._site_yaw(sid))
+        offset = np.array([x - centre[0], y - centre[1]])
+        distance = float(np.sqrt(offset.dot(offset)))  # np.linalg.norm's own arithmetic
+        return inside, distance, _wrap(yaw - site.yaw)
 
     def _site_is_static(self, sid: int) -> bool:
         """Whether site `sid` is welded to the world (no joint, not mocap): it never moves."""
-        model = self.model.ptr
+        model = self.raw_model
         return bool(model.body_weldid[model.site_bodyid[sid]] == 0)
+
+    def _static_site(self, sid: int) -> _SiteFrame | None:
+        """Site `sid`'s pose and size, read once per model where the site never moves."""
+        model = self.raw_model
+        cache = getattr(self, "_static_sites", None)
+        if cache is None or cache[0] is not model:
+            cache = self._static_sites = (model, {})
+        if sid not in cache[1]:
+            frame = None
+            if self._site_is_static(sid):
+                # Its pose does not depend on the state: MuJoCo's kinematics of any state give
+                # it (a fresh MjData's, so that this does not depend on when it is first asked).
+                scratch = mj.MjData(model)
+                mj.mj_kinematics(model, scratch)
+                frame = _SiteFrame.of(scratch.site_xpos[sid], scratch.site_xmat[sid], model, sid)
+            cache[1][sid] = frame
+        return cache[1][sid]
 
     def yaw_error(self, site: str) -> float:
         """The robot's heading minus the site's x-axis heading, wrapped (rad)."""
@@ -430,18 +481,18 @@ class Physics(mujoco.Physics):
         return self._site_yaw(self._site_id(site))
 
     def _site_yaw(self, sid: int) -> float:
-        frame = self.data.ptr.site_xmat[sid]  # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
+        frame = self.raw_data.site_xmat[sid]  # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
         return float(np.arctan2(frame[3], frame[0]))
 
     def site_pose(self, site: str) -> np.ndarray:
         """(x, y, yaw) of a site."""
         sid = self._site_id(site)
-        return np.array([*self.data.ptr.site_xpos[sid][:2], self._site_yaw(sid)])
+        return np.array([*self.raw_data.site_xpos[sid][:2], self._site_yaw(sid)])
 
     def distance_to(self, site: str) -> float:
         """Planar distance (m) from the robot's centre to a site's centre."""
         x, y, _ = self._xy_yaw()
-        centre = self.data.ptr.site_xpos[self._site_id(site)]
+        centre = self.raw_data.site_xpos[self._site_id(site)]
         return float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
 
     def collided(self) -> bool:
@@ -450,11 +501,29 @@ class Physics(mujoco.Physics):
         return self._touched or self._robot_in_contact()
 
     def _robot_in_contact(self) -> bool:
-        ncon = self.data.ncon
+        data = self.raw_data
+        ncon = data.ncon
         if ncon == 0:
             return False
-        bodies = self.model.geom_bodyid[self.data.contact.geom[:ncon]]
+        bodies = self.raw_model.geom_bodyid[data.contact.geom[:ncon]]
         return bool(np.any(bodies == self._ids().robot))
+
+
+@dataclasses.dataclass(frozen=True)
+class _SiteFrame:
+    """A site's centre, frame (row-major 3x3), half-sizes and heading: copies, as `goal_terms`
+    reads them."""
+
+    centre: np.ndarray
+    frame: np.ndarray
+    half: np.ndarray
+    yaw: float
+
+    @classmethod
+    def of(cls, xpos: np.ndarray, xmat: np.ndarray, model: mj.MjModel, sid: int) -> _SiteFrame:
+        # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
+        yaw = float(np.arctan2(xmat[3], xmat[0]))
+        return cls(xpos.copy(), xmat.reshape(3, 3).copy(), model.site_size[sid].copy(), yaw)
 
 
 class Navigate(base.Task):
@@ -508,6 +577,7 @@ class Navigate(base.Task):
         self._scan: sonar_model.Scan | None = None
         self._odometry = np.zeros(3)
         self._pose_before = np.zeros(3)
+        self._heading_before = (1.0, 0.0)  # cos_sin(self._pose_before[2])
         self._action = np.zeros(3)
         super().__init__(random=random)
 
@@ -526,6 +596,7 @@ class Navigate(base.Task):
         set_pose(physics, x, y, yaw)
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
         self._pose_before = physics.planar_qpos()
+        self._heading_before = cos_sin(self._pose_before[2])
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
@@ -534,17 +605,18 @@ class Navigate(base.Task):
         # np.clip's result, without its wrapper: max with the lower bound, min with the upper.
         self._action = np.minimum(np.maximum(action, self._lower), self._bounds)
         self._pose_before = physics.planar_qpos()
-        physics.command_clipped_offset(self._action, self.sample_period)
+        self._heading_before = cos_sin(self._pose_before[2])
+        physics.command_clipped_offset(
+            self._action, self.sample_period, self._pose_before, self._heading_before
+        )
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
         if self.operator.enabled or not is_parked(physics):
             follow(physics, self.operator)
-        delta = physics.planar_qpos() - self._pose_before
-        c, s = np.cos(self._pose_before[2]), np.sin(self._pose_before[2])
-        self._odometry = np.array(
-            [c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1], delta[2]]
-        )
+        dx, dy, dalpha = (physics.planar_qpos() - self._pose_before).tolist()
+        c, s = self._heading_before  # the frame at the period's start
+        self._odometry = np.array([c * dx + s * dy, -s * dx + c * dy, dalpha])
         self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
 
     # -- specs ----------------------------------------------------------------------------

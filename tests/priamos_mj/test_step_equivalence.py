@@ -1,4 +1,5 @@
-"""The suite's fast step (one rollout per control period) against a plain sub-step loop.
+"""The suite's fast step (one compiled loop, or one rollout, per control period) against a
+plain sub-step loop.
 
 `reference_step` is `Physics.step` as it was before the rollout: per sub-step the set-point,
 `mj_step`, the contact list and the speed check. For the same seed and the same actions both
@@ -13,7 +14,7 @@ import mujoco as mj
 import numpy as np
 import pytest
 
-from priamos_mj import suite
+from priamos_mj import substep_kernel, suite
 from priamos_mj._physics import (
     ROBOT_BODY,
     actuator_ids,
@@ -53,6 +54,16 @@ def reference_step(self: suite.Physics, nstep: int = 1) -> None:
             return
     mj.mj_forward(model, data)
     self._touched = touched
+
+
+@pytest.fixture(params=["compiled", "rollout"])
+def sub_steps(request):
+    """Each test below twice: the compiled sub-step loop, and MuJoCo's rollout."""
+    if request.param == "compiled" and not substep_kernel.available():
+        pytest.skip(substep_kernel.status())
+    old = substep_kernel.set_enabled(request.param == "compiled")
+    yield request.param
+    substep_kernel.set_enabled(old)
 
 
 def pair(task: str, seed: int, operator: bool = True):
@@ -116,18 +127,20 @@ def run_both(task: str, seed: int, steps: int, operator: bool = True) -> int:
         ("docking", 2, False),
     ],
 )
-def test_random_runs_are_bit_identical_to_the_reference_loop(task, seed, operator) -> None:
+def test_random_runs_are_bit_identical_to_the_reference_loop(
+    task, seed, operator, sub_steps
+) -> None:
     run_both(task, seed, 40, operator)
 
 
-def test_a_contact_gone_by_the_end_of_the_period_is_seen_as_the_loop_sees_it() -> None:
+def test_a_contact_gone_by_the_end_of_the_period_is_seen_as_the_loop_sees_it(sub_steps) -> None:
     # In this run a hull corner grazes a wall mid-period (found by search, kept as a case).
     assert run_both("corner_t", 3, 30) >= 1
 
 
 @pytest.mark.parametrize("qvel", [1e12, np.nan, 1e6], ids=["huge", "nan", "tunnelling"])
 @pytest.mark.parametrize("task", suite.ALL_TASKS)
-def test_divergence_rolls_back_exactly_as_the_loop_does(task, qvel) -> None:
+def test_divergence_rolls_back_exactly_as_the_loop_does(task, qvel, sub_steps) -> None:
     fast, slow = pair(task, 6)
     fast.reset(), slow.reset()
     for env in (fast, slow):
@@ -166,3 +179,46 @@ def test_applied_forces_are_kept_not_reset() -> None:
     assert_identical(a, b, "applied force")
     assert fast.physics.data.qfrc_applied[0] == 5.0
     np.testing.assert_array_equal(fast.physics.data.qpos, slow.physics.data.qpos)
+
+
+def test_the_compiled_loop_refuses_arrays_that_do_not_fit() -> None:
+    if not substep_kernel.available():
+        pytest.skip(substep_kernel.status())
+    env = suite.load("corner_t", {"random": 0})
+    env.reset()
+    physics = env.physics
+    model, data = physics.model.ptr, physics.data.ptr
+    ids = physics._ids()
+    fixed = dict(
+        actuators=ids.actuators,
+        dofs=ids.dofs,
+        contact=ids.contact_sensor,
+        bad_warning=int(mj.mjtWarning.mjWARN_BADQACC),
+        speed_limit=DIVERGED_SPEED,
+    )
+    start, target, blend = data.qpos[:3].copy(), data.qpos[:3] + 0.01, np.linspace(0, 1, 4)
+    bad_loops = {
+        "actuators": ({"actuators": np.array([0, 1, 99])}, "out of range of ctrl"),
+        "dofs": ({"dofs": np.array([0, 1, -1])}, "out of range of qvel"),
+        "contact": ({"contact": 10_000}, "out of range"),
+    }
+    before = data.qpos.copy()
+    for name, (change, message) in bad_loops.items():
+        loop = substep_kernel.Loop(model, data, **{**fixed, **change})
+        with pytest.raises(ValueError, match=message):
+            loop(blend, start, target, 4)
+    loop = substep_kernel.Loop(model, data, **fixed)
+    bad_calls = {
+        "blend of 3 for 4 sub-steps": ((blend[:3], start, target, 4), "one value per sub-step"),
+        "start of 2": ((blend, start[:2], target, 4), "one value per actuator"),
+        "float32 target": ((blend, start, target.astype(np.float32), 4), "items of 8 bytes"),
+        "negative count": ((None, start, target, -1), "count >= 0"),
+    }
+    for name, (args, message) in bad_calls.items():
+        with pytest.raises((ValueError, TypeError), match=message):
+            loop(*args)
+    np.testing.assert_array_equal(data.qpos, before)  # nothing stepped
+    steps, touched, too_fast = loop(blend, start, target, 4)
+    assert (steps, too_fast) == (4, False) and data.time > 0
+    # The last sub-step's set-points, with OffsetCommand.setpoint's arithmetic.
+    np.testing.assert_array_equal(data.ctrl[ids.actuators], start + blend[-1] * (target - start))
