@@ -203,7 +203,7 @@ def test_the_compiled_loop_refuses_arrays_that_do_not_fit() -> None:
         "contact": ({"contact": 10_000}, "out of range"),
     }
     before = data.qpos.copy()
-    for name, (change, message) in bad_loops.items():
+    for change, message in bad_loops.values():
         loop = substep_kernel.Loop(model, data, **{**fixed, **change})
         with pytest.raises(ValueError, match=message):
             loop(blend, start, target, 4)
@@ -214,11 +214,11 @@ def test_the_compiled_loop_refuses_arrays_that_do_not_fit() -> None:
         "float32 target": ((blend, start, target.astype(np.float32), 4), "items of 8 bytes"),
         "negative count": ((None, start, target, -1), "count >= 0"),
     }
-    for name, (args, message) in bad_calls.items():
+    for args, message in bad_calls.values():
         with pytest.raises((ValueError, TypeError), match=message):
             loop(*args)
     np.testing.assert_array_equal(data.qpos, before)  # nothing stepped
-    steps, touched, too_fast = loop(blend, start, target, 4)
+    steps, _, too_fast = loop(blend, start, target, 4)
     assert (steps, too_fast) == (4, False) and data.time > 0
     # The last sub-step's set-points, with OffsetCommand.setpoint's arithmetic.
     np.testing.assert_array_equal(data.ctrl[ids.actuators], start + blend[-1] * (target - start))
