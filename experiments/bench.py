@@ -338,6 +338,13 @@ def parallel_speedup(config: Any, seeds: int = 4) -> dict[str, Any]:
     }
 
 
+def _paths() -> dict[str, str]:
+    """Which implementation ran: the compiled kernels, or their numpy and rollout fallbacks."""
+    from priamos_mj import sonar_kernel, substep_kernel
+
+    return {"sonar scan": sonar_kernel.status(), "sub-steps": substep_kernel.status()}
+
+
 def _versions() -> dict[str, str]:
     versions = {"python": platform.python_version()}
     for name in _VERSIONS:
@@ -395,6 +402,7 @@ def run_bench(
         "seconds_this_machine": figures,
         "profile_corner_t_control_step": profile_control_step(),
         "versions": _versions(),
+        "paths": _paths(),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
     }
 
@@ -457,6 +465,7 @@ def format_report(result: dict[str, Any]) -> str:
         f"{rbf['units']} units on {rbf['inputs']} inputs, batch of {rbf['batch']}; learning from "
         f"{learn['demonstrations']} demonstrations of {learn['control_steps']} control steps",
         "versions: " + ", ".join(f"{k} {v}" for k, v in result["versions"].items()),
+        *(f"{name}: {path}" for name, path in result.get("paths", {}).items()),
         f"machine: {result['machine']['platform']}, {result['machine']['cpus']} CPUs",
         "",
         f"where one control step of corner_t goes (cProfile over {_PROFILE_STEPS} random steps, "

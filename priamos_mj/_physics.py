@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import weakref
 from typing import Any
@@ -94,7 +95,8 @@ def require_finite(name: str, values: Any, size: int) -> np.ndarray:
     if isinstance(values, np.ndarray) and values.dtype == np.float64 and values.size == size:
         # The common case (an action, every control step): already what is asked for.
         arr = values.reshape(-1)
-        if not np.isfinite(arr).all():
+        # A few numbers: Python's isfinite on each costs less than numpy's on the array.
+        if not all(map(math.isfinite, arr.tolist()) if size <= 8 else np.isfinite(arr)):
             raise ValueError(f"{name} must be finite, got {arr.tolist()}")
         return arr
     raw = np.asarray(values, dtype=object if isinstance(values, list | tuple) else None)
@@ -178,6 +180,7 @@ class DataViews:
     xfrc_applied: np.ndarray
     qacc_warmstart: np.ndarray
     saved: np.ndarray  # the period's starting state, as dm_control's get_state gives it
+    qpos: np.ndarray
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -191,6 +194,7 @@ class DataViews:
             saved=np.empty(
                 data.qpos.size + data.qvel.size + data.act.size + data.plugin_state.size
             ),
+            qpos=data.qpos,
         )
 
     def save_state(self, model: mujoco.MjModel) -> np.ndarray:
@@ -199,22 +203,27 @@ class DataViews:
         mujoco.mj_getState(model, self.data, self.saved, SAVED_STATE_SPEC)
         return self.saved
 
-    def substep_loop(self, layout: StepLayout, speed_limit: float) -> Any:
-        """The compiled sub-step loop bound to this MjData (`substep_kernel.Loop`)."""
-        loop = self._cache.get("loop")
-        if loop is None:
-            from priamos_mj.substep_kernel import Loop
+    def substep_loop(self, layout: StepLayout, speed_limit: float) -> Any | None:
+        """The compiled sub-step loop bound to this MjData (`substep_kernel.Loop`), or None
+        where it is not built or turned off."""
+        from priamos_mj import substep_kernel
 
-            loop = self._cache["loop"] = Loop(
-                layout.model,
-                self.data,
-                layout.actuators,
-                layout.dofs,
-                layout.contact_sensor,
-                mujoco.mjtWarning.mjWARN_BADQACC,
-                speed_limit,
+        loop = self._cache.get("loop", self)
+        if loop is self:  # not asked before
+            loop = self._cache["loop"] = (
+                substep_kernel.Loop(
+                    layout.model,
+                    self.data,
+                    layout.actuators,
+                    layout.dofs,
+                    layout.contact_sensor,
+                    mujoco.mjtWarning.mjWARN_BADQACC,
+                    speed_limit,
+                )
+                if substep_kernel.available()
+                else None
             )
-        return loop
+        return loop if substep_kernel.enabled() else None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -245,6 +254,7 @@ class StepLayout:
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
     qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
     qpos_list: list[int]  # the same, as a list (numpy indexes with a list fastest)
+    qpos_index: slice | np.ndarray  # the same, as a slice where consecutive (no fancy index)
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -269,6 +279,7 @@ class StepLayout:
             qvel_slice=_as_slice(before_qvel + dofs),
             qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
             qpos_list=[int(a) for a in joint_qpos_addresses(model)],
+            qpos_index=_as_slice(joint_qpos_addresses(model)),
         )
 
     def views(self, data: mujoco.MjData) -> DataViews:

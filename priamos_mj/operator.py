@@ -14,6 +14,7 @@ from priamos_mj.pose import get_pose
 
 OPERATOR_BODY = "operator"
 _PARKED = np.array([0.0, 0.0, -10.0])  # below the floor, out of every sensor's plane
+_PARKED_LIST = _PARKED.tolist()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,8 +72,7 @@ def _mocap_id(model: mujoco.MjModel) -> int:
 def is_parked(physics: Any) -> bool:
     """Whether the operator stands where `park` puts it (so parking it again changes nothing)."""
     model, data = raw(physics)
-    pos = data.mocap_pos[_mocap_id(model)]
-    return pos[0] == _PARKED[0] and pos[1] == _PARKED[1] and pos[2] == _PARKED[2]
+    return data.mocap_pos[_mocap_id(model)].tolist() == _PARKED_LIST  # == per coordinate
 
 
 def follow(physics: Any, config: OperatorConfig) -> None:

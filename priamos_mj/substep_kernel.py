@@ -60,6 +60,11 @@ def _mj_step_address() -> tuple[int, str]:
     return int(address or 0), "" if address else f"mj_step has no address in {libraries[0]}"
 
 
+def enabled() -> bool:
+    """Whether the kernel is turned on (set_enabled; cheap: asked every control step)."""
+    return _enabled
+
+
 def available() -> bool:
     """Whether `run` can step (built, library found, not turned off)."""
     return _enabled and _substep_kernel is not None and _mj_step_address()[0] != 0

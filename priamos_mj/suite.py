@@ -19,7 +19,6 @@ from dm_env import specs
 
 from priamos_mj import base as omnibase
 from priamos_mj import sonar as sonar_model
-from priamos_mj import substep_kernel
 from priamos_mj._physics import (
     CONTROL_SPEC,
     STATE_SPEC,
@@ -219,7 +218,8 @@ class Physics(mujoco.Physics):
 
     def planar_qpos(self) -> np.ndarray:
         """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""
-        return self.raw_data.qpos[self._ids().qpos_list]
+        ids = self._ids()
+        return ids.views(self.raw_data).qpos[ids.qpos_index].copy()
 
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
@@ -271,9 +271,12 @@ class Physics(mujoco.Physics):
         ids = self._ids()
         views = ids.views(data)
         bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
-        if self.substep_callback is None and ids.contact_sensor >= 0 and substep_kernel.available():
+        loop = None
+        if self.substep_callback is None and ids.contact_sensor >= 0:
+            loop = views.substep_loop(ids, _DIVERGED_SPEED)
+        if loop is not None:
             saved = views.save_state(model)
-            touched, too_fast = self._compiled_substeps(nstep, ids, views)
+            touched, too_fast = self._compiled_substeps(loop, nstep)
         else:
             setpoints = self._period_setpoints(nstep)
             outcome = None
@@ -300,12 +303,9 @@ class Physics(mujoco.Physics):
             return np.tile(data.ctrl[self._ids().actuators], (nstep, 1))
         return self._command.period_setpoints(data.time, nstep, model.opt.timestep)
 
-    def _compiled_substeps(
-        self, nstep: int, ids: StepLayout, views: DataViews
-    ) -> tuple[bool, bool]:
-        """`_substeps` without a callback, in one compiled call (`substep_kernel`): (robot
-        touched anything, robot too fast); it stops where `_substeps` stops."""
-        loop = views.substep_loop(ids, _DIVERGED_SPEED)
+    def _compiled_substeps(self, loop: Any, nstep: int) -> tuple[bool, bool]:
+        """`_substeps` without a callback, in one compiled call (`substep_kernel.Loop`):
+        (robot touched anything, robot too fast); it stops where `_substeps` stops."""
         command = self._command
         if command is None:  # the servos hold the set-points ctrl has
             _, touched, too_fast = loop(None, _NO_OFFSET, _NO_OFFSET, nstep)
@@ -408,12 +408,11 @@ class Physics(mujoco.Physics):
 
     def _xy_yaw(self) -> tuple[float, float, float]:
         """`get_pose(self)`, with the qpos addresses looked up once per model."""
-        qpos = self.raw_data.qpos
-        ix, iy, ith = self._ids().qpos_addresses
-        x, y, th = qpos[ix], qpos[iy], qpos[ith]
+        ids = self._ids()
+        x, y, th = ids.views(self.raw_data).qpos[ids.qpos_index].tolist()
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             raise FloatingPointError(f"the robot's pose is not finite: {(x, y, th)}")
-        return float(x), float(y), _wrap(float(th))
+        return x, y, _wrap(th)
 
     def in_region(self, site: str, yaw_tolerance: float | None = None) -> bool:
         """Whether the robot's centre lies in the box site `site` (and its heading within
@@ -432,16 +431,17 @@ class Physics(mujoco.Physics):
         kept = self._goal_terms_kept
         if kept is not None and kept[0] == key:
             return kept[1]
-        terms = self._goal_terms(sid, x, y, yaw)
-        if self._static_site(sid) is not None:
-            self._goal_terms_kept = (key, terms)
-        return terms
-
-    def _goal_terms(self, sid: int, x: float, y: float, yaw: float) -> tuple[bool, float, float]:
         site = self._static_site(sid)
-        if site is None:
+        if site is None:  # a site that may move: read where it is now, keep nothing
             data = self.raw_data
             site = _SiteFrame.of(data.site_xpos[sid], data.site_xmat[sid], self.raw_model, sid)
+            return self._goal_terms(site, x, y, yaw)
+        terms = self._goal_terms(site, x, y, yaw)
+        self._goal_terms_kept = (key, terms)
+        return terms
+
+    @staticmethod
+    def _goal_terms(site: _SiteFrame, x: float, y: float, yaw: float) -> tuple[bool, float, float]:
         centre = site.centre
         local = site.frame.T @ (np.array([x, y, centre[2]]) - centre)
         half = site.half
