@@ -419,7 +419,7 @@ def format_report(result: dict[str, Any]) -> str:
     lines = [
         f"priamos bench: medians of {result['repeats']} repeats after a warm-up; each ratio is "
         "of two things timed in the same run; 'before' is the old step and sonar scan, timed "
-        "in the same repeats",
+        "in the same run (the steps in alternating blocks, each over its own physics)",
         header,
         "-" * len(header),
     ]
