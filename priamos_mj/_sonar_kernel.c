@@ -13,8 +13,8 @@
  * One type, Plan: what a WallSet and a SonarConfig fix, copied once. Plan.scan(site_xpos,
  * site_xmat, geom_xpos, geom_xmat, noise, readings, geoms) fills the two output arrays and
  * returns True, or returns False (outputs untouched) where the plan does not cover the
- * current state: other sensor heights, a static geom moved, a moving geom near the sensors'
- * plane. The caller then takes the numpy path.
+ * current state: sensor heights of no band it serves (Plan.accept adds one), a static geom
+ * moved, a moving geom near the sensors' plane. The caller then takes the numpy path.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

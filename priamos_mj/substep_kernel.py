@@ -47,16 +47,16 @@ def _mj_step_address() -> tuple[int, str]:
     """(address of mj_step in the loaded libmujoco, "") or (0, why not)."""
     folder = Path(mujoco.__file__).parent
     libraries = sorted(p for pattern in _LIBRARY_PATTERNS for p in folder.glob(pattern))
-    if not libraries:
-        return 0, f"no libmujoco beside {mujoco.__file__}"
+    if len(libraries) > 1:  # the one of the bindings' version (libmujoco.so.4.1.0)
+        libraries = [p for p in libraries if mujoco.mj_versionString() in p.name]
+    if len(libraries) != 1:
+        return 0, f"not one libmujoco of version {mujoco.mj_versionString()} in {folder}"
     try:
-        # The same file the bindings loaded: the loader hands back the library already mapped.
+        # The file the bindings loaded: the loader hands back the library already mapped.
         library = ctypes.CDLL(str(libraries[0]))
         address = ctypes.cast(library.mj_step, ctypes.c_void_p).value
     except (OSError, AttributeError) as error:
         return 0, f"mj_step not found in {libraries[0].name}: {error}"
-    if mujoco.mj_versionString() not in libraries[0].name and len(libraries) > 1:
-        return 0, f"more than one libmujoco beside the bindings: {[p.name for p in libraries]}"
     return int(address or 0), "" if address else f"mj_step has no address in {libraries[0]}"
 
 

@@ -169,6 +169,7 @@ def _record_then_signal(tmp_path: Path, sig: int, overwrite: bool = False):
 
     while not started() and time.monotonic() < deadline:
         time.sleep(0.05)
+    assert proc.poll() is None, "the recording ended before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     return proc.returncode, err, out
@@ -179,7 +180,8 @@ def test_an_interrupted_recording_keeps_every_finished_episode(tmp_path, sig):
     from priamos_mj import demos
 
     status, err, out = _record_then_signal(tmp_path, sig)
-    assert status == 130
+    # On a failure, what the program said (its last lines, the progress bar's included).
+    assert status == 130, err.replace("\r", "\n")[-1500:]
     last = err.strip().splitlines()[-1]  # tqdm's bar shares stderr; ours is the last line
     assert "Traceback" not in err
     kept = len(demos.load(out).episodes)
