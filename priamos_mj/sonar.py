@@ -247,6 +247,7 @@ class _Layout:
     # Per SonarConfig scanned (by identity: hashing one costs more than a lookup), the config,
     # its compiled plan (None: the numpy path) and the WallSet it was compiled from.
     _plans: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    _plans_by_value: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def walls(
         self, model: mujoco.MjModel, data: mujoco.MjData, origins: np.ndarray
@@ -260,11 +261,17 @@ class _Layout:
         return walls if walls is not None and walls.covers(data, heights) else None
 
     def plan_for(self, config: SonarConfig) -> Any | None:
-        """The compiled plan kept for `config` (the same object as last scan's), or None."""
+        """The compiled plan kept for `config` (or for an equal SonarConfig), or None."""
         kept = self._plans.get(id(config))
-        if kept is None or kept[0] is not config or not sonar_kernel.enabled():
-            return None
-        return kept[1]
+        if kept is None or kept[0] is not config:
+            # Another object with the same settings (a config made anew for every scan, say).
+            kept = self._plans_by_value.get(config)
+            if kept is None:
+                return None
+            if len(self._plans) >= _MAX_PLANS:
+                self._plans.clear()
+            kept = self._plans[id(config)] = (config, *kept[1:])
+        return kept[1] if sonar_kernel.enabled() else None
 
     def keep_plan(self, model: mujoco.MjModel, walls: WallSet, config: SonarConfig) -> None:
         """Compile `walls` and `config` into the plan the next scan tries first (called where
@@ -277,13 +284,14 @@ class _Layout:
                 # heights differ in their last bits with its heading): one plan serves both.
                 kept[1].accept(walls.heights)
                 return
-        if len(self._plans) >= _MAX_PLANS:
+        if len(self._plans) >= _MAX_PLANS or len(self._plans_by_value) >= _MAX_PLANS:
             self._plans.clear()
+            self._plans_by_value.clear()
         cos_crit, cos_beam = _cosines(config)
         plan = sonar_kernel.plan(
             walls, self.sites, model.nsite, model.ngeom, _fan(config), config, cos_crit, cos_beam
         )
-        self._plans[id(config)] = (config, plan, walls)
+        self._plans[id(config)] = self._plans_by_value[config] = (config, plan, walls)
 
     def ray_buffers(self, n: int) -> _RayBuffers:
         buffers = self._buffers.get(n)

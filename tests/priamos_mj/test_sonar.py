@@ -493,3 +493,20 @@ def test_compiled_plan_refuses_bad_arrays() -> None:
     with pytest.raises(TypeError, match="7 arguments"):
         plan.scan(*state)
     assert plan.scan(*state, None, readings, geoms)
+
+
+def test_a_config_made_anew_for_every_scan_is_compiled_once() -> None:
+    from priamos_mj import sonar_kernel, suite
+
+    if not sonar_kernel.enabled():
+        pytest.skip(sonar_kernel.status())
+    physics = suite.load("corner_t", {"random": 0}).physics
+    layout = sonar._layout(physics.model.ptr)
+    first = sonar.scan(physics, None, SonarConfig(noise_std=0.0, rays_per_sensor=3))
+    plan = layout.plan_for(SonarConfig(noise_std=0.0, rays_per_sensor=3))
+    assert plan is not None  # an equal config finds the plan the first one left
+    for _ in range(3 * sonar._MAX_PLANS):
+        again = sonar.scan(physics, None, SonarConfig(noise_std=0.0, rays_per_sensor=3))
+        np.testing.assert_array_equal(again.readings, first.readings)
+    assert layout.plan_for(SonarConfig(noise_std=0.0, rays_per_sensor=3)) is plan
+    assert len(layout._plans) <= sonar._MAX_PLANS  # the configs are not all kept alive
