@@ -12,6 +12,8 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from priamos_mj import substep_kernel
+
 ROBOT_BODY = "priamos"
 JOINTS = ("joint_x", "joint_y", "joint_th")
 ACTUATORS = ("act_x", "act_y", "act_th")
@@ -206,8 +208,6 @@ class DataViews:
     def substep_loop(self, layout: StepLayout, speed_limit: float) -> Any | None:
         """The compiled sub-step loop bound to this MjData (`substep_kernel.Loop`), or None
         where it is not built or turned off."""
-        from priamos_mj import substep_kernel
-
         loop = self._cache.get("loop", self)
         if loop is self:  # not asked before
             loop = self._cache["loop"] = (
@@ -252,9 +252,8 @@ class StepLayout:
     qvel_columns: np.ndarray  # the robot's dofs within a rollout state row
     actuator_columns: slice | np.ndarray  # the actuators within a control row
     qvel_slice: slice | np.ndarray  # qvel_columns, as a slice where consecutive
-    qpos_addresses: tuple[int, int, int]  # of joint_x, joint_y, joint_th, as Python ints
-    qpos_list: list[int]  # the same, as a list (numpy indexes with a list fastest)
-    qpos_index: slice | np.ndarray  # the same, as a slice where consecutive (no fancy index)
+    # qpos of joint_x, joint_y, joint_th, as a slice where consecutive (no fancy index)
+    qpos_index: slice | np.ndarray
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -277,8 +276,6 @@ class StepLayout:
             qvel_columns=before_qvel + dofs,
             actuator_columns=_as_slice(actuators),
             qvel_slice=_as_slice(before_qvel + dofs),
-            qpos_addresses=tuple(int(a) for a in joint_qpos_addresses(model)),
-            qpos_list=[int(a) for a in joint_qpos_addresses(model)],
             qpos_index=_as_slice(joint_qpos_addresses(model)),
         )
 

@@ -1,7 +1,7 @@
 """A control period's sub-steps in one compiled call (`priamos_mj/_substep_kernel.c`).
 
 `suite.Physics.step` runs a period's sub-steps through `mujoco.rollout`, which records every
-sub-step's state and sets it up anew each call: about a tenth of the period's physics again.
+sub-step's state and sets it up anew each call: about 6% of the period's physics again.
 The kernel calls MuJoCo's own `mj_step` in a loop with the period's set-points, as
 `Physics._substeps` does in Python, so the trajectory is the same bit for bit
 (`tests/priamos_mj/test_step_equivalence.py`).

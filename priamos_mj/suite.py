@@ -271,17 +271,15 @@ class Physics(mujoco.Physics):
         ids = self._ids()
         views = ids.views(data)
         bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
-        loop = None
-        if self.substep_callback is None and ids.contact_sensor >= 0:
-            loop = views.substep_loop(ids, _DIVERGED_SPEED)
+        # Without a callback, and with the contact sensor, the period runs in one call.
+        in_one_call = self.substep_callback is None and ids.contact_sensor >= 0
+        loop = views.substep_loop(ids, _DIVERGED_SPEED) if in_one_call else None
         if loop is not None:
             saved = views.save_state(model)
             touched, too_fast = self._compiled_substeps(loop, nstep)
         else:
             setpoints = self._period_setpoints(nstep)
-            outcome = None
-            if self.substep_callback is None and ids.contact_sensor >= 0:
-                outcome = self._rollout(setpoints, ids, views)
+            outcome = self._rollout(setpoints, ids, views) if in_one_call else None
             if outcome is None:
                 # Only the sub-step loop can stop mid-period; the rollout leaves the state as
                 # it found it whenever it declines, so this is the period's start either way.
