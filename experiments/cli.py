@@ -302,6 +302,7 @@ def _demo(args: argparse.Namespace) -> int:
                 samples.append(episode.num_samples)
                 progress.update(1)
                 progress.set_postfix(samples=episode.num_samples)
+                interrupts.check()
         finally:
             progress.close()
             recording.close()  # ends the writer now, not at garbage collection
@@ -420,6 +421,7 @@ def _apply(args: argparse.Namespace) -> int:
     results = []
     for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="runs", unit="run"):
         results += apply_in_suite(skill, args.task, [seed], args.max_steps)
+        interrupts.check()
     print(summarize_runs(args.task, results))
     print("outcomes:")
     for outcome in sorted({r["outcome"] for r in results}):
@@ -487,6 +489,10 @@ def main(argv: list[str] | None = None) -> None:
     try:
         with interrupts.handled():
             status = run(argv)
+            # A signal whose KeyboardInterrupt Python dropped after the command's last check:
+            # the work is done, but the person asked to stop, and is told what is on disk.
+            if interrupts.taken() and status != interrupts.EXIT_STATUS:
+                raise KeyboardInterrupt
     except KeyboardInterrupt:
         print(interrupts.message(), file=sys.stderr)
         status = interrupts.EXIT_STATUS

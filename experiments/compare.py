@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments import interrupts
 from experiments.anatomy import COLUMNS, count_columns
 from experiments.backends import Backend, run_tasks
 from experiments.baselines import ppo as ppo_baseline
@@ -634,6 +635,7 @@ def run_jobs(
             done[outcome.key] = outcome.result()
             if progress is not None:
                 progress.update(1)
+            interrupts.check()  # a Ctrl-C Python dropped stops the comparison here
     return [done[j] for j in jobs]
 
 

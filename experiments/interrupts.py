@@ -2,6 +2,12 @@
 
 A command says what is safe on disk as it goes (`keep("3 of 10 episodes kept in x.hdf5")`);
 `main` turns SIGTERM into the same KeyboardInterrupt as Ctrl-C and prints that line.
+
+Python drops an exception raised where it cannot propagate (a weakref callback, a `__del__`,
+a garbage-collector run): a KeyboardInterrupt that lands there is printed as "Exception
+ignored" and the command runs on. So the handlers also note the signal, a command's loops ask
+`check()` between units of work (an episode, a seed), and `main` reports a noted signal that
+never surfaced as an interrupt.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ EXIT_STATUS = 130  # 128 + SIGINT, what a shell reports for Ctrl-C
 
 _kept: str | Callable[[], str] = "nothing was written"
 _main_pid: int | None = None
+_noted: int | None = None  # the last signal the handlers saw, until check() or taken()
 
 
 def keep(message: str | Callable[[], str]) -> None:
@@ -30,25 +37,44 @@ def kept() -> str:
 
 
 def _terminate(signum: int, frame: object) -> None:
+    global _noted
     if os.getpid() != _main_pid:
         # A forked worker (replicate's pool) dies as it would without us: quietly.
         signal.signal(signum, signal.SIG_DFL)
         os.kill(os.getpid(), signum)
         return
+    _noted = signum
     raise KeyboardInterrupt
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C or SIGTERM came and its KeyboardInterrupt was lost
+    where Python drops exceptions; called between units of a command's work."""
+    if taken():
+        raise KeyboardInterrupt
+
+
+def taken() -> bool:
+    """Whether a signal was noted since the last call (and forget it)."""
+    global _noted
+    noted, _noted = _noted, None
+    return noted is not None
 
 
 @contextmanager
 def handled() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt in this process while the block runs."""
-    global _main_pid, _kept
+    """Ctrl-C and SIGTERM raise KeyboardInterrupt in this process while the block runs (and
+    are noted for `check`)."""
+    global _main_pid, _kept, _noted
     _main_pid = os.getpid()
     _kept = "nothing was written"
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    _noted = None
+    previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def message() -> str:

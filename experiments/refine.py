@@ -263,6 +263,7 @@ def run(args: argparse.Namespace) -> int:
     ends: list[dict] = []
 
     def after_trial(k: int, result: TrialResult) -> None:
+        interrupts.check()  # a Ctrl-C Python dropped stops before this trial is kept
         ends.append(trial_end(result, user))
         if args.interactive:
             answers.append(person_record(user))

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments import interrupts
 from experiments.anatomy import COLUMNS, count_columns, notes
 from experiments.backends import Backend, run_tasks
 from experiments.files import write_json_atomic, write_text_atomic
@@ -589,6 +590,7 @@ def run_seeds(
             )
             if progress is not None:
                 progress.update(len(config.tables) * config.trials)
+            interrupts.check()  # a Ctrl-C Python dropped: stop with this seed on disk
     return [done[s] for s in seeds], resumed
 
 

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from experiments import backends
+from experiments import backends, interrupts
 from experiments.sweep_report import rows, write_outputs
 from experiments.sweep_run import Journal, run_task, sweep
 from experiments.sweep_spec import Spec, SpecError, load_spec, parse_spec
@@ -73,9 +73,14 @@ def _sweep(backend: backends.Backend, spec: Spec, out: Path) -> int:
     from tqdm import tqdm
 
     bar = tqdm(total=total, desc="tasks", unit="task")
+
+    def finished(entry: object) -> None:
+        bar.update(1)
+        interrupts.check()  # a Ctrl-C Python dropped stops the sweep with this task kept
+
     start = time.perf_counter()
     try:
-        entries, resumed = sweep(spec, out, backend, progress=lambda entry: bar.update(1))
+        entries, resumed = sweep(spec, out, backend, progress=finished)
     except KeyboardInterrupt:
         bar.close()
         kept = len(Journal(out / "sweep.jsonl").finished())

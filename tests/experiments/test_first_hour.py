@@ -250,3 +250,54 @@ def test_apply_writes_per_run_results(demo_file, tmp_path, capsys):
     assert "outcomes:" in out
     runs = json.loads(results.read_text())["runs"]
     assert [r["seed"] for r in runs] == [100, 101]
+
+
+class _DropsAnInterrupt:
+    """Ctrl-C arriving while Python runs a finalizer: Python prints the KeyboardInterrupt as
+    "Exception ignored" and runs on (the way an interrupt was lost in a weakref callback)."""
+
+    def __del__(self) -> None:
+        signal.raise_signal(signal.SIGINT)
+
+
+@pytest.fixture
+def dropped(monkeypatch) -> list[type]:
+    """The exceptions Python drops (its "Exception ignored" hook), in order."""
+    seen: list[type] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda info: seen.append(info.exc_type))
+    return seen
+
+
+def test_a_dropped_interrupt_is_raised_at_the_next_check(dropped):
+    from experiments import interrupts
+
+    with interrupts.handled():
+        _DropsAnInterrupt()  # its finalizer runs here, and the KeyboardInterrupt is dropped
+        assert dropped == [KeyboardInterrupt]
+        with pytest.raises(KeyboardInterrupt):
+            interrupts.check()
+        interrupts.check()  # noted once: the next unit of work goes on
+
+
+def test_a_dropped_interrupt_after_the_last_check_still_ends_with_130(monkeypatch, capsys, dropped):
+    from experiments import interrupts
+
+    def finishes_after_a_dropped_interrupt(argv):
+        interrupts.keep("30 of 30 episodes kept in x.hdf5")
+        _DropsAnInterrupt()
+        return 0
+
+    monkeypatch.setattr(cli, "run", finishes_after_a_dropped_interrupt)
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([])
+    assert dropped == [KeyboardInterrupt]
+    assert exit_info.value.code == interrupts.EXIT_STATUS
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last == "interrupted: 30 of 30 episodes kept in x.hdf5"
+
+
+def test_a_command_without_a_signal_ends_as_it_says(monkeypatch):
+    monkeypatch.setattr(cli, "run", lambda argv: 0)
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([])
+    assert exit_info.value.code == 0
