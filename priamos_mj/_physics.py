@@ -181,7 +181,6 @@ class DataViews:
     qfrc_applied: np.ndarray
     xfrc_applied: np.ndarray
     qacc_warmstart: np.ndarray
-    saved: np.ndarray  # the period's starting state, as dm_control's get_state gives it
     qpos: np.ndarray
     _cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
@@ -193,17 +192,8 @@ class DataViews:
             qfrc_applied=data.qfrc_applied,
             xfrc_applied=data.xfrc_applied,
             qacc_warmstart=data.qacc_warmstart,
-            saved=np.empty(
-                data.qpos.size + data.qvel.size + data.act.size + data.plugin_state.size
-            ),
             qpos=data.qpos,
         )
-
-    def save_state(self, model: mujoco.MjModel) -> np.ndarray:
-        """The state dm_control's `Physics.get_state` returns (qpos, qvel, act and, with
-        plugins, their state, in that order), into a buffer kept for it."""
-        mujoco.mj_getState(model, self.data, self.saved, SAVED_STATE_SPEC)
-        return self.saved
 
     def substep_loop(self, layout: StepLayout, speed_limit: float) -> Any | None:
         """The compiled sub-step loop bound to this MjData (`substep_kernel.Loop`), or None
@@ -219,6 +209,7 @@ class DataViews:
                     layout.contact_sensor,
                     mujoco.mjtWarning.mjWARN_BADQACC,
                     speed_limit,
+                    saved_spec=SAVED_STATE_SPEC,
                 )
                 if substep_kernel.available()
                 else None

@@ -19,6 +19,7 @@
 #include <string.h>
 
 typedef void (*mj_step_fn)(const void *model, void *data);
+typedef void (*mj_get_state_fn)(const void *model, const void *data, double *state, int spec);
 
 /* `strided`: a one-dimensional view with a stride of its own (MjData's warning counters sit
  * in an array of structs); else C-contiguous. */
@@ -46,21 +47,28 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *name, Py_ssize
 }
 
 /* run(mj_step, model, data, blend, start, target, nstep, ctrl, actuators, qvel, dofs,
- *     sensordata, contact, warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)
+ *     sensordata, contact, warnings, bad_warning, speed_limit
+ *     [, mj_forward, mj_getState, spec, saved])
+ *     -> (steps, touched, too_fast, warned)
  *
  * Sub-step k's set-point is `start + blend[k] * (target - start)` per actuator, as
- * `base.OffsetCommand.setpoint` computes it; with blend None, ctrl keeps its set-points. */
+ * `base.OffsetCommand.setpoint` computes it; with blend None, ctrl keeps its set-points.
+ * With `saved` (a buffer of mj_stateSize(spec) doubles), the state before the first sub-step
+ * goes there first (mj_getState); with mj_forward's address, it is called after the last
+ * sub-step where the period ran whole (neither too fast nor warned), as `Physics.step` does
+ * for the sonar: one call for the period's whole physics. */
 static PyObject *run(PyObject *module, PyObject *args)
 {
     (void)module;
     unsigned long long step_addr, model_addr, data_addr;
-    PyObject *blend_obj, *objs[8];
-    Py_ssize_t nstep, contact, bad;
+    unsigned long long forward_addr = 0, get_state_addr = 0;
+    PyObject *blend_obj, *objs[8], *saved_obj = Py_None;
+    Py_ssize_t nstep, contact, bad, spec = 0;
     double speed_limit;
-    if (!PyArg_ParseTuple(args, "KKKOOOnOOOOOnOnd", &step_addr, &model_addr, &data_addr,
+    if (!PyArg_ParseTuple(args, "KKKOOOnOOOOOnOnd|KKnO", &step_addr, &model_addr, &data_addr,
                           &blend_obj, &objs[0], &objs[1], &nstep, &objs[2], &objs[3],
                           &objs[4], &objs[5], &objs[6], &contact, &objs[7], &bad,
-                          &speed_limit))
+                          &speed_limit, &forward_addr, &get_state_addr, &spec, &saved_obj))
         return NULL;
     if (!step_addr || !model_addr || !data_addr) {
         PyErr_SetString(PyExc_ValueError, "run: mj_step, model and data must be addresses");
@@ -73,8 +81,8 @@ static PyObject *run(PyObject *module, PyObject *args)
     const char *names[8] = {"start", "target", "ctrl", "actuators", "qvel", "dofs",
                             "sensordata", "warnings"};
     const Py_ssize_t sizes[8] = {8, 8, 8, 4, 8, 4, 8, 4};
-    Py_buffer v[8], blend_view;
-    int got = 0, has_blend = blend_obj != Py_None, got_blend = 0;
+    Py_buffer v[8], blend_view, saved_view;
+    int got = 0, has_blend = blend_obj != Py_None, got_blend = 0, got_saved = 0;
     PyObject *result = NULL;
     for (; got < 8; ++got)
         if (get_buffer(objs[got], &v[got], names[got], sizes[got], got == 2, got == 7) < 0)
@@ -86,6 +94,14 @@ static PyObject *run(PyObject *module, PyObject *args)
             PyErr_SetString(PyExc_ValueError, "blend: expected one value per sub-step");
             goto done;
         }
+    }
+    if (saved_obj != Py_None) {
+        if (!get_state_addr) {
+            PyErr_SetString(PyExc_ValueError, "saved: needs mj_getState's address");
+            goto done;
+        }
+        if (get_buffer(saved_obj, &saved_view, "saved", 8, 1, 0) < 0) goto done;
+        got_saved = 1;
     }
     const Py_ssize_t n_act = v[3].len / 4, nu = v[2].len / 8, nv = v[4].len / 8,
                      n_dofs = v[5].len / 4, nsensor = v[6].len / 8, nwarn = v[7].len / 4;
@@ -124,7 +140,9 @@ static PyObject *run(PyObject *module, PyObject *args)
         goto done;
     }
     for (Py_ssize_t j = 0; j < n_act; ++j) diff[j] = target[j] - start[j];
-    int touched = 0, too_fast = 0;
+    if (got_saved)
+        ((mj_get_state_fn)(uintptr_t)get_state_addr)(model, data, saved_view.buf, (int)spec);
+    int touched = 0, too_fast = 0, warned = 0;
     Py_ssize_t k = 0;
     while (k < nstep) {
         if (blend)
@@ -144,20 +162,27 @@ static PyObject *run(PyObject *module, PyObject *args)
             too_fast = 1;
             break;
         }
-        if (*bad_counter > bad_before) break;
+        if (*bad_counter > bad_before) {
+            warned = 1;
+            break;
+        }
     }
-    result = Py_BuildValue("(nOO)", k, touched ? Py_True : Py_False,
-                           too_fast ? Py_True : Py_False);
+    if (forward_addr && !too_fast && !warned)
+        ((mj_step_fn)(uintptr_t)forward_addr)(model, data);
+    result = Py_BuildValue("(nOOO)", k, touched ? Py_True : Py_False,
+                           too_fast ? Py_True : Py_False, warned ? Py_True : Py_False);
 done:
     for (int j = 0; j < got; ++j) PyBuffer_Release(&v[j]);
     if (got_blend) PyBuffer_Release(&blend_view);
+    if (got_saved) PyBuffer_Release(&saved_view);
     return result;
 }
 
 static PyMethodDef module_methods[] = {
     {"run", run, METH_VARARGS,
      "run(mj_step, model, data, blend, start, target, nstep, ctrl, actuators, qvel, dofs, "
-     "sensordata, contact, warnings, bad_warning, speed_limit) -> (steps, touched, too_fast)"
+     "sensordata, contact, warnings, bad_warning, speed_limit[, mj_forward, mj_getState, spec, "
+     "saved]) -> (steps, touched, too_fast, warned)"
      "\n\nStep the MjData at address `data` nstep times (see the module)."},
     {NULL, NULL, 0, NULL}};
 

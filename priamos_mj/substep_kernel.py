@@ -42,9 +42,12 @@ def set_enabled(enabled: bool) -> bool:
     return old
 
 
+_FUNCTIONS = ("mj_step", "mj_forward", "mj_getState")
+
+
 @functools.cache
-def _mj_step_address() -> tuple[int, str]:
-    """(address of mj_step in the loaded libmujoco, "") or (0, why not)."""
+def _addresses() -> tuple[tuple[int, ...], str]:
+    """(addresses of `_FUNCTIONS` in the loaded libmujoco, "") or ((), why not)."""
     folder = Path(mujoco.__file__).parent
     libraries = sorted(p for pattern in _LIBRARY_PATTERNS for p in folder.glob(pattern))
     if len(libraries) > 1:  # the one of the bindings' version (libmujoco.so.4.1.0)
@@ -54,10 +57,12 @@ def _mj_step_address() -> tuple[int, str]:
     try:
         # The file the bindings loaded: the loader hands back the library already mapped.
         library = ctypes.CDLL(str(libraries[0]))
-        address = ctypes.cast(library.mj_step, ctypes.c_void_p).value
+        addresses = [ctypes.cast(getattr(library, f), ctypes.c_void_p).value for f in _FUNCTIONS]
     except (OSError, AttributeError) as error:
-        return 0, f"mj_step not found in {libraries[0].name}: {error}"
-    return int(address or 0), "" if address else f"mj_step has no address in {libraries[0]}"
+        return (), f"{', '.join(_FUNCTIONS)} not all found in {libraries[0].name}: {error}"
+    if not all(addresses):
+        return (), f"{', '.join(_FUNCTIONS)} not all have an address in {libraries[0]}"
+    return tuple(int(a) for a in addresses), ""
 
 
 def enabled() -> bool:
@@ -67,7 +72,7 @@ def enabled() -> bool:
 
 def available() -> bool:
     """Whether `run` can step (built, library found, not turned off)."""
-    return _enabled and _substep_kernel is not None and _mj_step_address()[0] != 0
+    return _enabled and _substep_kernel is not None and bool(_addresses()[0])
 
 
 def status() -> str:
@@ -76,8 +81,8 @@ def status() -> str:
         return f"mujoco.rollout: {_UNAVAILABLE}"
     if not _enabled:
         return "mujoco.rollout: the compiled sub-steps are turned off (PRIAMOS_SUBSTEP_KERNEL=0)"
-    address, why = _mj_step_address()
-    return "compiled (mj_step in a loop)" if address else f"mujoco.rollout: {why}"
+    addresses, why = _addresses()
+    return "compiled (mj_step in a loop)" if addresses else f"mujoco.rollout: {why}"
 
 
 class Loop:
@@ -93,9 +98,11 @@ class Loop:
         contact: int,
         bad_warning: int,
         speed_limit: float,
+        saved_spec: int | None = None,
     ) -> None:
         self._model, self._data = model, data  # kept alive while their addresses are used
-        self._head = (_mj_step_address()[0], model._address, data._address)
+        step, forward, get_state = _addresses()[0]
+        self._head = (step, model._address, data._address)
         self._ctrl = data.ctrl
         self._tail = (
             np.ascontiguousarray(actuators, dtype=np.int32),
@@ -107,6 +114,11 @@ class Loop:
             int(bad_warning),
             float(speed_limit),
         )
+        # For `period`: mj_forward after the period, and the state before it into `saved`.
+        self.saved: np.ndarray | None = None
+        if saved_spec is not None:
+            self.saved = np.empty(mujoco.mj_stateSize(model, saved_spec))
+            self._period_tail = (*self._tail, forward, get_state, int(saved_spec), self.saved)
 
     def __call__(
         self, blend: np.ndarray | None, start: np.ndarray, target: np.ndarray, nstep: int
@@ -118,4 +130,18 @@ class Loop:
         `bad_warning` counter rose, as `suite.Physics._substeps` does."""
         return _substep_kernel.run(
             *self._head, blend, start, target, nstep, self._ctrl, *self._tail
+        )[:3]
+
+    def period(
+        self, blend: np.ndarray | None, start: np.ndarray, target: np.ndarray, nstep: int
+    ) -> tuple[bool, bool]:
+        """A control period's whole physics in one call: the state first into `saved` (the
+        spec given at construction), then `__call__`'s sub-steps, then, where the period ran
+        whole, mj_forward. Returns (the robot touched anything, the period diverged: too
+        fast, or the bad-warning counter rose; then no mj_forward ran)."""
+        if self.saved is None:
+            raise ValueError("period: this Loop was made without saved_spec")
+        _, touched, too_fast, warned = _substep_kernel.run(
+            *self._head, blend, start, target, nstep, self._ctrl, *self._period_tail
         )
+        return touched, too_fast or warned

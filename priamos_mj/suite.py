@@ -221,6 +221,11 @@ class Physics(mujoco.Physics):
         ids = self._ids()
         return ids.views(self.raw_data).qpos[ids.qpos_index].copy()
 
+    def planar_floats(self) -> list[float]:
+        """`planar_qpos()` as three Python floats (the per-step arithmetic runs on floats)."""
+        ids = self._ids()
+        return ids.views(self.raw_data).qpos[ids.qpos_index].tolist()
+
     def command_offset(self, offset: np.ndarray, duration: float) -> None:
         """Start executing a body-frame offset over the next `duration` seconds."""
         self._command = omnibase.plan_offset(self, offset, duration)
@@ -238,12 +243,29 @@ class Physics(mujoco.Physics):
         where the caller has them."""
         if start is None:
             start = self.planar_qpos()
-        c, s = heading if heading is not None else cos_sin(start[2])
-        # Python floats: the same IEEE operations as numpy's scalars, at a third of the cost.
+        heading = heading if heading is not None else cos_sin(start[2])
         dx, dy, dalpha = np.asarray(offset, dtype=np.float64).tolist()
-        delta = np.array([c * dx - s * dy, s * dx + c * dy, dalpha])
+        self._command_planar(dx, dy, dalpha, duration, start, start.tolist(), heading)
+
+    def _command_planar(
+        self,
+        dx: float,
+        dy: float,
+        dalpha: float,
+        duration: float,
+        start: np.ndarray,
+        start_floats: list[float],
+        heading: tuple[float, float],
+    ) -> None:
+        """`command_clipped_offset` on floats: `start` is `planar_qpos()`, `start_floats` its
+        `tolist()`, `heading` the cosine and sine of its yaw."""
+        c, s = heading
+        x, y, yaw = start_floats
+        # Python floats: the same IEEE operations as numpy's (start + delta), at a third of the
+        # cost.
+        target = np.array((x + (c * dx - s * dy), y + (s * dx + c * dy), yaw + dalpha))
         self._command = omnibase.OffsetCommand(
-            start=start, target=start + delta, t0=float(self.raw_data.time), duration=duration
+            start=start, target=target, t0=float(self.raw_data.time), duration=duration
         )
 
     def clear_command(self) -> None:
@@ -270,29 +292,37 @@ class Physics(mujoco.Physics):
         model, data = self.raw_model, self.raw_data
         ids = self._ids()
         views = ids.views(data)
-        bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
         # Without a callback, and with the contact sensor, the period runs in one call.
         in_one_call = self.substep_callback is None and ids.contact_sensor >= 0
         loop = views.substep_loop(ids, _DIVERGED_SPEED) if in_one_call else None
         if loop is not None:
-            saved = views.save_state(model)
-            touched, too_fast = self._compiled_substeps(loop, nstep)
-        else:
-            setpoints = self._period_setpoints(nstep)
-            outcome = self._rollout(setpoints, ids, views) if in_one_call else None
-            if outcome is None:
-                # Only the sub-step loop can stop mid-period; the rollout leaves the state as
-                # it found it whenever it declines, so this is the period's start either way.
-                saved = self.get_state()
-                outcome = self._substeps(setpoints, ids)
-            touched, too_fast = outcome
+            # The state saved, the sub-steps and the final mj_forward, in one compiled call.
+            touched, diverged = self._compiled_period(loop, nstep)
+            if diverged:
+                self._roll_back(loop.saved)
+            else:
+                self._touched = touched
+            return
+        bad_before = views.warnings[mj.mjtWarning.mjWARN_BADQACC]
+        setpoints = self._period_setpoints(nstep)
+        outcome = self._rollout(setpoints, ids, views) if in_one_call else None
+        if outcome is None:
+            # Only the sub-step loop can stop mid-period; the rollout leaves the state as it
+            # found it whenever it declines, so this is the period's start either way.
+            saved = self.get_state()
+            outcome = self._substeps(setpoints, ids)
+        touched, too_fast = outcome
         if too_fast or views.warnings[mj.mjtWarning.mjWARN_BADQACC] > bad_before:
-            self.set_state(saved)
-            self.forward()
-            self.diverged = True
+            self._roll_back(saved)
             return
         mj.mj_forward(model, data)  # kinematics and contacts of the final state, for the sonar
         self._touched = touched
+
+    def _roll_back(self, saved: np.ndarray) -> None:
+        """Back to the period's start after it diverged (`diverged` tells the task)."""
+        self.set_state(saved)
+        self.forward()
+        self.diverged = True
 
     def _period_setpoints(self, nstep: int) -> np.ndarray:
         """The set-points of the period's sub-steps, (nstep, actuators)."""
@@ -301,16 +331,15 @@ class Physics(mujoco.Physics):
             return np.tile(data.ctrl[self._ids().actuators], (nstep, 1))
         return self._command.period_setpoints(data.time, nstep, model.opt.timestep)
 
-    def _compiled_substeps(self, loop: Any, nstep: int) -> tuple[bool, bool]:
-        """`_substeps` without a callback, in one compiled call (`substep_kernel.Loop`):
-        (robot touched anything, robot too fast); it stops where `_substeps` stops."""
+    def _compiled_period(self, loop: Any, nstep: int) -> tuple[bool, bool]:
+        """`_substeps` without a callback, and the final mj_forward, in one compiled call
+        (`substep_kernel.Loop.period`, which saves the starting state in `loop.saved`): (robot
+        touched anything, the period diverged); it stops where `_substeps` stops."""
         command = self._command
         if command is None:  # the servos hold the set-points ctrl has
-            _, touched, too_fast = loop(None, _NO_OFFSET, _NO_OFFSET, nstep)
-        else:
-            blend = command.period_blend(self.raw_data.time, nstep, self.raw_model.opt.timestep)
-            _, touched, too_fast = loop(blend, command.start, command.target, nstep)
-        return touched, too_fast
+            return loop.period(None, _NO_OFFSET, _NO_OFFSET, nstep)
+        blend = command.period_blend(self.raw_data.time, nstep, self.raw_model.opt.timestep)
+        return loop.period(blend, command.start, command.target, nstep)
 
     def _rollout(
         self, setpoints: np.ndarray, ids: StepLayout, views: DataViews
@@ -572,11 +601,11 @@ class Navigate(base.Task):
         self.sonar_config = sonar_config or sonar_model.DEFAULT_CONFIG
         self._bounds = omnibase.offset_bounds(self.sample_period)
         self._lower = -self._bounds
+        self._limits = tuple(zip(self._lower.tolist(), self._bounds.tolist(), strict=True))
         self._scan: sonar_model.Scan | None = None
         self._odometry = np.zeros(3)
-        self._pose_before = np.zeros(3)
-        self._heading_before = (1.0, 0.0)  # cos_sin(self._pose_before[2])
-        self._action = np.zeros(3)
+        self._pose_before = [0.0, 0.0, 0.0]  # planar_floats() at the period's start
+        self._heading_before = (1.0, 0.0)  # cos_sin of its yaw
         super().__init__(random=random)
 
     # -- episode ------------------------------------------------------------------------
@@ -593,26 +622,30 @@ class Navigate(base.Task):
         yaw = physics.site_yaw(self.start_site) + self.random.uniform(-spread, spread)
         set_pose(physics, x, y, yaw)
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
-        self._pose_before = physics.planar_qpos()
+        self._pose_before = physics.planar_floats()
         self._heading_before = cos_sin(self._pose_before[2])
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
         """Start executing the offset; NaN or infinite actions are refused."""
-        action = require_finite("action (Dx, Dy, Dalpha)", action, 3)
-        # np.clip's result, without its wrapper: max with the lower bound, min with the upper.
-        self._action = np.minimum(np.maximum(action, self._lower), self._bounds)
-        self._pose_before = physics.planar_qpos()
-        self._heading_before = cos_sin(self._pose_before[2])
-        physics.command_clipped_offset(
-            self._action, self.sample_period, self._pose_before, self._heading_before
-        )
+        dx, dy, dalpha = require_finite("action (Dx, Dy, Dalpha)", action, 3).tolist()
+        # np.clip's values: max with the lower bound, then min with the upper (the bounds are
+        # not zero, so no sign of a zero can differ), on floats.
+        (lo_x, hi_x), (lo_y, hi_y), (lo_a, hi_a) = self._limits
+        dx, dy = min(max(dx, lo_x), hi_x), min(max(dy, lo_y), hi_y)
+        dalpha = min(max(dalpha, lo_a), hi_a)
+        start = physics.planar_qpos()
+        self._pose_before = start_floats = start.tolist()
+        self._heading_before = heading = cos_sin(start[2])
+        physics._command_planar(dx, dy, dalpha, self.sample_period, start, start_floats, heading)
 
     def after_step(self, physics: Physics) -> None:
         """Let the operator catch up, then scan once (the sonar's 1 Hz cycle)."""
         if self.operator.enabled or not is_parked(physics):
             follow(physics, self.operator)
-        dx, dy, dalpha = (physics.planar_qpos() - self._pose_before).tolist()
+        x, y, yaw = physics.planar_floats()
+        x0, y0, yaw0 = self._pose_before
+        dx, dy, dalpha = x - x0, y - y0, yaw - yaw0
         c, s = self._heading_before  # the frame at the period's start
         self._odometry = np.array([c * dx + s * dy, -s * dx + c * dy, dalpha])
         self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
