@@ -12,9 +12,9 @@ Absolute times are reported too, labelled as this machine's: they say nothing ab
 Those two, and `replicate_over_physics`, are also timed "before": the control step as it was
 before the second speed step (`experiments.bench_reference`, which gives the same trajectories
 bit for bit) and the sonar scan as first written (`priamos_mj.sonar_reference`), in the same
-run as the current ones (the control steps in alternating blocks, each over its own bare
-physics; the scans repeat by repeat on the same states), so that both columns come from one
-run.
+run as the current ones (the control steps in alternating blocks, each block after an untimed
+step of its own and each step over its own bare physics; the scans repeat by repeat on the same
+states), so that both columns come from one run.
 - `rbf_forward_batch_over_loop`: the corner skill's C_S on a batch of states, over one forward
   per state.
 - `learn_over_physics`: `learning.pipeline.learn_skill` on the corner_t demonstrations over the
@@ -141,22 +141,27 @@ def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
     and the step as it was, in the same run, each over its own bare physics (the two follow
     the same trajectory, bit for bit: the same seed, the same actions).
 
-    The two alternate in blocks of `_BLOCK` steps, not step by step: a step timed right
-    after the other implementation's finds the caches filled with that one's data and code,
-    which slows the faster one most (measured: corner_t 1.19 alone, 1.24 right after the
-    old step; docking 1.22 and 1.36). Blocks keep both in the same minutes of the run, so
-    that a machine busy for a while slows both alike."""
+    The two alternate in blocks of `_BLOCK` steps, not step by step, and each block starts
+    with one untimed step: a step run right after the other implementation's finds the
+    caches filled with that one's data and code, which slows the faster one most (measured
+    by position in a block of 10: the first step 1.31 in corner_t and 1.34 in docking, the
+    others 1.19-1.25). A run steps one implementation only, so its steps are timed after
+    a step of their own, as after the run's warm-up. Blocks keep both in the same minutes
+    of the run, so that a machine busy for a while slows both alike."""
     steppers = (_Stepper(task), _Stepper(task, before=True))
     times: tuple[list[float], ...] = ([], [], [], [])  # step, physics; old step, old physics
-    blocks = -(-(_WARMUP + repeats) // _BLOCK)
+    for stepper in steppers:
+        for _ in range(_WARMUP):
+            _timed_step(stepper)
+    blocks = -(-repeats // _BLOCK)
     for block in range(blocks):
         # Alternate which goes first, so that neither always follows the other.
         for which in (0, 1) if block % 2 == 0 else (1, 0):
-            for k in range(_BLOCK):
+            _timed_step(steppers[which])  # back in the caches after the other's block
+            for _ in range(_BLOCK):
                 t_step, t_physics = _timed_step(steppers[which])
-                if block * _BLOCK + k >= _WARMUP:
-                    times[2 * which].append(t_step)
-                    times[2 * which + 1].append(t_physics)
+                times[2 * which].append(t_step)
+                times[2 * which + 1].append(t_physics)
     steps, physics, old_steps, old_physics = (t[:repeats] for t in times)
     return {**_figure(steps, physics, old_steps, old_physics), "sub_steps": steppers[0].n_sub}
 
@@ -419,7 +424,8 @@ def format_report(result: dict[str, Any]) -> str:
     lines = [
         f"priamos bench: medians of {result['repeats']} repeats after a warm-up; each ratio is "
         "of two things timed in the same run; 'before' is the old step and sonar scan, timed "
-        "in the same run (the steps in alternating blocks, each over its own physics)",
+        "in the same run (the steps in alternating blocks, each after an untimed step of its "
+        "own, each over its own physics)",
         header,
         "-" * len(header),
     ]

@@ -72,6 +72,25 @@ static inline __attribute__((always_inline)) double sum3(const double a[3], cons
     }
 }
 
+/* One face of a wall's box in MuJoCo's ray_box: `num` is the face's offset minus the ray
+ * origin's local coordinate across it, `l` the ray's local direction across it, `l_o`, `p_o`
+ * and `size_o` the other axis's direction, origin and half-size. Keeps the nearest hit. */
+static inline __attribute__((always_inline)) void face_hit(
+    double num, double l, double l_o, double p_o, double size_o, int cull, int face,
+    double *best, int *which)
+{
+    /* num and l of opposite signs: sol < 0, and since |l| <= 1 for a unit ray it cannot
+     * round to -0 (num is 0 or at least an ulp of the wall's size). */
+    if (cull && num != 0.0 && (num > 0.0) != (l > 0.0)) return;
+    const double sol = num / l;
+    double cross = sol * l_o;
+    cross += p_o;
+    if (fabs(cross) <= size_o && sol >= 0.0 && sol < *best) {
+        *best = sol;
+        *which = face;
+    }
+}
+
 /* wall_rays.WallSet.cast for one ray: the face index (4W where nothing is hit) and the
  * distance (-1 where nothing is hit). With `use_cutoff`, mj_multiRay's bounding-sphere skip. */
 static inline __attribute__((always_inline)) void cast_ray(
@@ -130,30 +149,18 @@ static inline __attribute__((always_inline)) void cast_ray(
         lv0 += m3 * vec[1];
         double lv1 = m1 * vec[0];
         lv1 += m4 * vec[1];
-        const double lv0n = fabs(lv0) <= MINVAL ? NAN : lv0;
-        const double lv1n = fabs(lv1) <= MINVAL ? NAN : lv1;
-        const double side[4] = {-s0, s0, -s1, s1};
-        const double *lp[4] = {&lp0, &lp0, &lp1, &lp1};
-        const double lv[4] = {lv0n, lv0n, lv1n, lv1n};
-        const double *lp_o[4] = {&lp1, &lp1, &lp0, &lp0};
-        const double lv_o[4] = {lv1, lv1, lv0, lv0};
-        const double size_o[4] = {s1, s1, s0, s0};
         double best = INFINITY;
         int which = 0;
-        for (int face = 0; face < 4; ++face) {
-            const double l = lv[face];
-            if (isnan(l)) continue; /* the ray runs parallel to these faces: sol is NaN */
-            const double num = side[face] - *lp[face];
-            /* num and l of opposite signs: sol < 0, and since |l| <= 1 for a unit ray it
-             * cannot round to -0 (num is 0 or at least an ulp of the wall's size). */
-            if (cull && num != 0.0 && (num > 0.0) != (l > 0.0)) continue;
-            const double sol = num / l;
-            double cross = sol * lv_o[face];
-            cross += *lp_o[face];
-            if (fabs(cross) <= size_o[face] && sol >= 0.0 && sol < best) {
-                best = sol;
-                which = face;
-            }
+        /* The faces in MuJoCo's order: x = -s0, x = +s0 (where the ray is not parallel to
+         * them: |lv0| > MINVAL, else sol is NaN), then y = -s1, y = +s1; written out, not
+         * looped over tables of pointers, for the compiler. */
+        if (fabs(lv0) > MINVAL) {
+            face_hit(-s0 - lp0, lv0, lv1, lp1, s1, cull, 0, &best, &which);
+            face_hit(s0 - lp0, lv0, lv1, lp1, s1, cull, 1, &best, &which);
+        }
+        if (fabs(lv1) > MINVAL) {
+            face_hit(-s1 - lp1, lv1, lv0, lp0, s0, cull, 2, &best, &which);
+            face_hit(s1 - lp1, lv1, lv0, lp0, s0, cull, 3, &best, &which);
         }
         /* argmin: the first of equals by wall index (the walls may come nearest first) */
         if (best < best_all || (best == best_all && best < INFINITY && w < best_wall)) {
