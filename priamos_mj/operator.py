@@ -57,8 +57,17 @@ def has_operator(physics: Any) -> bool:
 _MOCAP_IDS: weakref.WeakKeyDictionary[mujoco.MjModel, int] = weakref.WeakKeyDictionary()
 
 
+# The last model asked and its index, looked at first (a weak key lookup makes a weak
+# reference every call); held weakly, as the dictionary holds its keys.
+_last_mocap: tuple[weakref.ref, int] | None = None
+
+
 def _mocap_id(model: mujoco.MjModel) -> int:
     """The operator's mocap index, looked up once per model (`follow` runs every step)."""
+    global _last_mocap
+    last = _last_mocap
+    if last is not None and last[0]() is model:
+        return last[1]
     mocap = _MOCAP_IDS.get(model)
     if mocap is None:
         body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY)
@@ -66,6 +75,7 @@ def _mocap_id(model: mujoco.MjModel) -> int:
         if mocap < 0:
             raise ValueError(f"body {OPERATOR_BODY!r} must be a mocap body")
         _MOCAP_IDS[model] = mocap
+    _last_mocap = (weakref.ref(model), mocap)
     return mocap
 
 

@@ -307,12 +307,22 @@ _SAME_WALLS = ("geoms", "static", "moving")  # WallSets with these equal hold th
 _LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
 
 
+# The last model scanned and its layout, looked at first (a weak key lookup makes a weak
+# reference every call); the model's weak reference, so that it does not keep the model alive.
+_last_layout: tuple[weakref.ref, _Layout] | None = None
+
+
 def _layout(model: mujoco.MjModel) -> _Layout:
+    global _last_layout
+    last = _last_layout
+    if last is not None and last[0]() is model:
+        return last[1]
     layout = _LAYOUTS.get(model)
     if layout is None:
         body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
         sites = np.array([name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES])
         layout = _LAYOUTS[model] = _Layout(body=body, sites=sites)
+    _last_layout = (weakref.ref(model), layout)
     return layout
 
 

@@ -469,12 +469,13 @@ class Physics(mujoco.Physics):
 
     @staticmethod
     def _goal_terms(site: _SiteFrame, x: float, y: float, yaw: float) -> tuple[bool, float, float]:
-        centre = site.centre
-        local = site.frame.T @ (np.array([x, y, centre[2]]) - centre)
-        half = site.half
-        inside = not (abs(local[0]) > half[0] or abs(local[1]) > half[1])
-        offset = np.array([x - centre[0], y - centre[1]])
-        distance = float(np.sqrt(offset.dot(offset)))  # np.linalg.norm's own arithmetic
+        cx, cy = site.centre_xy
+        dx, dy = x - cx, y - cy
+        inside = site.contains(dx, dy)
+        offset = np.array((dx, dy))
+        # np.linalg.norm's own arithmetic: numpy's dot (fused multiply-adds on some CPUs),
+        # then a square root (correctly rounded in both numpy and the math module).
+        distance = math.sqrt(offset.dot(offset))
         return inside, distance, _wrap(yaw - site.yaw)
 
     def _site_is_static(self, sid: int) -> bool:
@@ -545,12 +546,40 @@ class _SiteFrame:
     frame: np.ndarray
     half: np.ndarray
     yaw: float
+    centre_xy: tuple[float, float] = dataclasses.field(init=False)
+    # (frame[0][i], frame[1][i], half[i]) for the site's x and y axes (i = 0, 1)
+    _axes: tuple = dataclasses.field(init=False, repr=False)
+
+    # A point this near (m) to the box's side is decided by numpy's arithmetic: above it, the
+    # float sums below and numpy's (a few roundings of metre-sized terms apart, under 1e-14
+    # m) cannot fall on different sides.
+    _NEAR_SIDE = 1e-9
+
+    def __post_init__(self) -> None:
+        f = self.frame.tolist()
+        axes = tuple((f[0][i], f[1][i], float(self.half[i])) for i in (0, 1))
+        object.__setattr__(self, "centre_xy", (float(self.centre[0]), float(self.centre[1])))
+        object.__setattr__(self, "_axes", axes)
 
     @classmethod
     def of(cls, xpos: np.ndarray, xmat: np.ndarray, model: mj.MjModel, sid: int) -> _SiteFrame:
         # row-major 3x3: [3] is (1, 0), [0] is (0, 0)
         yaw = float(np.arctan2(xmat[3], xmat[0]))
         return cls(xpos.copy(), xmat.reshape(3, 3).copy(), model.site_size[sid].copy(), yaw)
+
+    def contains(self, dx: float, dy: float) -> bool:
+        """Whether the point (dx, dy) from the centre, at the centre's height, lies in the box:
+        `frame.T @ offset` within the half-sizes, as numpy decides it. The point's local
+        coordinates are summed on floats; where one lies within `_NEAR_SIDE` of a side,
+        numpy's product decides, so that the answer is numpy's bit for bit."""
+        for fx, fy, half in self._axes:
+            margin = abs(fx * dx + fy * dy) - half
+            if abs(margin) <= self._NEAR_SIDE:
+                local = self.frame.T @ np.array((dx, dy, 0.0))
+                return not (abs(local[0]) > self.half[0] or abs(local[1]) > self.half[1])
+            if margin > 0:
+                return False
+        return True
 
 
 class Navigate(base.Task):

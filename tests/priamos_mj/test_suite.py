@@ -400,3 +400,43 @@ def test_the_float_wrap_is_wrap_angle_bit_for_bit() -> None:
     edges = [k * np.pi for k in range(-6, 7)] + [np.nextafter(np.pi, 0.0), -0.0, 0.0, 1e-300]
     for angle in np.concatenate([rng.uniform(-50.0, 50.0, 100000), edges]).tolist():
         assert suite._wrap(angle) == float(wrap_angle(angle)), angle
+
+
+def _inside_as_numpy(site, x: float, y: float) -> bool:
+    """The goal box test as numpy computed it before (frame.T @ offset, against the halves)."""
+    local = site.frame.T @ (np.array([x, y, site.centre[2]]) - site.centre)
+    return not (abs(local[0]) > site.half[0] or abs(local[1]) > site.half[1])
+
+
+@pytest.mark.parametrize("task", suite.ALL_TASKS)
+def test_the_goal_box_test_on_floats_is_numpys_bit_for_bit(task) -> None:
+    physics = suite.load(task).physics
+    real = physics._static_site(physics._site_id("goal_region"))
+    rng = np.random.default_rng(3)
+    sites = [real]
+    for yaw in rng.uniform(-np.pi, np.pi, 5):  # the same box, turned
+        c, s = np.cos(yaw), np.sin(yaw)
+        frame = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        sites.append(suite._SiteFrame(real.centre, frame, real.half, float(yaw)))
+    near_sides = 0
+    for site in sites:
+        half = site.half[:2]
+        offsets = rng.uniform(-2 * half.max(), 2 * half.max(), (3000, 2)).tolist()
+        for _ in range(3000):  # on a side, and a few roundings to either side of it
+            axis = rng.integers(2)
+            local = np.zeros(3)
+            local[axis] = half[axis] * rng.choice([-1, 1])
+            local[1 - axis] = rng.uniform(-half[1 - axis], half[1 - axis])
+            world = site.frame @ local
+            wobble = rng.integers(-4, 5) * np.spacing(max(abs(world[0]), abs(world[1])))
+            offsets.append([float(world[0] + wobble), float(world[1] - wobble)])
+        cx, cy = site.centre_xy
+        for ox, oy in offsets:
+            x, y = cx + ox, cy + oy
+            dx, dy = x - cx, y - cy  # as goal_terms computes them
+            assert site.contains(dx, dy) == _inside_as_numpy(site, x, y), (x, y)
+            near = min(
+                abs(abs(site.frame[0, i] * dx + site.frame[1, i] * dy) - half[i]) for i in (0, 1)
+            )
+            near_sides += near <= suite._SiteFrame._NEAR_SIDE
+    assert near_sides > 1000  # numpy's own arithmetic decided these
