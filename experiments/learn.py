@@ -10,7 +10,7 @@ import numpy as np
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig, LearnReport, learn_skill, training_set
 from learning.skill import Skill
-from priamos_mj import demos, suite
+from priamos_mj import demos, env_pool, suite
 from priamos_mj.impairment import agreement, detect_impaired_sensors
 from priamos_mj.sonar import NUM_SENSORS
 
@@ -128,53 +128,55 @@ def apply_in_suite(
 
     results = []
     for seed in seeds:
-        env = suite.load(task, {**(task_kwargs or {}), "random": int(seed), "end_at_goal": False})
-        period = skill.info.get("sample_period")
-        if period is not None and period != env.control_timestep():
-            raise ValueError(
-                f"the skill was demonstrated with a {period} s sample period, but {task} runs "
-                f"at {env.control_timestep()} s: its offsets would mean other motions"
+        # A kept environment of these settings, seeded anew: the same run as a fresh one.
+        kwargs = {**(task_kwargs or {}), "random": int(seed), "end_at_goal": False}
+        with env_pool.lease(task, kwargs) as env:
+            period = skill.info.get("sample_period")
+            if period is not None and period != env.control_timestep():
+                raise ValueError(
+                    f"the skill was demonstrated with a {period} s sample period, but {task} runs "
+                    f"at {env.control_timestep()} s: its offsets would mean other motions"
+                )
+            seen_goal, path = [], []
+            first = env.reset()
+            start = suite.privileged(env)["pose"]
+
+            def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal, path=path) -> bool:
+                info = suite.privileged(env)
+                seen_goal.append(bool(info["success"]))
+                path.append([float(v) for v in info["pose"][:2]])
+                return False
+
+            record = apply_skill(skill, env, max_steps=max_steps, stop=watch, timestep=first)
+            privileged = suite.privileged(env)
+            known = skill_side(
+                skill,
+                record.outcome,
+                record.readings[-1],
+                record.states,
+                int(record.novel(r_min).sum()),
             )
-        seen_goal, path = [], []
-        first = env.reset()
-        start = suite.privileged(env)["pose"]
-
-        def watch(step: int, y: np.ndarray, env=env, seen_goal=seen_goal, path=path) -> bool:
-            info = suite.privileged(env)
-            seen_goal.append(bool(info["success"]))
-            path.append([float(v) for v in info["pose"][:2]])
-            return False
-
-        record = apply_skill(skill, env, max_steps=max_steps, stop=watch, timestep=first)
-        privileged = suite.privileged(env)
-        known = skill_side(
-            skill,
-            record.outcome,
-            record.readings[-1],
-            record.states,
-            int(record.novel(r_min).sum()),
-        )
-        miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
-        in_goal = bool(privileged["success"])
-        collision = bool(privileged["collision"])
-        results.append(
-            {
-                "seed": int(seed),
-                "outcome": record.outcome,
-                "steps": record.steps,
-                "success": record.outcome == "goal" and in_goal and not collision,
-                "reached": in_goal or any(seen_goal),
-                "collision": collision,
-                "final_distance": float(miss),
-                "start": [float(v) for v in start],
-                "end": end_object(record.outcome, record.steps, known, end_facts(env)),
-            }
-        )
-        if paths:  # the poses before each action, and the final one
-            results[-1]["path"] = [
-                *path[: record.steps],
-                [float(v) for v in privileged["pose"][:2]],
-            ]
+            miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
+            in_goal = bool(privileged["success"])
+            collision = bool(privileged["collision"])
+            results.append(
+                {
+                    "seed": int(seed),
+                    "outcome": record.outcome,
+                    "steps": record.steps,
+                    "success": record.outcome == "goal" and in_goal and not collision,
+                    "reached": in_goal or any(seen_goal),
+                    "collision": collision,
+                    "final_distance": float(miss),
+                    "start": [float(v) for v in start],
+                    "end": end_object(record.outcome, record.steps, known, end_facts(env)),
+                }
+            )
+            if paths:  # the poses before each action, and the final one
+                results[-1]["path"] = [
+                    *path[: record.steps],
+                    [float(v) for v in privileged["pose"][:2]],
+                ]
     return results
 
 

@@ -10,6 +10,7 @@ trial, who answered, every answer and every action the person gave, with its ste
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import sys
@@ -22,7 +23,7 @@ from experiments import interrupts
 from experiments.files import check_output, write_json_atomic
 from learning.refine import RefineConfig, TrialResult, User, refine
 from learning.skill import Skill
-from priamos_mj import suite
+from priamos_mj import env_pool, suite
 
 ROWS = ("C_S", "r_S", "t_S", "e_S", "success", "reached", "evaluation", "outcome", "steps")
 
@@ -53,18 +54,23 @@ def refine_in_suite(
         raise ValueError(f"unknown task {task!r}: expected one of {list(suite.ALL_TASKS)}")
     period = skill.info.get("sample_period")
 
-    def make_env(k: int):
-        kwargs = {**(task_kwargs or {}), "random": trial_seed(seed, k), "end_at_goal": False}
-        env = suite.load(task, kwargs)
-        if period is not None and period != env.control_timestep():
-            raise ValueError(
-                f"the skill was demonstrated with a {period} s sample period, but {task} runs "
-                f"at {env.control_timestep()} s"
-            )
-        return env
+    # Trials run one after another: each trial's environment is given back to the pool when
+    # the next is asked for, and the last when refinement ends (the same runs as fresh ones).
+    with contextlib.ExitStack() as leases:
 
-    config = config or RefineConfig(seed=seed)
-    return refine(skill, make_env, user, trials, config, after_trial)
+        def make_env(k: int):
+            leases.close()
+            kwargs = {**(task_kwargs or {}), "random": trial_seed(seed, k), "end_at_goal": False}
+            env = leases.enter_context(env_pool.lease(task, kwargs))
+            if period is not None and period != env.control_timestep():
+                raise ValueError(
+                    f"the skill was demonstrated with a {period} s sample period, but {task} "
+                    f"runs at {env.control_timestep()} s"
+                )
+            return env
+
+        config = config or RefineConfig(seed=seed)
+        return refine(skill, make_env, user, trials, config, after_trial)
 
 
 def table(results: Sequence[TrialResult]) -> str:

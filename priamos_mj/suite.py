@@ -100,6 +100,10 @@ class Environment(control.Environment):
     would name `sonar` and `odometry` while the data holds one `observations` array.
     """
 
+    def restart(self) -> None:
+        """The next `step` starts a new episode, as after an episode's end (`reset` does too)."""
+        self._reset_next_step = True
+
     def observation_spec(self) -> collections.OrderedDict:
         spec = super().observation_spec()
         if not self._flat_observation:
@@ -636,6 +640,11 @@ class Navigate(base.Task):
         self._pose_before = [0.0, 0.0, 0.0]  # planar_floats() at the period's start
         self._heading_before = (1.0, 0.0)  # cos_sin of its yaw
         super().__init__(random=random)
+
+    def reseed(self, random: int | None) -> None:
+        """The random state `Navigate(random=random)` starts with (dm_control's Task turns a
+        seed into a RandomState): the environment runs on as one loaded with that seed."""
+        self._random = np.random.RandomState(random)
 
     # -- episode ------------------------------------------------------------------------
     def initialize_episode(self, physics: Physics) -> None:
