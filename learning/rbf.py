@@ -120,6 +120,18 @@ class RBFNetwork(nn.Module):
         return f"units={self.n_units}, inputs={self.n_inputs}, outputs={self.n_outputs}"
 
     def _input(self, x: ArrayLike) -> torch.Tensor:
+        centers = self.centers
+        if (
+            type(x) is np.ndarray
+            and x.dtype == np.float64
+            and centers.dtype == torch.float64
+            and x.shape == (centers.shape[1],)
+        ):
+            # One state, as a skill asks every step: the same tensor as below, with the
+            # finiteness checked on Python floats (a torch call costs more than the 13 checks).
+            if not all(map(math.isfinite, x.tolist())):
+                raise ValueError("x: expected finite inputs")
+            return torch.from_numpy(x)[None]
         t = torch.as_tensor(np.asarray(x) if not isinstance(x, torch.Tensor) else x)
         t = t.to(self.centers.dtype)
         if t.ndim == 1:

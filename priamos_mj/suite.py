@@ -199,7 +199,13 @@ class Physics(mujoco.Physics):
     raw_model: mj.MjModel
     raw_data: mj.MjData
     # What is looked up once per model; forgotten with the model.
-    _PER_MODEL = ("_ids_cache", "_site_ids", "_static_sites", "_goal_terms_kept")
+    _PER_MODEL = (
+        "_ids_cache",
+        "_site_ids",
+        "_static_sites",
+        "_goal_terms_kept",
+        "_operator_table",
+    )
 
     def _reload_from_data(self, data: wrapper.MjData) -> None:
         super()._reload_from_data(data)
@@ -527,6 +533,17 @@ class Physics(mujoco.Physics):
         centre = self.raw_data.site_xpos[self._site_id(site)]
         return float(np.linalg.norm(np.array([x - centre[0], y - centre[1]])))
 
+    def is_operator_geom(self, geoms: np.ndarray) -> np.ndarray:
+        """`np.isin(geoms, operator_geoms(self))` for geom ids, -1 (no geom) included: a table
+        per model looked up (privileged() asks every step)."""
+        table = getattr(self, "_operator_table", None)
+        if table is None:
+            # One entry per geom and a last one, False, that id -1 reads.
+            table = np.zeros(self.raw_model.ngeom + 1, dtype=bool)
+            table[operator_geoms(self)] = True
+            self._operator_table = table
+        return table[np.asarray(geoms, dtype=np.int64)]
+
     def collided(self) -> bool:
         """Whether any geom of the robot is in contact with anything, or was at any sub-step
         of the last `step`."""
@@ -756,7 +773,7 @@ class Navigate(base.Task):
             "collision": physics.collided(),
             "diverged": physics.diverged,
             "echo_geoms": self._scan.echo_geoms.copy(),
-            "operator_sensors": np.isin(self._scan.echo_geoms, operator_geoms(physics)),
+            "operator_sensors": physics.is_operator_geom(self._scan.echo_geoms),
         }
 
 

@@ -440,3 +440,15 @@ def test_the_goal_box_test_on_floats_is_numpys_bit_for_bit(task) -> None:
             )
             near_sides += near <= suite._SiteFrame._NEAR_SIDE
     assert near_sides > 1000  # numpy's own arithmetic decided these
+
+
+def test_the_operator_geom_table_is_isin() -> None:
+    from priamos_mj.operator import operator_geoms
+
+    for operator in (OperatorConfig(), OperatorConfig(enabled=False)):
+        physics = suite.load("corner_t", {"operator": operator}).physics
+        ids = np.arange(-1, physics.model.ngeom)
+        assert operator_geoms(physics).size > 0
+        want = np.isin(ids, operator_geoms(physics))
+        got = physics.is_operator_geom(ids)
+        assert got.dtype == want.dtype and np.array_equal(got, want)
