@@ -31,7 +31,7 @@ from priamos_mj._physics import (
 )
 from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, is_parked, operator_geoms
-from priamos_mj.pose import get_pose, set_pose
+from priamos_mj.pose import set_pose
 
 _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
@@ -223,8 +223,8 @@ class Physics(mujoco.Physics):
         return cls.from_model(wrapper.MjModel(spec.compile()))
 
     def pose(self) -> np.ndarray:
-        """The robot's (x, y, yaw)."""
-        return np.array(get_pose(self))
+        """The robot's (x, y, yaw), yaw wrapped: `get_pose`, with the ids looked up once."""
+        return np.array(self._xy_yaw())
 
     def planar_qpos(self) -> np.ndarray:
         """qpos of joint_x, joint_y, joint_th (yaw unwrapped), a copy."""

@@ -130,25 +130,30 @@ class SimulatedUser:
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
-        self._note_pose(step)
-        self._stopped = self._should_abort(step, action)
+        info = self._privileged()  # one look at the state decides (the look-ahead restores it)
+        self._note_pose(step, info)
+        self._stopped = self._should_abort(step, action, info)
         return self._stopped
 
-    def _note_pose(self, step: int) -> None:
+    def _note_pose(self, step: int, info: dict[str, Any] | None = None) -> None:
         self._asked = True
-        pose = self._privileged()["pose"]
+        pose = (info or self._privileged())["pose"]
         if step < len(self.poses):
             self.poses[step] = pose
         else:
             self.poses.append(pose)
 
-    def _should_abort(self, step: int, action: np.ndarray) -> bool:
-        self._reached |= self._in_goal()
-        if self._in_goal() and (not self.config.wait_at_goal or self._moving_away(action)):
+    def _should_abort(
+        self, step: int, action: np.ndarray, info: dict[str, Any] | None = None
+    ) -> bool:
+        info = info or self._privileged()
+        in_goal = bool(info["success"])
+        self._reached |= in_goal
+        if in_goal and (not self.config.wait_at_goal or self._moving_away(action, info)):
             self.reason = "at_goal"
         elif self.config.look_ahead and self.would_collide(action):
             self.reason = "collision_imminent"
-        elif self._distance() > self._start_distance + self.config.leave_margin:
+        elif self._distance(info) > self._start_distance + self.config.leave_margin:
             self.reason = "leaving_workspace"
         elif step >= self._patience:
             self.reason = "too_long"
@@ -202,8 +207,8 @@ class SimulatedUser:
     def _collided(self) -> bool:
         return bool(self._privileged()["collision"])
 
-    def _distance(self) -> float:
-        info = self._privileged()
+    def _distance(self, info: dict[str, Any] | None = None) -> float:
+        info = info or self._privileged()
         return float(np.linalg.norm(info["pose"][:2] - info["goal"][:2]))
 
     def _evaluation(self) -> float:
@@ -221,10 +226,10 @@ class SimulatedUser:
         progress = 1.0 - self._distance() / max(self._start_distance, 1e-9)
         return -1.0 + float(np.clip(progress, 0.0, 1.0))
 
-    def _moving_away(self, action: np.ndarray) -> bool:
+    def _moving_away(self, action: np.ndarray, info: dict[str, Any] | None = None) -> bool:
         """Whether `action` would take the robot no nearer the goal's centre: it has come as
         close as it will (or stops), so a person waiting for t_S stops it here."""
-        info = self._privileged()
+        info = info or self._privileged()
         x, y, yaw = info["pose"]
         goal = info["goal"][:2]
         c, s = np.cos(yaw), np.sin(yaw)

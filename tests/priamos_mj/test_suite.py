@@ -387,6 +387,7 @@ def test_the_pose_read_once_per_check_is_get_pose() -> None:
     for _ in range(200):
         set_pose(env.physics, *rng.uniform(-3.0, 3.0, 2), rng.uniform(-20.0, 20.0))
         assert env.physics._xy_yaw() == get_pose(env.physics)
+        assert tuple(env.physics.pose().tolist()) == get_pose(env.physics)
         inside, distance, yaw_error = env.physics.goal_terms("goal_region")
         assert inside == env.physics.in_region("goal_region")
         assert distance == env.physics.distance_to("goal_region")
