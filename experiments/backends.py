@@ -200,7 +200,11 @@ def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backe
                 else:
                     yield Outcome(key, value, seconds=seconds, peak_rss_mb=rss)
     finally:  # also when the caller stops early: tasks in flight are redone on resume
-        for ref in pending:
-            ray.cancel(ref, force=True)
         if started:
+            # Our own local cluster: shutting it down ends its tasks. Cancelling them first
+            # raced with their replies after a Ctrl-C to the process group (a Ray check
+            # failure that ended the program with status 1, in 4 runs of 10).
             ray.shutdown()
+        else:
+            for ref in pending:
+                ray.cancel(ref, force=True)
