@@ -290,8 +290,9 @@ class Physics(mujoco.Physics):
         A diverging simulation does not raise: it is rolled back to the last good state and
         `diverged` is set, so that the task can end the episode cleanly. This is the hot loop
         of the suite: the period's set-points are computed at once and the sub-steps run in
-        one compiled call of MuJoCo's mj_step (`substep_kernel`), which checks the speed and
-        the robot's contact sensor (for collisions within the period) after each; where it
+        one compiled call of MuJoCo's mj_step (`substep_kernel`), which saves the starting
+        state first, checks the speed and the robot's contact sensor (for collisions within
+        the period) after each sub-step, and ends with the final mj_forward; where it
         is not built, in one `mujoco.rollout` call. With a sub-step callback, or a model
         without the contact sensor, they run one by one in Python. All three give the same
         trajectory bit for bit.
