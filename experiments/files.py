@@ -11,21 +11,7 @@ from typing import Any
 
 def write_json_atomic(path: Path, data: Any) -> None:
     """Write `data` as JSON to `path` atomically (the old file stays whole until the new is)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent
-    )
-    try:
-        os.fchmod(fd, 0o666 & ~umask())  # mkstemp makes it 0600; results are for sharing
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=True)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, json.dumps(data, indent=1, sort_keys=True))
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -36,7 +22,7 @@ def write_text_atomic(path: Path, text: str) -> None:
         prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent
     )
     try:
-        os.fchmod(fd, 0o666 & ~umask())
+        os.fchmod(fd, 0o666 & ~umask())  # mkstemp makes it 0600; results are for sharing
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()

@@ -6,6 +6,7 @@ import dataclasses
 import math
 import threading
 import weakref
+from collections.abc import Callable
 from typing import Any
 
 import mujoco
@@ -17,6 +18,27 @@ from priamos_mj import substep_kernel
 ROBOT_BODY = "priamos"
 JOINTS = ("joint_x", "joint_y", "joint_th")
 ACTUATORS = ("act_x", "act_y", "act_th")
+
+
+class PerModel:
+    """`make(model)`, computed once per model and held weakly by it (forgotten with it). The
+    last model asked is looked at first: a weak-key lookup makes a weak reference every call,
+    and the hot callers (the scan, the operator, every step) ask of one model in a row."""
+
+    def __init__(self, make: Callable[[Any], Any]) -> None:
+        self._make = make
+        self._values: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._last: tuple[weakref.ref, Any] | None = None
+
+    def __call__(self, model: Any) -> Any:
+        last = self._last
+        if last is not None and last[0]() is model:
+            return last[1]
+        value = self._values.get(model)
+        if value is None:
+            value = self._values[model] = self._make(model)
+        self._last = (weakref.ref(model), value)
+        return value
 
 
 def raw(physics: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from priamos_mj._physics import name_id, raw
+from priamos_mj._physics import PerModel, name_id, raw
 from priamos_mj.pose import get_pose
 
 OPERATOR_BODY = "operator"
@@ -54,29 +53,16 @@ def has_operator(physics: Any) -> bool:
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY) >= 0
 
 
-_MOCAP_IDS: weakref.WeakKeyDictionary[mujoco.MjModel, int] = weakref.WeakKeyDictionary()
-
-
-# The last model asked and its index, looked at first (a weak key lookup makes a weak
-# reference every call); held weakly, as the dictionary holds its keys.
-_last_mocap: tuple[weakref.ref, int] | None = None
-
-
-def _mocap_id(model: mujoco.MjModel) -> int:
-    """The operator's mocap index, looked up once per model (`follow` runs every step)."""
-    global _last_mocap
-    last = _last_mocap
-    if last is not None and last[0]() is model:
-        return last[1]
-    mocap = _MOCAP_IDS.get(model)
-    if mocap is None:
-        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY)
-        mocap = int(model.body_mocapid[body])
-        if mocap < 0:
-            raise ValueError(f"body {OPERATOR_BODY!r} must be a mocap body")
-        _MOCAP_IDS[model] = mocap
-    _last_mocap = (weakref.ref(model), mocap)
+def _lookup_mocap_id(model: mujoco.MjModel) -> int:
+    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, OPERATOR_BODY)
+    mocap = int(model.body_mocapid[body])
+    if mocap < 0:
+        raise ValueError(f"body {OPERATOR_BODY!r} must be a mocap body")
     return mocap
+
+
+# The operator's mocap index, looked up once per model (`follow` runs every step).
+_mocap_id = PerModel(_lookup_mocap_id)
 
 
 def is_parked(physics: Any) -> bool:

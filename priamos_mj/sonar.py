@@ -23,14 +23,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import weakref
 from typing import Any
 
 import mujoco
 import numpy as np
 
 from priamos_mj import sonar_kernel
-from priamos_mj._physics import ROBOT_BODY, name_id, raw
+from priamos_mj._physics import ROBOT_BODY, PerModel, name_id, raw
 from priamos_mj.wall_rays import WallSet
 
 NUM_SENSORS = 24
@@ -304,26 +303,13 @@ _MAX_PLANS = 32  # SonarConfigs with a compiled plan kept, per model
 _SAME_WALLS = ("geoms", "static", "moving")  # WallSets with these equal hold the same tables
 
 
-_LAYOUTS: weakref.WeakKeyDictionary[mujoco.MjModel, _Layout] = weakref.WeakKeyDictionary()
+def _make_layout(model: mujoco.MjModel) -> _Layout:
+    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+    sites = np.array([name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES])
+    return _Layout(body=body, sites=sites)
 
 
-# The last model scanned and its layout, looked at first (a weak key lookup makes a weak
-# reference every call); the model's weak reference, so that it does not keep the model alive.
-_last_layout: tuple[weakref.ref, _Layout] | None = None
-
-
-def _layout(model: mujoco.MjModel) -> _Layout:
-    global _last_layout
-    last = _last_layout
-    if last is not None and last[0]() is model:
-        return last[1]
-    layout = _LAYOUTS.get(model)
-    if layout is None:
-        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
-        sites = np.array([name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES])
-        layout = _LAYOUTS[model] = _Layout(body=body, sites=sites)
-    _last_layout = (weakref.ref(model), layout)
-    return layout
+_layout = PerModel(_make_layout)  # the layout of a model, made on its first scan
 
 
 @functools.lru_cache(maxsize=32)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from priamos_mj import suite
-from priamos_mj.env_pool import EnvPool
+from priamos_mj.env_pool import EnvPool, _key
 from priamos_mj.operator import OperatorConfig
 
 
@@ -71,14 +71,17 @@ def test_a_leased_environment_starts_a_new_episode_on_its_first_step() -> None:
 
 def test_what_cannot_be_kept_is_loaded_fresh_each_time() -> None:
     pool = EnvPool()
-    state = np.random.RandomState(0)
-    for kwargs in ({"random": state}, {"random": 0, "sonar_config": None, "x": [1]}):
-        try:
-            with pool.lease("corner_t", kwargs):
-                pass
-        except TypeError:  # the unknown setting reaches the task, which refuses it
+    for _ in range(2):  # a random state, not a seed: nothing to reseed it with
+        with pool.lease("corner_t", {"random": np.random.RandomState(0)}):
             pass
-    assert len(pool) == 0
+    assert (pool.loads, pool.reuses, len(pool)) == (2, 0, 0)
+    # What an environment is kept under: every setting but the seed, where all compare.
+    assert _key("corner_t", {"random": 0, "end_at_goal": False}) == _key(
+        "corner_t", {"end_at_goal": False, "random": 5}
+    )
+    assert _key("corner_t", {"random": 0}) != _key("corner_l", {"random": 0})
+    assert _key("corner_t", {"random": 0, "start_site": ["a"]}) is None  # unhashable
+    assert _key("corner_t", {"random": True}) is None  # a bool is no seed
 
 
 def test_the_pool_keeps_at_most_max_idle() -> None:
