@@ -1,5 +1,5 @@
-"""The compiled parts of the package: the sonar scan (priamos_mj/sonar_kernel.py) and a
-period's sub-steps (priamos_mj/substep_kernel.py).
+"""The compiled parts of the package: the sonar scan (priamos_mj/sonar/kernel.py) and a
+period's sub-steps (priamos_mj/stepping/kernel.py).
 
 Everything else is in pyproject.toml. Both are optional at build time: without a C compiler
 the package installs, the sonar takes its numpy path and the suite MuJoCo's rollout, which
@@ -14,14 +14,14 @@ from setuptools import Extension, setup
 _STRICT_MATH = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
 
-def _kernel(name: str) -> Extension:
+def _kernel(package: str) -> Extension:
     return Extension(
-        f"priamos_mj.{name}",
-        sources=[f"priamos_mj/{name}.c"],
+        f"priamos_mj.{package}._kernel",
+        sources=[f"priamos_mj/{package}/_kernel.c"],
         extra_compile_args=_STRICT_MATH,
         libraries=[] if sys.platform == "win32" else ["m"],
         optional=True,
     )
 
 
-setup(ext_modules=[_kernel("_sonar_kernel"), _kernel("_substep_kernel")])
+setup(ext_modules=[_kernel("sonar"), _kernel("stepping")])

@@ -23,9 +23,14 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import resource
 import time
 from collections.abc import Callable, Hashable, Iterator, Mapping
 from typing import Any
+
+import torch
+
+from experiments.pool import iter_pool
 
 BACKENDS = ("local", "ray")
 INSTALL_RAY = "pip install -e '.[ray]' -c requirements/constraints.txt"
@@ -81,10 +86,6 @@ class Outcome:
 def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, float, float]:
     """`fn(*args)` with one torch thread; the value, the seconds it took where it ran, and the
     peak resident memory (MB) of the process that ran it."""
-    import resource
-
-    import torch
-
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
     start = time.perf_counter()
     value = fn(*args)
@@ -162,8 +163,6 @@ def _local(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], workers: int
             else:
                 yield Outcome(key, value, seconds=seconds, peak_rss_mb=rss)
         return
-    from experiments.pool import iter_pool
-
     jobs = {key: (fn, *args) for key, args in tasks.items()}
     for key, future in iter_pool(timed_call, jobs, workers):
         try:

@@ -1,44 +1,14 @@
-"""Writing result files so that a kill never leaves a torn one: temp file, fsync, rename."""
+"""Output and input paths checked before any work: the right suffix, a folder that can take the
+file, no file replaced without --overwrite, no input given twice; and the temporary files a
+killed writer left (`priamos_mj.files` writes them)."""
 
 from __future__ import annotations
 
-import json
+import glob
 import os
-import tempfile
 from pathlib import Path
-from typing import Any
 
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write `data` as JSON to `path` atomically (the old file stays whole until the new is)."""
-    write_text_atomic(path, json.dumps(data, indent=1, sort_keys=True))
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write `text` to `path` atomically, with the mode an ordinary new file gets."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent
-    )
-    try:
-        os.fchmod(fd, 0o666 & ~umask())  # mkstemp makes it 0600; results are for sharing
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def umask() -> int:
-    """The process's umask (read by setting it and setting it back)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
+from priamos_mj import demos
 
 # Suffixes each kind of output file must have.
 SUFFIXES = {
@@ -83,7 +53,7 @@ def remove_stale_temps(path: Path) -> list[Path]:
     if folder is None:
         return removed
     prefix = f".{path.name}."
-    for tmp in folder.glob(f".{glob_escape(path.name)}.*.tmp"):
+    for tmp in folder.glob(f".{glob.escape(path.name)}.*.tmp"):
         pid_text = tmp.name[len(prefix) :].split(".", 1)[0]
         if not pid_text.isdigit() or _alive(int(pid_text)):
             continue
@@ -93,12 +63,6 @@ def remove_stale_temps(path: Path) -> list[Path]:
         except OSError:
             pass
     return removed
-
-
-def glob_escape(name: str) -> str:
-    import glob
-
-    return glob.escape(name)
 
 
 def _alive(pid: int) -> bool:
@@ -123,8 +87,6 @@ def check_distinct_inputs(paths: list[str], what: str) -> None:
 
 def episodes_kept(path: str | os.PathLike, wanted: int, noun: str = "episodes") -> str:
     """What an interrupted recording left in `path`: how many of `wanted` it holds."""
-    from priamos_mj import demos
-
     if not Path(path).exists():
         return "nothing was written"
     try:

@@ -23,7 +23,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from experiments.files import write_json_atomic
+from priamos_mj.files import write_json_atomic
 
 RECORD = "run.json"  # the settings whose results the folder holds
 LOCK = ".lock"

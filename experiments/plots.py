@@ -15,14 +15,18 @@ and in worker processes; files are written to a temporary name and renamed when 
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from priamos_mj import scene_geometry, suite
+from priamos_mj.files import atomic_path
 
 COUNTS = ("C_S", "r_S", "t_S", "e_S")
 TITLES = {
@@ -57,27 +61,12 @@ def _interval(name: str, entry: Any, centre: str, n: int | None) -> dict[str, np
     return values
 
 
-def _save(fig: Any, path: str | os.PathLike) -> Path:
-    """Write `fig` as PNG to `path` through a temporary file in the same folder."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
+def save_figure(fig: Any, path: str | os.PathLike) -> Path:
+    """Write `fig` as PNG to `path` atomically (`priamos_mj.files.atomic_path`)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=_DPI)
-            f.flush()
-            os.fsync(f.fileno())
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=_DPI)
     return path
 
 
@@ -91,7 +80,6 @@ def plot_table(
     for the counts, Wilson interval for the rate). paper: {"C_S": [...], "r_S", "t_S",
     "success": [...]}, the paper's numbers per trial; a function it does not report is left out.
     """
-    from matplotlib.figure import Figure
 
     table = str(table)
     if table not in TITLES:
@@ -165,7 +153,7 @@ def plot_table(
     ax_success.legend(fontsize=8, loc="lower right")
     fig.suptitle(TITLES[table])
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _path_array(name: str, values: Any) -> np.ndarray:
@@ -179,10 +167,6 @@ def _path_array(name: str, values: Any) -> np.ndarray:
 
 def scene_axes(task: str) -> tuple[Any, Any]:
     """A figure with the scene of `task` from above: walls, start and goal region, equal axes."""
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
-
-    from priamos_mj import scene_geometry, suite
 
     if task not in suite.ALL_TASKS:
         raise ValueError(f"task: expected one of {list(suite.ALL_TASKS)}, got {task!r}")
@@ -252,4 +236,4 @@ def plot_paths(
     ax.legend(fontsize=8, loc="best", framealpha=0.9)
     ax.grid(alpha=0.2)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

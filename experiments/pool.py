@@ -19,6 +19,8 @@ from collections.abc import Callable, Hashable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
+import torch
+
 PARENT_CHECK_S = 0.5  # how often a worker looks whether its main process still lives
 
 
@@ -28,8 +30,6 @@ _barrier: Any = None  # in a worker: all the pool's workers meet here once, when
 def worker_init(parent: int | None = None, barrier: Any = None) -> None:
     """One thread per worker; Ctrl-C is the main process's to handle; exit with the parent."""
     global _barrier
-    import torch
-
     _barrier = barrier
     torch.set_num_threads(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)

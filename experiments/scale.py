@@ -25,8 +25,11 @@ import os
 import sys
 import time
 from contextlib import closing
-from pathlib import Path
 from typing import Any
+
+from experiments.backends import Backend, run_tasks
+from experiments.replication import ReplicateConfig, replicate_seed
+from priamos_mj.files import write_text_atomic
 
 
 def _nothing() -> None:
@@ -47,9 +50,6 @@ def task_overhead(tasks: int = 200) -> float:
 def measure(seeds: int, workers: int) -> dict[str, Any]:
     """The replication's default seeds 0..seeds-1 on a local Ray of `workers` CPUs."""
     import ray
-
-    from experiments.backends import Backend, run_tasks
-    from experiments.replicate import ReplicateConfig, replicate_seed
 
     config = ReplicateConfig(rerun=False)
     ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     text = json.dumps(result, indent=1)
     print(text)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        write_text_atomic(args.out, text + "\n")
     return 0
 
 

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from priamos_mj import render, suite
+from priamos_mj import suite
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, sensor_layout, valid
+from priamos_mj.window import render
 
 
 def sonar_table(readings: np.ndarray, operator_sensors: np.ndarray, directions: np.ndarray) -> str:

@@ -29,7 +29,7 @@ from learning.skill import Skill
 
 def _known_interval(skill: Skill) -> int | None:
     """Index (precedence order) of e_S's interval of the demonstrated states: the unlabelled
-    region of lowest precedence, the one `learning.pipeline.criteria` built first."""
+    region of lowest precedence, the one `learning.criteria.criteria` built first."""
     known = [k for k, label in enumerate(skill.error.labels) if label is None]
     return known[-1] if known else None
 

@@ -1,4 +1,4 @@
-"""Preprocessing of demonstrations (paper, Sections 2 and 4): states, actions, sensors, criteria.
+"""Preprocessing of demonstrations (paper, Sections 2 and 4): states, actions, sensors, rewards.
 
 Symbols follow the paper. A demonstration is ((y(0), u(0)), ..., (y(T), u(T))): `readings` is the
 array y of shape (T + 1, n) (n = 24 sonar ranges in metres for PRIAMOS) and `actions` the array u of
@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 VALID_LO = 0.15  # [m] below this the sonar is blind (paper, Figure 4, step 2)
 VALID_HI = 5.0  # [m] a lost echo reads this maximum range
 # Footnote 2: ||x|| = |x| for translations, |x| / 2 (x in degrees) for rotations. The footnote
-# names no translational unit; we read centimetres (see DESIGN.md): half a degree then weighs
+# names no translational unit; we read centimetres (see docs/design.md): half a degree then weighs
 # as much as a centimetre, the arc a point on PRIAMOS' hull (about 0.29 m from its centre)
 # travels per degree, so each component is weighed by how far it moves the robot's outline.
 # In the code's units (m, m, rad): 100 per metre, 90 / pi per radian.
@@ -458,104 +457,3 @@ def initial_rewards(
     prev = np.sqrt((np.where(common, prev_y - y[-1], 0.0) ** 2).sum(axis=1))
     closer = (dist < prev) & common.any(axis=1)
     return np.where(closer, float(r_plus), float(r_minus))
-
-
-# --------------------------------------------------------------------------------------------
-# Error and termination criteria (Sections 4.2 and 5)
-
-
-def encountered_interval(states: object, margin: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """The e_S hyperinterval [[y_m1, y_M1], ..., [y_mn, y_Mn]] around every state seen.
-
-    `margin` (in reading units) widens it on both sides so that y_mi < y_Mi strictly and a new
-    reading a sensor-noise step outside the demonstrated range is not an error at once.
-    """
-    if not (float(margin) > 0):
-        raise ValueError(f"margin: expected margin > 0, got {margin!r}")
-    y = as_readings(states, "states")
-    return y.min(axis=0) - margin, y.max(axis=0) + margin
-
-
-GOAL_SHAPES = ("cubes", "box")
-
-
-@dataclass(frozen=True)
-class GoalDescription:
-    """The t_S hypercube(s): bounds (cubes, sensors), -inf/inf outside the chosen dimensions."""
-
-    lo: np.ndarray  # (cubes, n)
-    hi: np.ndarray
-    dims: list[int]  # the dimensions chosen greedily, in the order they were chosen
-    half_width: float
-    indistinguishable: int  # non-goal states no chosen dimension tells apart from a goal
-
-
-def goal_region(
-    readings_list: Sequence[object],
-    resolution: float = 0.05,
-    accuracy: float = 0.1,
-    lo: float = VALID_LO,
-    hi: float = VALID_HI,
-    shape: str = "cubes",
-) -> GoalDescription:
-    """The termination criterion t_S: hypercubes around the goal states y(T) (Section 5).
-
-    The paper: "a hypercube with the goal state as its center and its width depending on the
-    resolution of the sensors and the desired positioning accuracy": half-width `resolution +
-    accuracy` (a reading may be off by the resolution, the robot may stop anywhere within the
-    accuracy). With several demonstrations, `shape="cubes"` (default) puts one such cube around
-    each demonstration's goal state: the goal as demonstrated, and no more. `shape="box"`
-    stretches one cube to the bounding box of all goal states, which in many dimensions also
-    covers states between the goals that no demonstration ended in (e.g. a sample before the
-    goal). Dimensions are added greedily, each time the one that moves most of the remaining
-    (non-goal state, cube) pairs apart (every sample but the last of each demonstration is a
-    non-goal state), until no non-goal state lies in any cube. Sensors valid in every goal state
-    are tried first: a lost echo is a poor description of a goal. States that no dimension
-    separates from some cube are counted in `indistinguishable`.
-    """
-    if not (float(resolution) >= 0 and float(accuracy) >= 0 and resolution + accuracy > 0):
-        raise ValueError(
-            f"resolution, accuracy: expected >= 0 with a positive sum, "
-            f"got {resolution!r}, {accuracy!r}"
-        )
-    if shape not in GOAL_SHAPES:
-        raise ValueError(f"shape: expected one of {list(GOAL_SHAPES)}, got {shape!r}")
-    if len(readings_list) == 0:
-        raise ValueError("readings_list: expected at least one demonstration, got none")
-    ys = [
-        as_readings(r, f"readings of demonstration {k}", min_samples=2)
-        for k, r in enumerate(readings_list)
-    ]
-    n = ys[0].shape[1]
-    if any(y.shape[1] != n for y in ys):
-        raise ValueError(f"readings_list: expected {n} sensors in every demonstration")
-    goals = np.stack([y[-1] for y in ys])
-    others = np.concatenate([y[:-1] for y in ys])
-    h = float(resolution + accuracy)
-    if shape == "box":
-        cube_lo, cube_hi = goals.min(axis=0)[None] - h, goals.max(axis=0)[None] + h
-    else:
-        cube_lo, cube_hi = goals - h, goals + h
-    # (states, cubes, dims): dimension i tells state s apart from cube j.
-    apart = (others[:, None, :] < cube_lo[None]) | (others[:, None, :] > cube_hi[None])
-    goal_valid = valid(goals, lo, hi).all(axis=0)
-    remaining = np.ones(apart.shape[:2], dtype=bool)  # (state, cube) pairs not yet apart
-    dims: list[int] = []
-    for tier in (np.flatnonzero(goal_valid), np.flatnonzero(~goal_valid)):
-        pool = [int(i) for i in tier]
-        while remaining.any() and pool:
-            gain = (apart[:, :, pool] & remaining[:, :, None]).sum(axis=(0, 1))
-            best = int(np.argmax(gain))
-            if gain[best] == 0:
-                break
-            dims.append(pool.pop(best))
-            remaining &= ~apart[:, :, dims[-1]]
-    if not dims:
-        # Nothing separates the goal (e.g. a demonstration that never moved): describe it by
-        # every sensor valid there so that t_S is still a bounded, meaningful region.
-        dims = [int(i) for i in np.flatnonzero(goal_valid)] or list(range(n))
-    region_lo = np.full(cube_lo.shape, -np.inf)
-    region_hi = np.full(cube_hi.shape, np.inf)
-    region_lo[:, dims] = cube_lo[:, dims]
-    region_hi[:, dims] = cube_hi[:, dims]
-    return GoalDescription(region_lo, region_hi, dims, h, int(remaining.any(axis=1).sum()))

@@ -13,9 +13,7 @@ import hashlib
 import json
 import math
 import os
-import re
 import struct
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +24,7 @@ import torch
 from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
 
+from learning.files import TEMP_RE, check_target, write_bytes_atomic
 from learning.preprocess import state_from_history
 from learning.rbf import RBFNetwork
 from learning.regions import ERROR, GOAL, RegionList
@@ -34,8 +33,6 @@ FORMAT = "priamos-skill"
 FORMAT_VERSION = 1
 # What a learned skill's tensors are; anything else was not written by `save`.
 _TENSOR_DTYPES = (torch.float64,)
-# A temporary file of an unfinished atomic write: ".<name>.<pid>.<random>.tmp". Never data.
-_TEMP_RE = re.compile(r"^\..+\.tmp$")
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
@@ -243,48 +240,14 @@ class Skill:
 
     def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:
         """Write the skill atomically to `path`; an existing file is kept unless `overwrite`."""
-        path = Path(path)
-        if path.is_dir():
-            raise IsADirectoryError(f"{path}: is a folder; expected a skill file name")
-        if path.exists() and not overwrite:
-            raise FileExistsError(
-                f"{path} exists; pass --overwrite (overwrite=True in Python) to replace it"
-            )
-        data = self.to_bytes()
-        folder = path.parent if str(path.parent) else Path(".")
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
-        # mkstemp creates the file 0600; give it the mode an ordinary new file would get.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        # The rename itself is only durable once the folder's entry is on disk.
-        try:
-            dfd = os.open(folder, os.O_RDONLY)
-        except OSError:
-            return path
-        try:
-            os.fsync(dfd)
-        except OSError:
-            pass
-        finally:
-            os.close(dfd)
-        return path
+        path = check_target(path, overwrite, "skill file")  # before the bytes are made
+        return write_bytes_atomic(path, self.to_bytes(), overwrite)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Skill:
         """Read a skill written by `save`; any defect raises `SkillFileError` naming the file."""
         path = Path(path)
-        if _TEMP_RE.match(path.name):
+        if TEMP_RE.match(path.name):
             raise SkillFileError(
                 f"{path}: a temporary file left by an interrupted write, not a skill file"
             )

@@ -1,14 +1,30 @@
-"""Simulated PRIAMOS in MuJoCo: model loading, sonar, operator, scenes and task suite."""
+"""Simulated PRIAMOS in MuJoCo: the robot and its scenes, the sonar, the operator, the task
+suite, the teacher and recording, the users of refinement, the window, and the demonstration
+files and ROS bags (docs/design.md, "Layout").
 
+`import priamos_mj` loads no MuJoCo: it registers the Gymnasium IDs, and the demonstration
+files (`priamos_mj.demos`) and bags (`priamos_mj.rosbag`) work without the physics.
+`priamos_mj.set_pose` and `priamos_mj.get_pose` load it on first use.
+"""
+
+import importlib
 import os
+from typing import Any
+
+from priamos_mj.registration import register as _register_gymnasium_ids
 
 # Offscreen rendering needs a GL backend; EGL works headless. A user with a display keeps theirs.
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
-from priamos_mj.gym import register as _register_gymnasium_ids
-from priamos_mj.pose import get_pose, set_pose
-
 _register_gymnasium_ids()
 
+_LAZY = {"get_pose": "priamos_mj.pose", "set_pose": "priamos_mj.pose"}
 __all__ = ["get_pose", "set_pose"]
+
+
+def __getattr__(name: str) -> Any:
+    """PEP 562: the names that need MuJoCo, from their module on first use."""
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'priamos_mj' has no attribute {name!r}")

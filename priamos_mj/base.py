@@ -16,7 +16,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from priamos_mj._physics import actuator_ids, joint_qpos_addresses, raw, require_finite
+from priamos_mj.lookup import actuator_ids, joint_qpos_addresses, raw, require_finite
 
 # Realistic limits for a platform of this size: mean speeds over a sample period.
 MAX_SPEED = 0.4  # m/s

@@ -8,7 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from priamos_mj._physics import PerModel, name_id, raw
+from priamos_mj.lookup import PerModel, name_id, raw
 from priamos_mj.pose import get_pose
 
 OPERATOR_BODY = "operator"

@@ -7,18 +7,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from priamos_mj._physics import (
+from priamos_mj.angles import wrap_angle
+from priamos_mj.lookup import (
     actuator_ids,
     joint_dof_addresses,
     joint_qpos_addresses,
     raw,
     require_finite,
 )
-
-
-def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Wrap an angle (radians) into [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def set_pose(physics: Any, x: float, y: float, yaw: float) -> None:

@@ -32,17 +32,18 @@ works without it until a recording is asked for.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
 
-from priamos_mj import scene_geometry
+from priamos_mj import scene_geometry, suite
+from priamos_mj.files import atomic_path
 from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, sensor_layout, valid
 
 APPLICATION_ID = "priamos"
@@ -127,8 +128,6 @@ def _strip(xy: np.ndarray, z: float = _FLOOR_Z) -> np.ndarray:
 
 def blueprint(poses: np.ndarray, walls: np.ndarray) -> Any:
     """The layout a recording opens on: the scene from above, the learner's plots beside it."""
-    import rerun.blueprint as rrb
-
     corners = np.concatenate([walls.reshape(-1, 2), poses[:, :2]])
     lo, hi = corners.min(axis=0), corners.max(axis=0)
     centre = (lo + hi) / 2
@@ -184,8 +183,6 @@ def log_trial(
     operator's world x, y where one walked beside the robot. Bad input raises a ValueError
     naming it, before any file is made.
     """
-    from priamos_mj import suite
-
     _require("task", task in suite.ALL_TASKS, f"one of {list(suite.ALL_TASKS)}", repr(task))
     poses = _as_array("poses", poses, (-1, 3), "shape (T+1, 3): x, y, yaw per sample")
     _require("poses", len(poses) >= 1, "at least one sample", "shape (0, 3)")
@@ -215,11 +212,7 @@ def log_trial(
     sensor_z = float(positions[0, 2])
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(path) as tmp:
         _write(
             tmp,
             task=task,
@@ -233,19 +226,7 @@ def log_trial(
             operator=operator,
             geometry=(walls, goal, start, hull, positions, directions, sensor_z),
         )
-        tmp.chmod(0o666 & ~_umask())  # mkstemp makes it private; a recording is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
     return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _write(
@@ -262,8 +243,6 @@ def _write(
     operator: np.ndarray | None,
     geometry: tuple,
 ) -> None:
-    import rerun as rr
-
     walls, goal, start, hull, positions, directions, sensor_z = geometry
     rec = rr.RecordingStream(APPLICATION_ID)
     rec.save(tmp, default_blueprint=blueprint(poses, walls))

@@ -17,6 +17,12 @@ from priamos_mj import suite
 from priamos_mj.scene_geometry import hull_outline, wall_outlines
 
 
+def succeeded(outcome: str, in_goal: bool, collided: bool) -> bool:
+    """The paper's success (docs/design.md, "The refinement protocol"): t_S itself ended the run
+    (outcome "goal") with the robot's true pose in the goal region, and nothing was touched."""
+    return outcome == "goal" and in_goal and not collided
+
+
 def _point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(P, S): distance of each point to each segment a[s]-b[s]."""
     ab = b - a

@@ -17,7 +17,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from priamos_mj._physics import ROBOT_BODY, name_id, raw
+from priamos_mj.lookup import ROBOT_BODY, name_id, raw
 
 WALL_PREFIXES = ("wall_", "dock_")
 HULL_GEOM = "priamos_hull_collision"

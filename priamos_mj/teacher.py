@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from priamos_mj.pose import wrap_angle
+from priamos_mj.angles import wrap_angle
 
 
 @dataclasses.dataclass(frozen=True)

@@ -3,10 +3,10 @@
 It learns from exactly what C_S learns from (`learning.pipeline.training_set`): the states
 x(t) = y(t-d) over the selected sensors and the preprocessed actions on the relevant
 components. Nothing else of the skill is used by the network; termination is given to it from
-outside (the skill's t_S, in `experiments.compare`), because an action regressor has no notion
-of being done. Inputs are standardised with the training set's mean and spread, targets scaled
-to [-1, 1] by the action bounds, so that one learning rate suits every task; the output is
-clipped to the bounds when acting, as C_S's is.
+outside (the skill's t_S, in `experiments.comparison.methods`), because an action regressor has
+no notion of being done. Inputs are standardised with the training set's mean and spread,
+targets scaled to [-1, 1] by the action bounds, so that one learning rate suits every task; the
+output is clipped to the bounds when acting, as C_S's is.
 """
 
 from __future__ import annotations

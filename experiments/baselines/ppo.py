@@ -17,7 +17,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium
 import numpy as np
+from shimmy import DmControlCompatibilityV0
+
+from priamos_mj import suite
 
 MISSING = (
     "ppo skipped: stable-baselines3 is not installed "
@@ -65,10 +69,6 @@ def make_env(
     max_steps: int,
 ) -> Any:
     """The Gymnasium environment PPO trains in (see the module docstring)."""
-    import gymnasium
-    from shimmy import DmControlCompatibilityV0
-
-    from priamos_mj import suite
 
     class EvaluationEnv(gymnasium.Env):
         metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012

@@ -38,7 +38,6 @@ from priamos_mj.rosbag.conversions import (
     scan_sectors,
     sonar_value,
     twist_for_offset,
-    wrap,
     yaw_of,
 )
 from priamos_mj.rosbag.exporting import export_bags, write_episode_bag
@@ -104,7 +103,6 @@ __all__ = [
     "sonar_value",
     "to_episode",
     "twist_for_offset",
-    "wrap",
     "write_episode_bag",
     "yaw_of",
 ]

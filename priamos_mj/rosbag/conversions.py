@@ -12,8 +12,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from priamos_mj.angles import wrap_angle
+from priamos_mj.readings import MAX_RANGE, NUM_SENSORS
 from priamos_mj.rosbag.messages import NS
-from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS
 
 _SECTOR = 2 * math.pi / NUM_SENSORS
 
@@ -57,11 +58,6 @@ def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles into [-pi, pi)."""
-    return np.mod(np.asarray(angle) + np.pi, 2 * np.pi) - np.pi
-
-
 def pose_offsets(poses: np.ndarray) -> np.ndarray:
     """The body-frame offsets from each pose to the next (the last: the null action)."""
     poses = np.asarray(poses, dtype=np.float64)
@@ -70,7 +66,7 @@ def pose_offsets(poses: np.ndarray) -> np.ndarray:
     c, s = np.cos(poses[:-1, 2]), np.sin(poses[:-1, 2])
     out[:-1, 0] = c * d[:, 0] + s * d[:, 1]
     out[:-1, 1] = -s * d[:, 0] + c * d[:, 1]
-    out[:-1, 2] = wrap(poses[1:, 2] - poses[:-1, 2])
+    out[:-1, 2] = wrap_angle(poses[1:, 2] - poses[:-1, 2])
     return out
 
 

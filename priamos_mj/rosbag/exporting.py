@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from priamos_mj import demos
+from priamos_mj.readings import MAX_RANGE, MIN_VALID, NUM_SENSORS
 from priamos_mj.rosbag.conversions import twist_for_offset
 from priamos_mj.rosbag.messages import (
     DEFAULT_ODOM_TOPIC,
@@ -27,7 +28,6 @@ from priamos_mj.rosbag.messages import (
     build_message,
     require_rosbags,
 )
-from priamos_mj.sonar import MAX_RANGE, MIN_VALID, NUM_SENSORS
 
 
 class _BagSink:

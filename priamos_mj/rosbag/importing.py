@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from priamos_mj import demos
+from priamos_mj.readings import MAX_RANGE, NUM_SENSORS
 from priamos_mj.rosbag.conversions import (
     command_offsets,
     nominal_layout,
@@ -33,7 +34,6 @@ from priamos_mj.rosbag.messages import (
     BagError,
     require_rosbags,
 )
-from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS
 
 
 def range_topic_names(spec: str, sensors: Sequence[int]) -> list[str]:

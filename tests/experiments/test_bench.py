@@ -6,6 +6,7 @@ import math
 import pytest
 
 from experiments import bench, cli
+from experiments.bench import report as bench_report
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +100,7 @@ def test_out_naming_a_folder_is_refused(tmp_path, capsys):
 
 
 def test_out_gets_the_json_and_stdout_the_table(result, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(bench, "run_bench", lambda repeats, tasks, replication: result)
+    monkeypatch.setattr(bench_report, "run_bench", lambda repeats, tasks, replication: result)
     out = tmp_path / "new" / "bench.json"
     assert cli.run(["bench", "--repeats", "5", "--out", str(out)]) == 0
     assert json.loads(out.read_text()) == json.loads(json.dumps(result))

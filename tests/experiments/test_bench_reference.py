@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments import bench_reference
+from experiments.bench import reference as bench_reference
 from priamos_mj import suite
 from priamos_mj.operator import OperatorConfig
 

@@ -9,13 +9,14 @@ import sys
 import numpy as np
 import pytest
 
-from experiments import compare
+from experiments import comparison
 from experiments.baselines import ppo as ppo_baseline
+from experiments.commands import compare as compare_command
 
 
 def test_tiny_comparison_writes_the_files_and_rates_come_from_the_runs(tmp_path):
-    config = compare.CompareConfig(tasks=("corner_t",), methods=("rbf", "bc-mlp"), starts=2)
-    data = compare.compare(tmp_path, [0], config, 1)
+    config = comparison.CompareConfig(tasks=("corner_t",), methods=("rbf", "bc-mlp"), starts=2)
+    data = comparison.compare(tmp_path, [0], config, 1)
     for name in ("compare.json", "compare.md", "compare.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert (tmp_path / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -61,7 +62,7 @@ def test_summary_by_hand_and_ppo_runs_to_match():
             for k in range(n)
         ]
 
-    config = compare.CompareConfig(
+    config = comparison.CompareConfig(
         tasks=("corner_t",), methods=("rbf+refine", "ppo"), starts=4, ppo_runs=8
     )
     assert config.checkpoints() == [4, 8]
@@ -82,51 +83,51 @@ def test_summary_by_hand_and_ppo_runs_to_match():
             },
         },
     }
-    s = compare.summarize([result], config)["corner_t"]
+    s = comparison.summarize([result], config)["corner_t"]
     assert s["rbf+refine"]["success"]["rate"] == 0.75
     assert [c["success"]["rate"] for c in s["ppo"]["curve"]] == [0.0, 0.75]
     assert s["ppo"]["runs_to_match_rbf_refine"] == 8
-    md = compare.markdown({"corner_t": s}, config, [0], 1.0)
+    md = comparison.markdown({"corner_t": s}, config, [0], 1.0)
     assert "| ppo (4 runs) | 0.00" in md and "after 8 runs" in md
 
 
 def test_config_names_bad_settings():
     with pytest.raises(ValueError, match="--tasks"):
-        compare.CompareConfig(tasks=("kitchen",))
+        comparison.CompareConfig(tasks=("kitchen",))
     with pytest.raises(ValueError, match="--methods"):
-        compare.CompareConfig(methods=("svm",))
+        comparison.CompareConfig(methods=("svm",))
     with pytest.raises(ValueError, match="--starts"):
-        compare.CompareConfig(starts=0)
+        comparison.CompareConfig(starts=0)
     with pytest.raises(ValueError, match="--ppo-runs"):
-        compare.CompareConfig(trials=4, ppo_runs=2)
+        comparison.CompareConfig(trials=4, ppo_runs=2)
 
 
 def test_ppo_is_skipped_with_a_clear_message_without_stable_baselines3(monkeypatch):
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import now raises
     assert ppo_baseline.available() == ppo_baseline.MISSING
     assert "stable-baselines3 is not installed" in ppo_baseline.MISSING
-    config = compare.CompareConfig(tasks=("corner_t",), methods=("ppo",), starts=1)
-    out = compare.method_ppo(None, None, "corner_t", 0, config, 10)
+    config = comparison.CompareConfig(tasks=("corner_t",), methods=("ppo",), starts=1)
+    out = comparison.method_ppo(None, None, "corner_t", 0, config, 10)
     assert out == {"skipped": ppo_baseline.MISSING}
     result = {"seed": 0, "task": "corner_t", "methods": {"ppo": {**out, "seconds": 0.0}}}
-    summary = compare.summarize([result], config)
+    summary = comparison.summarize([result], config)
     assert summary["corner_t"]["ppo"] == {"skipped": ppo_baseline.MISSING}
-    assert ppo_baseline.MISSING in compare.markdown(summary, config, [0], 0.0)
+    assert ppo_baseline.MISSING in comparison.markdown(summary, config, [0], 0.0)
 
 
 def test_command_line_arguments_reach_the_config(tmp_path, monkeypatch):
     seen = {}
     monkeypatch.setattr(
-        compare,
+        compare_command,
         "compare",
         lambda out, seeds, config, workers, progress: (
             seen.update(out=out, seeds=seeds, config=config, workers=workers)
             or {"wall_time_s": 0.0}
         ),
     )
-    monkeypatch.setattr(compare.Path, "read_text", lambda self: "")
+    monkeypatch.setattr(compare_command.Path, "read_text", lambda self: "")
     parser = argparse.ArgumentParser()
-    compare.add_parser(parser.add_subparsers(dest="command"))
+    compare_command.add_parser(parser.add_subparsers(dest="command"))
     args = parser.parse_args(
         [
             "compare",
@@ -144,14 +145,14 @@ def test_command_line_arguments_reach_the_config(tmp_path, monkeypatch):
             "1",
         ]
     )
-    assert compare.run(args) == 0
+    assert compare_command.run(args) == 0
     assert seen["seeds"] == [0, 1] and seen["config"].starts == 3
     assert seen["config"].tasks == ("docking",) and seen["config"].methods == ("rbf", "bc-mlp")
 
 
 def test_a_tiny_ppo_budget_runs():
     pytest.importorskip("stable_baselines3")
-    config = compare.CompareConfig(
+    config = comparison.CompareConfig(
         tasks=("corner_t",),
         methods=("ppo",),
         starts=1,
@@ -159,7 +160,7 @@ def test_a_tiny_ppo_budget_runs():
         ppo_runs=2,
         ppo=ppo_baseline.PPOConfig(n_steps=32, batch_size=16, n_epochs=1),
     )
-    result = compare.compare_task(0, "corner_t", config)["methods"]["ppo"]
+    result = comparison.compare_task(0, "corner_t", config)["methods"]["ppo"]
     assert [c["runs_used"] for c in result["curve"]] == [1, 2]
     assert result["user_evaluations"] == 2 and len(result["runs"]) == 1
     assert -1.0 <= result["mean_evaluation"] <= 1.0

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from experiments import cli
-from experiments.learn import allowed_sensors, apply_in_suite, learn_from_files
+from experiments.skills import allowed_sensors, apply_in_suite, learn_from_files
 from learning.skill import Skill
 from priamos_mj import demos, suite
 from priamos_mj.recording import record
@@ -137,9 +137,9 @@ def test_refine_command_writes_the_refined_skill_and_the_report(corner_skill, tm
 
 
 def test_interactive_user_answers_through_the_same_code_path(corner_skill):
-    from experiments.refine import refine_in_suite
+    from experiments.refinement import refine_in_suite
     from learning.refine import STEP_LIMIT, RefineConfig
-    from priamos_mj.user import TerminalUser
+    from priamos_mj.users import TerminalUser
 
     skill, _ = corner_skill
     answers = iter(["maybe", "n", "two", "0.5"])  # a wrong answer is asked again
@@ -194,8 +194,8 @@ def _kind(text: str) -> str:
 def _window_person(policy: _Policy):
     import contextlib
 
-    from priamos_mj import teleop, viewer
-    from priamos_mj.window_user import WindowConfig, WindowUser
+    from priamos_mj.users.window import WindowConfig, WindowUser
+    from priamos_mj.window import teleop, viewer
 
     keys = {
         "forward": [teleop.KEY_UP],
@@ -245,7 +245,7 @@ def _window_person(policy: _Policy):
 
 
 def _terminal_person(policy: _Policy):
-    from priamos_mj.user import TerminalUser
+    from priamos_mj.users import TerminalUser
 
     typed = {"forward": "f", "keep": "", "left": "l", "yes": "y", "no": "n", "neither": "n"}
 
@@ -273,7 +273,7 @@ def tight_corner_skill(corner_demos):
 def test_window_and_terminal_share_one_protocol(tight_corner_skill):
     """The same answers, given by keys in the window or typed at the terminal, refine the skill
     the same way and are recorded the same way: only where they come from differs."""
-    from experiments.refine import person_record, refine_in_suite
+    from experiments.refinement import person_record, refine_in_suite
     from learning.refine import RefineConfig
 
     skill = tight_corner_skill
@@ -338,9 +338,9 @@ def test_a_corrective_step_moves_the_control_function_toward_it_at_that_state(co
 
 
 def test_interactive_means_the_window_where_there_is_a_display(monkeypatch):
-    from experiments.refine import _person
-    from priamos_mj.user import TerminalUser
-    from priamos_mj.window_user import WindowUser
+    from experiments.commands.refine import _person
+    from priamos_mj.users import TerminalUser
+    from priamos_mj.users.window import WindowUser
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from experiments.files import write_json_atomic, write_text_atomic
 from experiments.outfolder import FolderBusyError, OtherConfigurationError, claim
+from priamos_mj.files import write_json_atomic, write_text_atomic
 
 
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])

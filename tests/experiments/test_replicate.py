@@ -7,13 +7,8 @@ import json
 import pytest
 
 from experiments import cli
-from experiments.replicate import (
-    PAPER,
-    ReplicateConfig,
-    mean_interval,
-    replicate_seed,
-    wilson,
-)
+from experiments.replication import PAPER, ReplicateConfig, replicate_seed
+from experiments.statistics import mean_interval, wilson
 
 
 def test_wilson_and_mean_interval_by_hand():

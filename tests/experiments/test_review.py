@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import review
+from experiments import recordings
+from experiments.commands import review
+from priamos_mj.window import display
 
 # (table, seed, trials) of the tree the selection tests run on.
 TREE = [("1", 0, 4), ("1", 2, 4), ("2", 0, 4), ("3", 1, 4), ("3", 10, 2)]
@@ -47,7 +49,7 @@ def names(files, root: Path) -> list[str]:
 
 
 def test_default_is_every_trial_of_the_lowest_seed(tree):
-    files = review.find_recordings(tree)
+    files = recordings.find_recordings(tree)
     assert names(files, tree) == [f"{t}/0/trial_{k}.rrd" for t in ("1", "2") for k in range(1, 5)]
 
 
@@ -63,12 +65,12 @@ def test_default_is_every_trial_of_the_lowest_seed(tree):
     ],
 )
 def test_options_narrow_the_choice(tree, options, expected):
-    assert names(review.find_recordings(tree, **options), tree) == expected
+    assert names(recordings.find_recordings(tree, **options), tree) == expected
 
 
 def test_the_parser_passes_the_options(tree):
     args = parse(str(tree), "--table", "2", "--trial", "3")
-    assert names(review.find_recordings(args.dir, args.table, args.seed, args.trial), tree) == [
+    assert names(recordings.find_recordings(args.dir, args.table, args.seed, args.trial), tree) == [
         "2/0/trial_3.rrd"
     ]
     with pytest.raises(SystemExit):
@@ -78,13 +80,13 @@ def test_the_parser_passes_the_options(tree):
 def test_missing_folder_names_it(tmp_path):
     missing = tmp_path / "nowhere"
     with pytest.raises(FileNotFoundError, match=r"nowhere.*priamos replicate"):
-        review.find_recordings(missing)
+        recordings.find_recordings(missing)
 
 
 def test_folder_without_recordings_says_what_was_expected(tmp_path):
     (tmp_path / "results.json").write_text("{}")
     with pytest.raises(FileNotFoundError) as error:
-        review.find_recordings(tmp_path)
+        recordings.find_recordings(tmp_path)
     assert str(tmp_path / "rerun") in str(error.value)
     assert "trial_<k>.rrd" in str(error.value)
 
@@ -93,23 +95,23 @@ def test_no_such_seed_or_trial_names_what_exists(tree):
     with pytest.raises(
         FileNotFoundError, match=r"seed 5; found table 1: seed 0 \(trials 1-4\), seed 2"
     ):
-        review.find_recordings(tree, seed=5)
+        recordings.find_recordings(tree, seed=5)
     with pytest.raises(
         FileNotFoundError,
         match=r"table 3, seed 10, trial 4; .*table 3: seed 1 \(trials 1-4\), seed 10 \(tri",
     ):
-        review.find_recordings(tree, table="3", seed=10, trial=4)
+        recordings.find_recordings(tree, table="3", seed=10, trial=4)
     with pytest.raises(ValueError, match="--trial"):
-        review.find_recordings(tree, trial=0)
+        recordings.find_recordings(tree, trial=0)
 
 
 def test_has_display():
     if sys.platform in ("darwin", "win32"):
         pytest.skip("always a display there")
-    assert not review.has_display({})
-    assert not review.has_display({"DISPLAY": ""})
-    assert review.has_display({"DISPLAY": ":0"})
-    assert review.has_display({"WAYLAND_DISPLAY": "wayland-0"})
+    assert not display.has_display({})
+    assert not display.has_display({"DISPLAY": ""})
+    assert display.has_display({"DISPLAY": ":0"})
+    assert display.has_display({"WAYLAND_DISPLAY": "wayland-0"})
 
 
 @pytest.fixture
@@ -143,7 +145,7 @@ def test_with_a_display_it_opens_the_viewer(tree, monkeypatch, launched):
     monkeypatch.setenv("DISPLAY", ":99")
     assert review.run(parse(str(tree), "--seed", "2", "--trial", "4")) == 0
     assert launched == [
-        [review.rerun_executable(), str((tree / "rerun/1/2/trial_4.rrd").resolve())]
+        [recordings.rerun_executable(), str((tree / "rerun/1/2/trial_4.rrd").resolve())]
     ]
 
 
@@ -219,8 +221,10 @@ def _listening(port: int) -> set[str]:
 
 
 def test_the_web_viewer_listens_on_this_machine_only_unless_bind_says_otherwise(tree):
-    web, grpc = review.web_ports("127.0.0.1", None)
-    command = review.viewer_command([tree / "rerun/1/0/trial_1.rrd"], True, "127.0.0.1", web, grpc)
+    web, grpc = recordings.web_ports("127.0.0.1", None)
+    command = recordings.viewer_command(
+        [tree / "rerun/1/0/trial_1.rrd"], True, "127.0.0.1", web, grpc
+    )
     # `rerun` is a launcher that starts the viewer as its child: stop them as one group.
     viewer = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -243,7 +247,7 @@ def test_a_port_in_use_is_replaced_by_a_free_one_or_refused_when_asked_for(
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        monkeypatch.setattr(review, "WEB_PORT", port)
+        monkeypatch.setattr(recordings, "WEB_PORT", port)
         assert review.run(parse(str(tree), "--web", "--trial", "1")) == 0
         (command,) = launched
         chosen = int(command[command.index("--web-viewer-port") + 1])

@@ -8,9 +8,11 @@ import sys
 
 import pytest
 
-from experiments import sweep, sweep_run
+from experiments import sweeps
 from experiments.backends import Backend
-from experiments.replicate import ReplicateConfig, replicate_seed
+from experiments.commands import sweep as sweep_command
+from experiments.replication import ReplicateConfig, replicate_seed
+from experiments.sweeps import runner as sweep_run
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
 
@@ -32,7 +34,7 @@ learn.delta_R = [0.05, 0.1, 0.2]
 
 
 def test_a_good_spec_expands_to_the_product_of_its_axes():
-    spec = sweep.parse_spec(GOOD)
+    spec = sweeps.parse_spec(GOOD)
     assert spec.seeds == (0, 4)
     assert spec.base == {
         "tables": ("1", "3"),
@@ -49,8 +51,8 @@ def test_a_good_spec_expands_to_the_product_of_its_axes():
         assert c.rerun is False  # recordings only when asked
         assert c.learn == LearnConfig(min_valid=3, delta_R=p.settings["learn.delta_R"])
         assert c.refine == RefineConfig(eta0=0.25, r_min=p.settings["refine.r_min"])
-    assert sweep.parse_spec("seeds = 3").seeds == (0, 1, 2)
-    (only,) = sweep.parse_spec("seeds = 1\n[base]\nrerun = true").points
+    assert sweeps.parse_spec("seeds = 3").seeds == (0, 1, 2)
+    (only,) = sweeps.parse_spec("seeds = 1\n[base]\nrerun = true").points
     assert only.settings == {} and only.config == ReplicateConfig()
 
 
@@ -83,22 +85,22 @@ def test_a_good_spec_expands_to_the_product_of_its_axes():
     ],
 )
 def test_a_bad_spec_names_the_line_the_setting_and_what_was_expected(text, expected):
-    with pytest.raises(sweep.SpecError, match=expected):
-        sweep.parse_spec(text)
+    with pytest.raises(sweeps.SpecError, match=expected):
+        sweeps.parse_spec(text)
 
 
 def test_a_missing_spec_file_is_named(tmp_path):
-    with pytest.raises(sweep.SpecError, match=r"nope\.toml: cannot read the spec"):
-        sweep.load_spec(tmp_path / "nope.toml")
+    with pytest.raises(sweeps.SpecError, match=r"nope\.toml: cannot read the spec"):
+        sweeps.load_spec(tmp_path / "nope.toml")
 
 
 def test_a_point_with_the_replications_settings_gives_the_replications_numbers():
-    spec = sweep.parse_spec("seeds = [2]\n[base]\ntables = ['1']\ntrials = 1\nafter_starts = 1")
+    spec = sweeps.parse_spec("seeds = [2]\n[base]\ntables = ['1']\ntrials = 1\nafter_starts = 1")
     (point,) = spec.points
     config = ReplicateConfig(tables=("1",), trials=1, after_starts=1, rerun=False)
     assert point.config == config
-    a = sweep.run_task(2, point.config)
-    b = sweep.run_task(2, point.config)
+    a = sweeps.run_task(2, point.config)
+    b = sweeps.run_task(2, point.config)
     assert json.dumps(a["run"], sort_keys=True) == json.dumps(b["run"], sort_keys=True)
     direct = replicate_seed(2, config)
     for table in direct["tables"].values():
@@ -129,15 +131,15 @@ SMALL = "seeds = 2\n[base]\ntables = ['1']\ntrials = 2\n[axes]\n'refine.r_min' =
 def test_the_journal_lands_task_by_task_and_a_resume_redoes_only_the_unfinished(
     tmp_path, monkeypatch
 ):
-    spec = sweep.parse_spec(SMALL)
+    spec = sweeps.parse_spec(SMALL)
     calls: list = []
     monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail={(0.5, 1)}))
     seen = []
 
     def progress(entry):  # each entry is on disk when it is reported
-        seen.append(len(sweep.Journal(tmp_path / "sweep.jsonl").read()))
+        seen.append(len(sweeps.Journal(tmp_path / "sweep.jsonl").read()))
 
-    entries, resumed = sweep.sweep(spec, tmp_path, progress=progress)
+    entries, resumed = sweeps.sweep(spec, tmp_path, progress=progress)
     assert resumed == 0 and seen == [1, 2, 3, 4] and len(calls) == 4
     assert [e["status"] for e in entries] == ["ok", "ok", "ok", "failed"]
     assert entries[3]["error"] == "RuntimeError: boom at 1" and entries[3]["attempts"] == 1
@@ -148,24 +150,24 @@ def test_the_journal_lands_task_by_task_and_a_resume_redoes_only_the_unfinished(
         f.write('{"key": "torn')
     calls.clear()
     monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail=set()))
-    entries, resumed = sweep.sweep(spec, tmp_path)
+    entries, resumed = sweeps.sweep(spec, tmp_path)
     assert resumed == 3 and calls == [(0.5, 1)]  # only the failed task is redone
     assert [e["status"] for e in entries] == ["ok"] * 4
-    assert len(sweep.Journal(tmp_path / "sweep.jsonl").read()) == 5
+    assert len(sweeps.Journal(tmp_path / "sweep.jsonl").read()) == 5
 
     # A changed base setting is another task: nothing is taken from the old points.
     calls.clear()
-    other = sweep.parse_spec(SMALL.replace("trials = 2", "trials = 1"))
-    _, resumed = sweep.sweep(other, tmp_path)
+    other = sweeps.parse_spec(SMALL.replace("trials = 2", "trials = 1"))
+    _, resumed = sweeps.sweep(other, tmp_path)
     assert resumed == 0 and len(calls) == 4
 
 
 def test_outputs_hold_a_row_per_point_seed_table_and_trial_and_a_report(tmp_path, monkeypatch):
     pq = pytest.importorskip("pyarrow.parquet", reason="pyarrow (from rerun-sdk) missing")
-    spec = sweep.parse_spec(SMALL)
+    spec = sweeps.parse_spec(SMALL)
     monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail={(0.5, 1)}))
-    entries, _ = sweep.sweep(spec, tmp_path)
-    written = sweep.write_outputs(tmp_path, spec, entries)
+    entries, _ = sweeps.sweep(spec, tmp_path)
+    written = sweeps.write_outputs(tmp_path, spec, entries)
     assert written[:2] == [str(tmp_path / "sweep.parquet"), str(tmp_path / "sweep.md")]
     assert written[2:] == [str(tmp_path / "sweep_0.png")]  # one picture per axis
     assert (tmp_path / "sweep_0.png").stat().st_size > 1000
@@ -189,27 +191,27 @@ def test_the_command_runs_a_spec_and_without_ray_says_how_to_install_it(
 ):
     (tmp_path / "s.toml").write_text(SMALL)
     parser = argparse.ArgumentParser()
-    sweep.add_parser(parser.add_subparsers(dest="command"))
+    sweep_command.add_parser(parser.add_subparsers(dest="command"))
     monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail=set()))
     args = parser.parse_args(["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")])
     args.workers = 1
-    assert sweep.run(args) == 0
+    assert sweep_command.run(args) == 0
     assert "4 task(s)" in capsys.readouterr().out
     monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
     args.backend = "ray"
     with pytest.raises(SystemExit, match=r"pip install -e '\.\[ray\]'"):
-        sweep.run(args)
+        sweep_command.run(args)
 
 
 @pytest.mark.slow
 def test_two_local_workers_give_the_rows_of_one(tmp_path):
-    spec = sweep.parse_spec(
+    spec = sweeps.parse_spec(
         'seeds = 2\n[base]\ntables = ["2"]\ntrials = 1\nafter_starts = 1\n'
         '[axes]\n"refine.r_min" = [0.4, 0.5]\n'
     )
     results = {}
     for workers in (1, 2):
-        entries, _ = sweep.sweep(spec, tmp_path / str(workers), Backend("local", workers))
+        entries, _ = sweeps.sweep(spec, tmp_path / str(workers), Backend("local", workers))
         for e in entries:
             e.pop("seconds")  # wall time, the one field that may differ
         results[workers] = [json.dumps(e, sort_keys=True) for e in entries]
@@ -227,7 +229,7 @@ def test_a_spec_of_another_base_or_axes_is_refused_in_the_same_folder(tmp_path, 
         json.dumps(
             {
                 "command": "sweep",
-                "settings": sweep.spec_settings(sweep.load_spec(tmp_path / "a.toml")),
+                "settings": sweeps.spec_settings(sweeps.load_spec(tmp_path / "a.toml")),
             }
         )
     )
@@ -264,9 +266,9 @@ def test_address_with_the_local_backend_is_refused(tmp_path, capsys):
 def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     tmp_path, monkeypatch, capsys, line, why
 ):
-    spec = sweep.parse_spec(SMALL)
+    spec = sweeps.parse_spec(SMALL)
     monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail=set()))
-    sweep.sweep(spec, tmp_path)
+    sweeps.sweep(spec, tmp_path)
     journal = tmp_path / "sweep.jsonl"
     lines = journal.read_text().splitlines()
     entry = json.loads(lines[0])
@@ -275,7 +277,7 @@ def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     capsys.readouterr()
     calls: list = []
     monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail=set()))
-    entries, resumed = sweep.sweep(spec, tmp_path)
+    entries, resumed = sweeps.sweep(spec, tmp_path)
     assert resumed == 3 and len(calls) == 1
     assert f"{journal} line 1 ignored (its task is redone): {why}" in capsys.readouterr().err
     assert all(e["status"] == "ok" for e in entries)

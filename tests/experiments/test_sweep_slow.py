@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from experiments import sweep
+from experiments import sweeps
 from experiments.backends import Backend, run_tasks
 
 pytestmark = pytest.mark.slow
@@ -31,13 +31,13 @@ def cluster():
 
 
 def test_ray_rows_equal_the_local_backends(cluster, tmp_path):
-    spec = sweep.parse_spec(SPEC)
-    local, _ = sweep.sweep(spec, tmp_path / "local", Backend("local", 1))
-    remote, _ = sweep.sweep(spec, tmp_path / "ray", Backend("ray", 2))
+    spec = sweeps.parse_spec(SPEC)
+    local, _ = sweeps.sweep(spec, tmp_path / "local", Backend("local", 1))
+    remote, _ = sweeps.sweep(spec, tmp_path / "ray", Backend("ray", 2))
     assert [e["status"] for e in remote] == ["ok", "ok"]
     strip = [{k: v for k, v in e.items() if k != "seconds"} for e in local]
     assert [{k: v for k, v in e.items() if k != "seconds"} for e in remote] == strip
-    a, b = sweep.rows(spec, local), sweep.rows(spec, remote)
+    a, b = sweeps.rows(spec, local), sweeps.rows(spec, remote)
     assert len(a) == 2 and json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
@@ -51,7 +51,7 @@ def test_a_task_that_raises_is_reported_after_its_retries(cluster, tmp_path):
         (attempts / f"{os.getpid()}-{len(list(attempts.iterdir()))}").touch()
         raise RuntimeError(f"task for seed {seed} broke")
 
-    (point,) = sweep.parse_spec("seeds = [7]").points
+    (point,) = sweeps.parse_spec("seeds = [7]").points
     tasks = {"only": (7, point.config)}
     (outcome,) = run_tasks(always_fails, tasks, Backend("ray", 2, max_retries=2))
     assert outcome.key == "only" and outcome.attempts == 3

@@ -9,7 +9,8 @@ import pytest
 import torch
 
 from learning import preprocess as pp
-from learning.pipeline import LearnConfig, RBFConfig, learn_skill, training_set
+from learning.learn_config import LearnConfig, RBFConfig
+from learning.pipeline import learn_skill, training_set
 
 FAST = LearnConfig(rbf=RBFConfig(epochs=50))  # as the corridor skill of conftest.py
 

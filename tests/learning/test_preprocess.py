@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from learning import criteria
 from learning import preprocess as pp
 
 OK, NO = 1.0, 5.0  # a valid reading, a lost echo
@@ -367,38 +368,38 @@ def test_initial_rewards_two_values(y):
 
 
 def test_encountered_interval():
-    lo, hi = pp.encountered_interval(np.array([[1.0, 2.0], [3.0, 0.0]]), margin=0.1)
+    lo, hi = criteria.encountered_interval(np.array([[1.0, 2.0], [3.0, 0.0]]), margin=0.1)
     assert np.allclose(lo, [0.9, -0.1]) and np.allclose(hi, [3.1, 2.1])
     with pytest.raises(ValueError, match="margin"):
-        pp.encountered_interval(np.ones((2, 2)), margin=0)
+        criteria.encountered_interval(np.ones((2, 2)), margin=0)
 
 
 def test_goal_region_one_dimension_suffices():
     y = np.array([[3.0, 1.0], [2.0, 1.0], [1.0, 1.05]])
-    g = pp.goal_region([y], resolution=0.05, accuracy=0.1)
+    g = criteria.goal_region([y], resolution=0.05, accuracy=0.1)
     assert g.dims == [0] and g.indistinguishable == 0
     assert np.allclose(g.lo, [[0.85, -np.inf]]) and np.allclose(g.hi, [[1.15, np.inf]])
 
 
 def test_goal_region_greedy_adds_dimensions():
     y = np.array([[1.0, 3.0], [3.0, 1.0], [1.0, 1.0]])
-    assert pp.goal_region([y]).dims == [0, 1]
+    assert criteria.goal_region([y]).dims == [0, 1]
 
 
 def test_goal_region_prefers_sensors_valid_at_goal_and_counts_lookalikes():
     # Sensor 1 (lost echo at the goal) would separate everything; sensor 0 separates t=0 only.
     y = np.array([[3.0, 1.0], [1.05, 1.0], [1.0, 5.0]])
-    g = pp.goal_region([y])
+    g = criteria.goal_region([y])
     assert g.dims == [0, 1]
     y2 = np.array([[3.0, 1.0], [1.05, 1.0], [1.0, 1.0]])
-    g2 = pp.goal_region([y2])
+    g2 = criteria.goal_region([y2])
     assert g2.dims == [0] and g2.indistinguishable == 1
 
 
 def test_goal_region_several_demonstrations_box():
     a = np.array([[3.0], [1.0]])
     b = np.array([[2.5], [1.2]])
-    g = pp.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
+    g = criteria.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
     assert np.allclose([g.lo[0, 0], g.hi[0, 0]], [0.9, 1.3])
 
 
@@ -407,11 +408,11 @@ def test_goal_region_one_cube_per_demonstrated_goal():
     # box [0.9, 2.1] would call it a goal; the cubes [0.9, 1.1] and [1.9, 2.1] do not.
     a = np.array([[3.0, 1.0], [1.5, 1.0], [1.0, 1.0]])
     b = np.array([[3.0, 1.0], [2.0, 1.0]])
-    cubes = pp.goal_region([a, b], resolution=0.0, accuracy=0.1)
+    cubes = criteria.goal_region([a, b], resolution=0.0, accuracy=0.1)
     np.testing.assert_allclose(cubes.lo[:, 0], [0.9, 1.9])
     np.testing.assert_allclose(cubes.hi[:, 0], [1.1, 2.1])
     assert cubes.dims == [0] and cubes.indistinguishable == 0
-    box = pp.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
+    box = criteria.goal_region([a, b], resolution=0.0, accuracy=0.1, shape="box")
     assert box.indistinguishable == 1  # y = 1.5 lies in the box on every dimension
     with pytest.raises(ValueError, match="shape"):
-        pp.goal_region([a, b], shape="ball")
+        criteria.goal_region([a, b], shape="ball")

@@ -12,9 +12,12 @@ import torch
 from _corridor import Corridor
 
 from learning import refine as rf
+from learning.adaptation import adapt_network, adaptation_rates, exploration_spread, extend_if_novel
+from learning.criteria import goal_dimensions
 from learning.rbf import RBFNetwork
 from learning.regions import ERROR, GOAL
 from learning.skill import Skill
+from learning.user import ABORTED
 
 
 class ScriptedUser:
@@ -68,12 +71,12 @@ class ScriptedUser:
 
 
 def test_adaptation_rates_by_hand():
-    rates = rf.adaptation_rates([0.2, 0.7, 0.5], 0.6, eta0=0.5, gamma=0.5)
+    rates = adaptation_rates([0.2, 0.7, 0.5], 0.6, eta0=0.5, gamma=0.5)
     # T = 3: gamma^(2, 1, 0); signs of 0.6 - (0.2, 0.7, 0.5) = (+, -, +).
     np.testing.assert_allclose(rates, [0.5 * 0.25, -0.5 * 0.5, 0.5])
-    assert rf.adaptation_rates([0.6], 0.6, 0.5, 0.9).tolist() == [0.0]
+    assert adaptation_rates([0.6], 0.6, 0.5, 0.9).tolist() == [0.0]
     with pytest.raises(ValueError, match="finite"):
-        rf.adaptation_rates([np.nan], 0.1, 0.5, 0.9)
+        adaptation_rates([np.nan], 0.1, 0.5, 0.9)
 
 
 def test_config_names_the_bad_setting():
@@ -89,25 +92,25 @@ def test_config_names_the_bad_setting():
 
 def test_known_state_inserts_nothing_far_state_one_unit_with_the_paper_width():
     net = RBFNetwork([[0.0, 0.0], [1.0, 0.0]], [0.5, 0.5], [[0.1], [0.3]])
-    assert not rf.extend_if_novel(net, np.array([0.9, 0.0]), r_min=0.5, delta=0.5)
+    assert not extend_if_novel(net, np.array([0.9, 0.0]), r_min=0.5, delta=0.5)
     assert net.n_units == 2
     x = np.array([3.0, 0.0])  # 2 from the nearest centre (1, 0)
-    assert rf.extend_if_novel(net, x, r_min=0.5, delta=0.5)
+    assert extend_if_novel(net, x, r_min=0.5, delta=0.5)
     assert net.n_units == 3
     np.testing.assert_allclose(net.widths[-1].item(), 2.0 / math.sqrt(-math.log(0.5)))
     np.testing.assert_allclose(net.weights[-1].detach().numpy(), [0.3])  # the nearest unit's
     with torch.no_grad():  # the nearest centre sees the new unit with activation delta
         np.testing.assert_allclose(net.activations([1.0, 0.0])[0, -1].item(), 0.5)
-    assert not rf.extend_if_novel(net, x + 0.01, r_min=0.5, delta=0.5)  # now known
+    assert not extend_if_novel(net, x + 0.01, r_min=0.5, delta=0.5)  # now known
 
 
 def test_adaptation_moves_toward_a_better_action_and_away_after_a_worse_one():
     net = RBFNetwork([[0.0], [1.0]], [0.4, 0.4], [[0.0], [0.0]], [-1.0], [1.0])
     x, u = np.array([[0.0]]), np.array([[0.2]])
     better = copy.deepcopy(net)
-    rf.adapt_network(better, x, u, rf.adaptation_rates([0.3], 0.8, 0.5, 0.9))
+    adapt_network(better, x, u, adaptation_rates([0.3], 0.8, 0.5, 0.9))
     worse = copy.deepcopy(net)
-    rf.adapt_network(worse, x, u, rf.adaptation_rates([0.3], -0.5, 0.5, 0.9))
+    adapt_network(worse, x, u, adaptation_rates([0.3], -0.5, 0.5, 0.9))
     with torch.no_grad():
         before, up, down = (float(n(x)[0, 0]) for n in (net, better, worse))
     assert before < up < 0.2 and down < before
@@ -117,13 +120,13 @@ def test_adaptation_moves_toward_a_better_action_and_away_after_a_worse_one():
 
 def test_exploration_spread_falls_as_the_critic_rises():
     cfg = rf.RefineConfig()
-    spreads = [rf.exploration_spread(r, cfg, (-1.0, 1.0), [0, 1, 2]) for r in (-1, 0, 0.5, 1)]
+    spreads = [exploration_spread(r, cfg, (-1.0, 1.0), [0, 1, 2]) for r in (-1, 0, 0.5, 1)]
     for a, b in itertools.pairwise(spreads):
         assert (b <= a).all() and (b < a).any()
     np.testing.assert_allclose(spreads[0], cfg.explore_max)
     np.testing.assert_allclose(spreads[-1], cfg.explore_min)
     off = rf.RefineConfig(explore=False)
-    assert not rf.exploration_spread(-1.0, off, (-1.0, 1.0), [0, 2]).any()
+    assert not exploration_spread(-1.0, off, (-1.0, 1.0), [0, 2]).any()
 
 
 def run(skill, user, seed=0, **kw):
@@ -138,7 +141,7 @@ def test_rule_1_abort_labels_insert_goal_and_error_regions(corridor_skill):
     for label, rows in ((GOAL, "goal"), (ERROR, "error"), (None, None)):
         user = ScriptedUser(abort_at=3, label=label)
         refined, res = run(skill, user, explore=False)
-        assert res.outcome == rf.ABORTED and res.steps == 3 and "label" in user.asked
+        assert res.outcome == ABORTED and res.steps == 3 and "label" in user.asked
         final = refined.perception(res.record.readings[-1])
         assert res.t_S == (label == GOAL) and res.e_S == (label == ERROR)
         if rows == "goal":
@@ -214,7 +217,7 @@ def test_refine_is_reproducible_never_modifies_its_input_and_saves(corridor_skil
         assert torch.equal(v, b.control.to_tensors()[k])
     assert torch.equal(skill.control.weights, before.control.weights)
     assert skill.goal == before.goal and skill.error == before.error
-    aborted = sum(r.outcome == rf.ABORTED for r in ra)
+    aborted = sum(r.outcome == ABORTED for r in ra)
     assert aborted >= 1 and sum(r.t_S for r in ra) == aborted  # each labelled a goal state
     assert len(a.goal) == len(skill.goal) + aborted
     path = tmp_path / "refined.safetensors"
@@ -284,7 +287,7 @@ def test_no_nan_after_many_trials_of_random_verdicts(corridor_skill):
 
 def test_regions_t_s_gains_use_its_own_dimensions(corridor_skill):
     skill, _ = corridor_skill
-    dims = rf.goal_dimensions(skill)
+    dims = goal_dimensions(skill)
     assert dims and set(dims) < set(range(len(skill.sensors)))  # the greedy choice, not all
     user = ScriptedUser(abort_at=3, label=GOAL)
     refined, res = run(skill, user, explore=False)
@@ -310,7 +313,7 @@ def test_goal_region_from_the_run_tells_the_goal_from_the_run(corridor_skill):
 def test_regions_t_s_gains_bound_the_goal_dimensions_or_all(corridor_skill):
     import copy
 
-    from learning.refine import RefineConfig, _region_dims, goal_dimensions
+    from learning.refine import RefineConfig, _region_dims
 
     skill = copy.deepcopy(corridor_skill[0])
     assert _region_dims(skill, RefineConfig()) == goal_dimensions(skill)

@@ -17,8 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from priamos_mj import demo_format, demos
+from priamos_mj import demos
 from priamos_mj.demos import DemoFileError, DemoWriter, Episode
+from priamos_mj.demos import file_format as demo_format
 
 REPO = Path(__file__).resolve().parents[2]
 _ANGLES = np.arange(24) * np.pi / 12
@@ -434,7 +435,8 @@ def test_killed_process_leaves_every_finished_episode(tmp_path: Path) -> None:
         import numpy as np
         sys.path.insert(0, {str(REPO)!r})
         sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from priamos_mj import demo_format, demos
+        from priamos_mj import demos
+        from priamos_mj.demos import file_format as demo_format
         from test_demos import make_episode, writer
         rng = np.random.default_rng(4)
         from pathlib import Path

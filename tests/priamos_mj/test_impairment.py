@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from priamos_mj.impairment import agreement, detect_impaired_sensors, impairment_evidence
+from priamos_mj.demos.impairment import agreement, detect_impaired_sensors, impairment_evidence
 
 MAX_RANGE = 5.0
 SENSOR_ANGLES = np.arange(24) * np.deg2rad(15.0)

@@ -8,7 +8,8 @@ import sysconfig
 
 import pytest
 
-from priamos_mj import sonar_kernel, substep_kernel
+from priamos_mj.sonar import kernel as sonar_kernel
+from priamos_mj.stepping import kernel as substep_kernel
 
 
 def _compiler() -> str | None:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from priamos_mj import base, get_pose, set_pose
-from priamos_mj._physics import ACTUATORS, JOINTS, ROBOT_BODY
+from priamos_mj.lookup import ACTUATORS, JOINTS, ROBOT_BODY
 from priamos_mj.models import MODELS_DIR, ROBOT_XML
 from priamos_mj.sonar import NUM_SENSORS, SENSOR_SITES
 from tests.conftest import RawPhysics

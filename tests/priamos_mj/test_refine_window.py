@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from _window import App, screenshot, until
 
-from experiments.learn import learn_from_files
+from experiments.skills import learn_from_files
 from learning.pipeline import LearnConfig
 from learning.skill import Skill
 from priamos_mj.recording import record

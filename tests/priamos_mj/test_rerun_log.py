@@ -195,8 +195,3 @@ def test_insertions_are_told_apart():
     assert rerun_log.is_insertion({"step": 0, "kind": "abort", "label": "goal"})
     assert not rerun_log.is_insertion({"step": 0, "kind": "abort", "label": None})
     assert not rerun_log.is_insertion({"step": 0, "kind": "goal_fired", "correct": True})
-
-
-def test_rerun_is_imported_only_when_recording():
-    code = "import sys, priamos_mj.rerun_log; assert 'rerun' not in sys.modules, 'imported'"
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

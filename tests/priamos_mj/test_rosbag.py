@@ -20,7 +20,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from experiments import cli
-from experiments.learn import learn_from_files
+from experiments.skills import learn_from_files
 from priamos_mj import demos, rosbag
 from priamos_mj.recording import record
 from priamos_mj.sonar import MAX_RANGE

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+import priamos_mj.sonar.model as sonar_model
 from priamos_mj import set_pose, sonar
 from priamos_mj.operator import OperatorConfig, follow, operator_geoms, park
 from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, SENSOR_SITES, SonarConfig
@@ -371,7 +372,8 @@ def reference_corner_echoes(model, data, body, origin, axis, ray, dist, normal, 
 
 @pytest.mark.parametrize("task", ["corner_t", "corner_l", "docking"])
 def test_batched_corner_echoes_are_bit_identical_to_one_ray_at_a_time(task, monkeypatch) -> None:
-    from priamos_mj import sonar_reference, suite
+    from priamos_mj import suite
+    from priamos_mj.sonar import reference as sonar_reference
 
     env = suite.load(task, {"random": 0, "operator": OperatorConfig()})
     physics = env.physics
@@ -408,7 +410,8 @@ def test_scan_reads_what_the_reference_scan_reads_bit_for_bit(task) -> None:
     """Seeded poses all over each scene (inside walls too), the operator beside the robot in
     some: every reading and every echo geom equals the reference's (MuJoCo casting every
     ray), whichever way the scan computed its rays' hits."""
-    from priamos_mj import sonar_reference, suite
+    from priamos_mj import suite
+    from priamos_mj.sonar import reference as sonar_reference
 
     env = suite.load(task, {"random": 0})
     physics = env.physics
@@ -417,7 +420,7 @@ def test_scan_reads_what_the_reference_scan_reads_bit_for_bit(task) -> None:
     for k in range(80):
         set_pose(physics, *rng.uniform(-3.5, 6.0, 2), rng.uniform(-np.pi, np.pi))
         follow(physics, OperatorConfig(enabled=k % 4 == 0))
-        layout = sonar._layout(physics.model.ptr)
+        layout = sonar_model._layout(physics.model.ptr)
         origins = physics.data.ptr.site_xpos[layout.sites]
         fast += layout.walls(physics.model.ptr, physics.data.ptr, origins) is not None
         for config in CONFIGS:
@@ -437,14 +440,15 @@ def test_compiled_scan_reads_what_the_numpy_scan_reads_bit_for_bit(task) -> None
     """Seeded poses all over each scene (against walls, in corners, inside walls), every
     config of CONFIGS, with noise and without: the kernel's readings and echo geoms are the
     numpy path's; and the kernel did scan (it declines only with the operator beside)."""
-    from priamos_mj import sonar_kernel, suite
+    from priamos_mj import suite
+    from priamos_mj.sonar import kernel as sonar_kernel
 
     if not sonar_kernel.enabled():
         pytest.skip(sonar_kernel.status())
     env = suite.load(task, {"random": 0})
     physics = env.physics
     model, data = physics.model.ptr, physics.data.ptr
-    layout = sonar._layout(model)
+    layout = sonar_model._layout(model)
     rng = np.random.default_rng(23)
     compiled = declined = corner = 0
     for k in range(150):
@@ -474,14 +478,15 @@ def test_compiled_scan_reads_what_the_numpy_scan_reads_bit_for_bit(task) -> None
 
 
 def test_compiled_plan_refuses_bad_arrays() -> None:
-    from priamos_mj import sonar_kernel, suite
+    from priamos_mj import suite
+    from priamos_mj.sonar import kernel as sonar_kernel
 
     if not sonar_kernel.enabled():
         pytest.skip(sonar_kernel.status())
     physics = suite.load("corner_t", {"random": 0}).physics
     data = physics.data.ptr
     sonar.scan(physics)
-    plan = sonar._layout(physics.model.ptr).plan_for(sonar.DEFAULT_CONFIG)
+    plan = sonar_model._layout(physics.model.ptr).plan_for(sonar.DEFAULT_CONFIG)
     readings, geoms = np.empty(24), np.empty(24, dtype=np.int64)
     state = [data.site_xpos, data.site_xmat, data.geom_xpos, data.geom_xmat]
     with pytest.raises(ValueError, match="site_xpos: expected"):
@@ -496,17 +501,18 @@ def test_compiled_plan_refuses_bad_arrays() -> None:
 
 
 def test_a_config_made_anew_for_every_scan_is_compiled_once() -> None:
-    from priamos_mj import sonar_kernel, suite
+    from priamos_mj import suite
+    from priamos_mj.sonar import kernel as sonar_kernel
 
     if not sonar_kernel.enabled():
         pytest.skip(sonar_kernel.status())
     physics = suite.load("corner_t", {"random": 0}).physics
-    layout = sonar._layout(physics.model.ptr)
+    layout = sonar_model._layout(physics.model.ptr)
     first = sonar.scan(physics, None, SonarConfig(noise_std=0.0, rays_per_sensor=3))
     plan = layout.plan_for(SonarConfig(noise_std=0.0, rays_per_sensor=3))
     assert plan is not None  # an equal config finds the plan the first one left
-    for _ in range(3 * sonar._MAX_PLANS):
+    for _ in range(3 * sonar_model._MAX_PLANS):
         again = sonar.scan(physics, None, SonarConfig(noise_std=0.0, rays_per_sensor=3))
         np.testing.assert_array_equal(again.readings, first.readings)
     assert layout.plan_for(SonarConfig(noise_std=0.0, rays_per_sensor=3)) is plan
-    assert len(layout._plans) <= sonar._MAX_PLANS  # the configs are not all kept alive
+    assert len(layout._plans) <= sonar_model._MAX_PLANS  # the configs are not all kept alive

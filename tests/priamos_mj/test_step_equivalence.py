@@ -14,14 +14,15 @@ import mujoco as mj
 import numpy as np
 import pytest
 
-from priamos_mj import substep_kernel, suite
-from priamos_mj._physics import (
+from priamos_mj import suite
+from priamos_mj.lookup import (
     ROBOT_BODY,
     actuator_ids,
     joint_dof_addresses,
     name_id,
 )
 from priamos_mj.operator import OperatorConfig
+from priamos_mj.stepping import kernel as substep_kernel
 
 DIVERGED_SPEED = 10.0
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from dm_control.rl import control
 
+import priamos_mj.physics as physics_module
 from priamos_mj import base, get_pose, set_pose, sonar, suite
 from priamos_mj.operator import OperatorConfig
 
@@ -395,12 +396,12 @@ def test_the_pose_read_once_per_check_is_get_pose() -> None:
 
 
 def test_the_float_wrap_is_wrap_angle_bit_for_bit() -> None:
-    from priamos_mj.pose import wrap_angle
+    from priamos_mj.angles import wrap_angle
 
     rng = np.random.default_rng(2)
     edges = [k * np.pi for k in range(-6, 7)] + [np.nextafter(np.pi, 0.0), -0.0, 0.0, 1e-300]
     for angle in np.concatenate([rng.uniform(-50.0, 50.0, 100000), edges]).tolist():
-        assert suite._wrap(angle) == float(wrap_angle(angle)), angle
+        assert wrap_angle(angle) == float(wrap_angle(np.float64(angle))), angle
 
 
 def _inside_as_numpy(site, x: float, y: float) -> bool:
@@ -418,7 +419,7 @@ def test_the_goal_box_test_on_floats_is_numpys_bit_for_bit(task) -> None:
     for yaw in rng.uniform(-np.pi, np.pi, 5):  # the same box, turned
         c, s = np.cos(yaw), np.sin(yaw)
         frame = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        sites.append(suite._SiteFrame(real.centre, frame, real.half, float(yaw)))
+        sites.append(physics_module._SiteFrame(real.centre, frame, real.half, float(yaw)))
     near_sides = 0
     for site in sites:
         half = site.half[:2]

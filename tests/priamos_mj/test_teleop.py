@@ -4,7 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from priamos_mj import demos, teleop, viewer
+from priamos_mj import demos
+from priamos_mj.window import teleop, viewer
 
 
 @pytest.fixture

@@ -7,7 +7,7 @@ import pytest
 
 from priamos_mj import suite
 from priamos_mj.pose import set_pose
-from priamos_mj.user import ERROR, GOAL, SimulatedUser, UserConfig
+from priamos_mj.users.simulated import ERROR, GOAL, SimulatedUser, UserConfig
 
 
 def env_at(task="corner_t", seed=0):

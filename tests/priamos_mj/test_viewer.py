@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from priamos_mj import suite, viewer
+from priamos_mj import suite
 from priamos_mj.pose import set_pose
 from priamos_mj.sonar import NUM_SENSORS
+from priamos_mj.window import viewer
 
 
 class FakeHandle:

@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from priamos_mj import set_pose, sonar, suite
+import priamos_mj.sonar.model as sonar_model
+from priamos_mj import set_pose, suite
 from priamos_mj.operator import OperatorConfig, follow
-from priamos_mj.wall_rays import WallSet
+from priamos_mj.sonar.wall_rays import WallSet
 from tests.conftest import build_scene
 
 FLOOR = '<geom name="floor" type="plane" size="20 20 0.1"/>'
@@ -16,7 +17,7 @@ FLOOR = '<geom name="floor" type="plane" size="20 20 0.1"/>'
 
 def _walls(physics) -> tuple[WallSet, np.ndarray, int]:
     model, data = physics.model.ptr, physics.data.ptr
-    layout = sonar._layout(model)
+    layout = sonar_model._layout(model)
     origins = data.site_xpos[layout.sites].copy()
     walls = WallSet.build(model, data, layout.body, origins[:, 2])
     assert walls is not None and walls.covers(data, walls.heights)
@@ -84,7 +85,7 @@ def test_the_operator_in_the_sensors_plane_is_left_to_mujoco() -> None:
 
 def test_a_wall_moved_in_place_is_noticed() -> None:
     physics = build_scene(FLOOR + '<geom name="wall" type="box" pos="2 0 0.5" size="0.1 3 0.5"/>')
-    layout = sonar._layout(physics.model)
+    layout = sonar_model._layout(physics.model)
     origins = physics.data.site_xpos[layout.sites]
     walls = WallSet.build(physics.model, physics.data, layout.body, origins[:, 2])
     assert walls is not None and walls.covers(physics.data, walls.heights)
@@ -104,7 +105,7 @@ def test_a_wall_moved_in_place_is_noticed() -> None:
 def test_other_shapes_in_the_sensors_plane_are_left_to_mujoco(shape) -> None:
     physics = build_scene(FLOOR + '<geom name="wall" type="box" pos="-2 0 0.5" size="0.1 3 0.5"/>'
                           + shape)  # fmt: skip
-    layout = sonar._layout(physics.model)
+    layout = sonar_model._layout(physics.model)
     origins = physics.data.site_xpos[layout.sites]
     if "kerb" in shape:
         # Its top face is 0.4 m high, where the sensors are: not a wall the arrays may take.

@@ -1,4 +1,4 @@
-"""The window's person (`priamos_mj.window_user`), its keys sent as MuJoCo's viewer would send
+"""The window's person (`priamos_mj.users.window`), its keys sent as MuJoCo's viewer would send
 them, the window a stand-in for MuJoCo's viewer handle (the real window: test_refine_window)."""
 
 from __future__ import annotations
@@ -11,9 +11,10 @@ import pytest
 from test_teleop import _viewer_bindings
 from test_viewer import FakeHandle
 
-from priamos_mj import suite, teleop, viewer
-from priamos_mj import window_user as wu
-from priamos_mj.user import ABORT_LABEL, YES_NO
+from priamos_mj import suite
+from priamos_mj.users import window as wu
+from priamos_mj.users.person import ABORT_LABEL, YES_NO
+from priamos_mj.window import teleop, viewer
 
 
 @contextlib.contextmanager

@@ -1,0 +1,76 @@
+"""`priamos apply`: a skill applied in a suite task, without refinement, from fresh starts."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tqdm import tqdm
+
+from experiments import interrupts
+from experiments.arguments import SEED_MAX, TASK_HELP, at_least, seed_type
+from experiments.commands import SUMMARIES
+from experiments.files import check_output
+from experiments.skills import apply_in_suite, summarize_runs
+from learning.skill import Skill
+from priamos_mj import suite
+from priamos_mj.files import write_json_atomic
+
+OUTCOMES = {
+    "goal": "goal: t_S fired, the skill judged itself at its goal",
+    "error": "error: e_S fired, the skill met a state outside what it was shown; "
+    "refinement extends it",
+    "episode_end": "episode end: the task ended the run (a collision or the time limit)",
+    "step_limit": "step limit: --max-steps actions without t_S or e_S firing",
+    "stopped": "stopped by the user",
+}
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    """Add `priamos apply`."""
+    apply = commands.add_parser("apply", help=SUMMARIES["apply"])
+    apply.add_argument("skill", help="skill file written by `priamos learn`")
+    apply.add_argument("--task", required=True, choices=suite.ALL_TASKS, help=TASK_HELP)
+    apply.add_argument(
+        "--episodes", type=at_least(1), default=10, help="runs, each from another start"
+    )
+    apply.add_argument(
+        "--seed",
+        type=seed_type(),
+        default=100,
+        help="seed of the first run; run k uses seed + k (default 100, past the seeds of "
+        "refinement trials 0-99)",
+    )
+    apply.add_argument(
+        "--max-steps",
+        type=at_least(1),
+        default=200,
+        help="actions before a run is stopped (one per sample period; default 200)",
+    )
+    apply.add_argument("--out", default=None, help="JSON file for the per-run results")
+    apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run `priamos apply`."""
+    if args.seed + args.episodes - 1 > SEED_MAX:
+        raise ValueError(
+            f"--seed: runs use seeds {args.seed}..{args.seed + args.episodes - 1}, past "
+            f"{SEED_MAX}; expected --seed at most {SEED_MAX - args.episodes + 1}"
+        )
+    if args.out is not None:
+        check_output(args.out, "JSON", args.overwrite, "--out")
+    skill = Skill.load(args.skill)
+    print(f"skill learned for {skill.info.get('task', 'an unrecorded task')}")
+    results = []
+    for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="runs", unit="run"):
+        results += apply_in_suite(skill, args.task, [seed], args.max_steps)
+        interrupts.check()
+    print(summarize_runs(args.task, results))
+    print("outcomes:")
+    for outcome in sorted({r["outcome"] for r in results}):
+        print(f"  {OUTCOMES.get(outcome, outcome)}")
+    if args.out is not None:
+        write_json_atomic(Path(args.out), {"skill": args.skill, "task": args.task, "runs": results})
+        print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,95 @@
+"""What a replication is: the paper's Tables 1-3 and numbers, and every setting of a run
+(`ReplicateConfig`), the same for every seed (docs/design.md, "Reading of the paper")."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+from learning.pipeline import LearnConfig
+from learning.refine import RefineConfig
+
+# The paper's numbers (docs/design.md), per trial 1-4.
+PAPER: dict[str, dict[str, list[int]]] = {
+    "1": {"C_S": [9, 4, 1, 0], "r_S": [9, 4, 1, 0], "t_S": [1, 0, 0, 0], "success": [0, 1, 1, 1]},
+    "2": {
+        "C_S": [12, 4, 0, 0],
+        "r_S": [12, 4, 0, 0],
+        "t_S": [1, 1, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+    "3": {
+        "C_S": [11, 3, 0, 0],
+        "r_S": [13, 4, 0, 0],
+        "t_S": [1, 0, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+}
+TABLES = {  # table: (skill learned in, refined in, what the paper calls it)
+    "1": ("corner_t", "corner_t", "corner skill in the T corner (training)"),
+    "2": ("corner_t", "corner_l", "corner skill in the unknown L corner"),
+    "3": ("docking", "docking", "docking"),
+}
+DEMONSTRATIONS = {"corner_t": 10, "docking": 2}
+COUNTS = ("C_S", "r_S", "t_S", "e_S")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplicateConfig:
+    """Every setting of one replication run (per seed the same)."""
+
+    tables: tuple[str, ...] = ("1", "2", "3")
+    trials: int = 4
+    after_starts: int = 20
+    learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
+    refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
+    # New units take an action asked of the (simulated) user instead of the nearest unit's:
+    # the paper's option beside cloning, reported apart.
+    user_actions: bool = False
+    # Also refine each table with the user's actions for new units, from the same skill and
+    # starts, and report it beside the cloned actions (ignored with `user_actions`).
+    user_action_arm: bool = True
+    # Docking's demonstrations, trials and fresh starts from the room's whole south half and
+    # +-30 degrees, instead of at the mark as in the corners (the earlier set-up, reported apart).
+    wide_start: bool = False
+    # Every task's start region and heading spread scaled by this (1: as the scenes have them),
+    # for demonstrations, trials and fresh starts alike.
+    start_scale: float = 1.0
+    # Where the scripted teacher ends a demonstration ("aimed": where it meant to stop;
+    # "region": at the goal region's edge, the earlier set-up) and whether the simulated user
+    # waits at the goal while the robot closes in on its centre (False: stops it at the edge).
+    teacher_stop: str = "aimed"
+    user_waits_at_goal: bool = True
+    rerun: bool = True
+
+    def __post_init__(self) -> None:
+        bad = [t for t in self.tables if t not in TABLES]
+        if bad or not self.tables or len(set(self.tables)) != len(self.tables):
+            raise ValueError(
+                f"tables: expected some of {sorted(TABLES)}, each once, got {list(self.tables)}"
+            )
+        if self.teacher_stop not in ("aimed", "region"):
+            raise ValueError(
+                f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
+            )
+        for name in ("trials", "after_starts"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"--{name.replace('_', '-')}: expected an integer >= 1, got {v}")
+
+
+def task_kwargs(task: str, config: ReplicateConfig) -> dict:
+    """The task settings a replication uses for `task` (its start region)."""
+    kwargs: dict[str, Any] = {"wide_start": True} if config.wide_start and task == "docking" else {}
+    if config.start_scale != 1.0:
+        kwargs["start_scale"] = float(config.start_scale)
+    return kwargs
+
+
+def fingerprint(config: ReplicateConfig) -> dict:
+    """The settings that decide a seed's numbers, as JSON (the recordings are not among them):
+    what a resumed folder must match."""
+    d = dataclasses.asdict(config)
+    d.pop("rerun")
+    return json.loads(json.dumps(d))

@@ -1,0 +1,63 @@
+"""The replication over seeds, per table and trial: each count's mean with its 95% interval,
+success and reached with Wilson's, and how the runs ended, for the unrefined and the refined
+skill from the same fresh starts."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from experiments.anatomy.ends import count_columns
+from experiments.replication.config import COUNTS
+from experiments.statistics import mean_interval, wilson
+
+
+def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
+    """Per trial: mean and 95% interval of each count, success and reached with Wilson."""
+    rows = [r["tables"][table] for r in runs]
+    out: dict[str, Any] = {"seeds": len(rows)}
+    for name in COUNTS:
+        per_trial = [mean_interval([row["trials"][k][name] for row in rows]) for k in range(trials)]
+        out[name] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
+        out[name]["lo"] = [max(0.0, v) for v in out[name]["lo"]]  # a count is never negative
+    for name in ("success", "reached"):
+        per_trial = [
+            wilson(sum(row["trials"][k][name] for row in rows), len(rows)) for k in range(trials)
+        ]
+        out[name] = {key: [t[key] for t in per_trial] for key in ("rate", "lo", "hi")}
+    for key in ("before", "after"):  # the unrefined and the refined skill, same fresh starts
+        if not all(key in row for row in rows):
+            continue
+        won = sum(row[key]["success"] for row in rows)
+        starts = sum(row[key]["starts"] for row in rows)
+        out[key] = wilson(won, starts)
+        out[key]["per_seed"] = [row[key]["success"] for row in rows]
+        if all("runs" in row[key] for row in rows):
+            out[key]["ends"] = count_columns(e["end"] for row in rows for e in row[key]["runs"])
+    if rows and all("user_actions" in row for row in rows):
+        out["user_actions"] = _arm_summary([row["user_actions"] for row in rows], trials)
+    if all("end" in t for row in rows for t in row["trials"]):
+        out["ends"] = [
+            count_columns(row["trials"][k]["end"] for row in rows) for k in range(trials)
+        ]
+    outcomes: dict[str, int] = {}
+    for row in rows:
+        for t in row["trials"]:
+            outcomes[t["outcome"]] = outcomes.get(t["outcome"], 0) + 1
+    out["outcomes"] = dict(sorted(outcomes.items()))
+    return out
+
+
+def _arm_summary(arms: Sequence[dict], trials: int) -> dict[str, Any]:
+    """Success and C_S insertions per trial, and the fresh starts, of the user-actions arm."""
+    out: dict[str, Any] = {}
+    per_trial = [mean_interval([a["trials"][k]["C_S"] for a in arms]) for k in range(trials)]
+    out["C_S"] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
+    won = [wilson(sum(a["trials"][k]["success"] for a in arms), len(arms)) for k in range(trials)]
+    out["success"] = {key: [t[key] for t in won] for key in ("rate", "lo", "hi")}
+    out["after"] = wilson(
+        sum(a["after"]["success"] for a in arms), sum(a["after"]["starts"] for a in arms)
+    )
+    out["after"]["per_seed"] = [a["after"]["success"] for a in arms]
+    out["after"]["ends"] = count_columns(e["end"] for a in arms for e in a["after"]["runs"])
+    return out

@@ -1,0 +1,31 @@
+"""Statistics over seeds: a mean with its Student-t interval, a rate with its Wilson interval.
+
+The replication, the comparison and the sweeps report every figure with one of these."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import stats
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95) -> dict[str, float]:
+    """Mean and a Student-t interval of the mean (the mean itself when all values agree)."""
+    v = np.asarray(values, dtype=np.float64)
+    m = float(v.mean())
+    if v.size < 2 or float(v.std()) == 0.0:
+        return {"mean": m, "lo": m, "hi": m}
+    half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return {"mean": m, "lo": m - half, "hi": m + half}
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> dict[str, float]:
+    """Success rate with the Wilson score interval (95% by default)."""
+    if n == 0:
+        return {"rate": float("nan"), "lo": 0.0, "hi": 1.0}
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return {"rate": p, "lo": max(0.0, centre - half), "hi": min(1.0, centre + half)}

@@ -1,0 +1,45 @@
+"""Demonstration files: HDF5 in robomimic's layout, checksummed and written atomically.
+
+One import for everything about them; each idea lives in its own module:
+`priamos_mj.demos.file_format` (the layout, `Episode` and `DemoSet`, the checks and the content
+digest), `priamos_mj.demos.writer` (`DemoWriter`), `priamos_mj.demos.reader` (`load`) and
+`priamos_mj.demos.summary` (`summarize`). The layout is described in `demo_format`'s docstring.
+ROS bags are imported and exported beside them, in `priamos_mj.rosbag`.
+"""
+
+from priamos_mj.demos.file_format import (
+    _DIGEST_ATTR,
+    FORMAT_VERSION,
+    ROBOMIMIC_GYM_TYPE,
+    DemoFileError,
+    DemoSet,
+    Episode,
+    _digest,
+    _read_tree,
+    _set_attr,
+    _write_tree,
+    next_observations,
+    robomimic_env_args,
+)
+from priamos_mj.demos.reader import describe_bytes, load
+from priamos_mj.demos.summary import summarize
+from priamos_mj.demos.writer import DemoWriter
+
+__all__ = [
+    "FORMAT_VERSION",
+    "ROBOMIMIC_GYM_TYPE",
+    "_DIGEST_ATTR",
+    "DemoFileError",
+    "DemoSet",
+    "DemoWriter",
+    "Episode",
+    "_digest",
+    "_read_tree",
+    "_set_attr",
+    "_write_tree",
+    "describe_bytes",
+    "load",
+    "next_observations",
+    "robomimic_env_args",
+    "summarize",
+]

@@ -1,0 +1,69 @@
+"""The text report of a demonstration file, for `priamos demo show`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import priamos_mj.demos.impairment as impairment
+from priamos_mj.demos.file_format import DemoSet
+from priamos_mj.readings import MAX_RANGE, MIN_VALID, NUM_SENSORS, valid
+
+
+def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
+    """A human-readable summary for `priamos demo show`."""
+    eps = demo_set.episodes
+    lines = [
+        f"demonstration file: {demo_set.path}",
+        f"task: {demo_set.task}   seed: {demo_set.seed}   "
+        f"sample period: {demo_set.sample_period:g} s"
+        f"   format version: {demo_set.format_version}",
+    ]
+    n = len(eps)
+    # Bags carry neither a success judgement nor the operator's true position.
+    extra = demo_set.extra_attrs
+    imported = isinstance(extra, dict) and extra.get("source") == "rosbag"
+    if imported:
+        lines.append(f"episodes: {n}   successful: not recorded (imported from bags)")
+    else:
+        lines.append(f"episodes: {n}   successful: {sum(e.success for e in eps)}/{n}")
+    if not eps:
+        return "\n".join(lines)
+    counts = np.array([e.num_samples for e in eps])
+    lines.append(
+        f"samples per episode: min {counts.min()}, mean {counts.mean():.1f}, max {counts.max()}"
+        f"   (total {counts.sum()})"
+    )
+    sonar = np.concatenate([e.sonar for e in eps])
+    valid_counts = valid(sonar).sum(axis=0)
+    lines.append(
+        f"valid readings per sensor ({MIN_VALID} <= y < {MAX_RANGE} m, of {counts.sum()} samples):"
+    )
+    for row in range(0, NUM_SENSORS, 6):
+        lines.append(
+            "  " + "  ".join(f"s{j:02d} {valid_counts[j]:5d}" for j in range(row, row + 6))
+        )
+    truth = sorted({s for e in eps for s in e.operator_sensors})
+    varies = len({tuple(e.operator_sensors) for e in eps}) > 1
+    lines.append("operator-impaired sensors:")
+    if imported:
+        lines.append("  recorded (ground truth): none (imported from bags)")
+    else:
+        lines.append(
+            f"  recorded (ground truth): {truth}"
+            + ("  (union; varies by episode)" if varies else "")
+        )
+    if detect:
+        try:
+            found = impairment.detect_impaired_sensors([e.sonar for e in eps])
+        except ValueError as exc:
+            lines.append(f"  detected from readings:  not available ({exc})")
+        else:
+            if imported:
+                lines.append(f"  detected from readings:  {found}")
+                return "\n".join(lines)
+            a = impairment.agreement(found, truth)
+            lines.append(
+                f"  detected from readings:  {found}   (precision {a['precision']:.2f}, "
+                f"recall {a['recall']:.2f}, jaccard {a['jaccard']:.2f})"
+            )
+    return "\n".join(lines)

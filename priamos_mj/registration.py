@@ -1,0 +1,28 @@
+"""The suite's Gymnasium IDs, registered on `import priamos_mj` without loading MuJoCo.
+
+`gymnasium.make("PRIAMOS/CornerT-v0")` then builds the environment through
+`priamos_mj.gym:make_env` (the entry point demonstration files store), which is where MuJoCo
+is first loaded.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register as gym_register
+from gymnasium.envs.registration import registry
+
+NAMESPACE = "PRIAMOS"
+VERSION = 0
+ENTRY_POINT = "priamos_mj.gym:make_env"
+# Gymnasium's CamelCase name of each task.
+IDS = {
+    "corner_t": f"{NAMESPACE}/CornerT-v{VERSION}",
+    "corner_l": f"{NAMESPACE}/CornerL-v{VERSION}",
+    "docking": f"{NAMESPACE}/Docking-v{VERSION}",
+}
+
+
+def register() -> None:
+    """Register every task's ID with Gymnasium (again: a no-op)."""
+    for task, env_id in IDS.items():
+        if env_id not in registry:
+            gym_register(id=env_id, entry_point=ENTRY_POINT, kwargs={"task": task})

@@ -1,0 +1,325 @@
+"""The shape of the code, read from the source: no import circle, one-way layers, no hidden
+imports inside functions, and the packages that should load without MuJoCo do."""
+
+from __future__ import annotations
+
+import ast
+import importlib.machinery
+import json
+import subprocess
+import sys
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("priamos_mj", "learning", "experiments")
+COMMANDS, CLI = "experiments.commands", "experiments.cli"
+
+# Optional extras: imported where they are used, so that the package works without them.
+OPTIONAL_EXTRAS = frozenset({"ray", "rosbags", "stable_baselines3", "mujoco.viewer", "pyarrow"})
+# (module, function) pairs allowed an import in their body, each with its reason.
+ALLOWED_FUNCTION_IMPORTS: dict[tuple[str, str], str] = {}
+# (module, function) pairs allowed to load a module by name (`importlib.import_module`), which
+# `ast` sees as a call, not an import: each a deliberate first-use load, with its reason.
+ALLOWED_DYNAMIC_IMPORTS = {
+    ("priamos_mj", "__getattr__"): "PEP 562 lazy package names so that `import priamos_mj` "
+    "loads no MuJoCo",
+    ("experiments.cli", "command_module"): "only the command named on the command line, so "
+    "that `priamos --help` or `priamos demo show` loads no torch or MuJoCo",
+}
+
+
+@dataclass(frozen=True)
+class Statement:
+    """One import statement and where it stands."""
+
+    source: str  # the importing module
+    node: ast.Import | ast.ImportFrom
+    function: str | None  # qualified name of the enclosing function; None outside any
+    type_checking: bool  # under `if TYPE_CHECKING:`
+
+    def where(self) -> str:
+        return f"{modules()[self.source].relative_to(ROOT)}:{self.node.lineno}"
+
+
+def module_name(path: Path) -> str:
+    """`priamos_mj/sonar/__init__.py` -> `priamos_mj.sonar`; `.../_kernel.c` -> `..._kernel`."""
+    parts = [*path.relative_to(ROOT).parent.parts, path.name.split(".")[0]]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+@cache
+def modules() -> dict[str, Path]:
+    """Every Python module of the three packages (a package's `__init__` as the package)."""
+    return {module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
+
+
+@cache
+def compiled() -> frozenset[str]:
+    """The C extensions, built or not (setup.py builds `dir/name.c` as the module `dir.name`)."""
+    suffixes = (".c", *importlib.machinery.EXTENSION_SUFFIXES)
+    files = (p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*") if p.name.endswith(suffixes))
+    return frozenset(map(module_name, files))
+
+
+def resolve(dotted: str) -> str:
+    """The longest prefix of `dotted` that is a project module; `dotted` itself if none is."""
+    parts = dotted.split(".")
+    for n in range(len(parts), 0, -1):
+        if (prefix := ".".join(parts[:n])) in modules() or prefix in compiled():
+            return prefix
+    return dotted
+
+
+def _from_base(source: str, node: ast.ImportFrom) -> str:
+    """The absolute module a `from ... import` names, relative levels resolved."""
+    if not node.level:
+        return node.module or ""
+    package = source if modules()[source].name == "__init__.py" else source.rpartition(".")[0]
+    base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+    return f"{base}.{node.module}" if node.module else base
+
+
+def targets(statement: Statement) -> list[str]:
+    """The modules a statement imports (`from pkg import sub`: the submodule `pkg.sub`)."""
+    node = statement.node
+    if isinstance(node, ast.Import):
+        return list(dict.fromkeys(resolve(alias.name) for alias in node.names))
+    base = _from_base(statement.source, node)
+    subs = (f"{base}.{alias.name}" for alias in node.names)
+    return list(
+        dict.fromkeys(s if s in modules() or s in compiled() else resolve(base) for s in subs)
+    )
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    return getattr(node.test, "id", getattr(node.test, "attr", None)) == "TYPE_CHECKING"
+
+
+def _walk(
+    source: str, node: ast.AST, scope: str, function: str | None, guarded: bool
+) -> Iterator[Statement]:
+    """The import statements under `node`; `scope` is its qualified name, `function` the
+    qualified name of the function it is in (None outside any)."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.Import | ast.ImportFrom):
+            yield Statement(source, child, function, guarded)
+        elif isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            qual = f"{scope}.{child.name}" if scope else child.name
+            in_function = function or not isinstance(child, ast.ClassDef)
+            yield from _walk(source, child, qual, qual if in_function else None, guarded)
+        elif isinstance(child, ast.If) and _is_type_checking(child):
+            for branch, guard in ((child.body, True), (child.orelse, guarded)):
+                for stmt in branch:
+                    yield from _walk(source, ast.Module([stmt], []), scope, function, guard)
+        else:
+            yield from _walk(source, child, scope, function, guarded)
+
+
+@cache
+def statements() -> tuple[Statement, ...]:
+    """Every import statement of every project module, top-level or nested."""
+    found: list[Statement] = []
+    for name, path in modules().items():
+        found.extend(_walk(name, ast.parse(path.read_bytes(), filename=str(path)), "", None, False))
+    return tuple(found)
+
+
+def graph() -> dict[str, set[str]]:
+    """Module -> the project modules it imports."""
+    edges: dict[str, set[str]] = {m: set() for m in modules()}
+    for s in statements():
+        edges[s.source].update(t for t in targets(s) if t in modules() and t != s.source)
+    return edges
+
+
+def strongly_connected(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Tarjan's algorithm, iterative; the components of more than one module."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(node: str, work: list[tuple[str, Iterator[str]]]) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        work.append((node, iter(sorted(edges[node]))))
+
+    for root in sorted(edges):
+        work: list[tuple[str, Iterator[str]]] = []
+        if root not in index:
+            visit(root, work)
+        while work:
+            node, children = work[-1]
+            if (child := next(children, None)) is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    cut = stack.index(node)
+                    component, stack[cut:] = stack[cut:], []
+                    if len(component) > 1:
+                        found.append(sorted(component))
+            elif child not in index:
+                visit(child, work)
+            elif child in stack:
+                low[node] = min(low[node], index[child])
+    return found
+
+
+def cycle_path(edges: dict[str, set[str]], component: list[str]) -> list[str]:
+    """One shortest path from the component's first module back to it (breadth first)."""
+    start, members = component[0], set(component)
+    parent: dict[str, str | None] = {start: None}
+    queue = deque([start])
+    while queue:
+        node = queue.popleft()
+        for child in sorted(edges[node] & members):
+            if child == start:
+                path = [node]
+                while (up := parent[path[-1]]) is not None:
+                    path.append(up)
+                return [*reversed(path), start]
+            if child not in parent:
+                parent[child] = node
+                queue.append(child)
+    raise AssertionError(f"no cycle through {start} in {component}")
+
+
+def test_no_import_circle() -> None:
+    edges = graph()
+    circles = strongly_connected(edges)
+    report = [
+        f"{len(c)} modules: {', '.join(c)}\n    e.g. {' -> '.join(cycle_path(edges, c))}"
+        for c in circles
+    ]
+    assert not circles, "import circles:\n  " + "\n  ".join(report)
+
+
+def _under(module: str, package: str) -> bool:
+    return module == package or module.startswith(package + ".")
+
+
+def _layer_violation(source: str, target: str, init_lists_only: bool) -> str | None:
+    """Why `source` must not import `target`, or None if it may."""
+    top = source.partition(".")[0]
+    below = {"learning": ("priamos_mj", "experiments"), "priamos_mj": ("learning", "experiments")}
+    if any(_under(target, pkg) for pkg in below.get(top, ())):
+        return f"{top} must not import {target.partition('.')[0]}"
+    on_top = _under(target, COMMANDS) or target == CLI
+    if on_top and not _under(source, COMMANDS) and source != CLI:
+        return "the commands and the cli are imported by nobody"
+    if _under(source, COMMANDS) and source not in (COMMANDS, target):
+        if target == CLI or (_under(target, COMMANDS) and target != COMMANDS):
+            return "a command imports no other command: share it from below instead"
+        if target == COMMANDS and not init_lists_only:
+            return f"{COMMANDS} imports the commands, so a command must not import it"
+    return None
+
+
+def test_one_way_layers() -> None:
+    init_imports = [t for s in statements() if s.source == COMMANDS for t in targets(s)]
+    init_lists_only = not any(_under(t, COMMANDS) and t != COMMANDS for t in init_imports)
+    bad = [
+        f"{s.where()}: {s.source} imports {t} ({why})"
+        for s in statements()
+        for t in targets(s)
+        if (why := _layer_violation(s.source, t, init_lists_only))
+    ]
+    if not (ROOT / "experiments" / "commands").is_dir():
+        bad.append(
+            "experiments/commands/ does not exist: one thin module per subcommand goes there"
+        )
+    assert not bad, "imports against the direction of the layers:\n  " + "\n  ".join(bad)
+
+
+def _allowed_in_function(s: Statement) -> bool:
+    """Under TYPE_CHECKING, in an allowed function, or of an optional extra."""
+    if s.type_checking or (s.source, s.function) in ALLOWED_FUNCTION_IMPORTS:
+        return True
+    node = s.node
+    names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+    if isinstance(node, ast.ImportFrom) and not node.level and node.module:
+        names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+    return any(n == x or n.startswith(x + ".") for n in names for x in OPTIONAL_EXTRAS)
+
+
+def test_no_import_inside_functions() -> None:
+    bad = [
+        f"{s.where()} in {s.function}(): {ast.unparse(s.node)}"
+        for s in statements()
+        if s.function is not None and not _allowed_in_function(s)
+    ]
+    assert not bad, f"{len(bad)} imports inside functions:\n  " + "\n  ".join(bad)
+
+
+# Run in a fresh interpreter: records the project frames on the stack when MuJoCo is first sought.
+_CHILD = """
+import importlib, json, sys, traceback
+ROOT, TARGET = sys.argv[1], sys.argv[2]
+first = []
+class Spy:
+    def find_spec(self, name, path=None, target=None):
+        if name in ("mujoco", "dm_control.mujoco") and not first:
+            first.append([f"{f.filename[len(ROOT) + 1:]}:{f.lineno}: {f.line}"
+                          for f in traceback.extract_stack() if f.filename.startswith(ROOT)])
+        return None
+sys.meta_path.insert(0, Spy())
+importlib.import_module(TARGET)
+loaded = [m for m in ("mujoco", "dm_control.mujoco") if m in sys.modules]
+print(json.dumps({"loaded": loaded, "chain": first[0] if first else []}))
+"""
+
+
+@pytest.mark.parametrize(
+    "package", ["learning", "priamos_mj", "priamos_mj.demos", "priamos_mj.rosbag"]
+)
+def test_mujoco_free_imports(package: str) -> None:
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(ROOT), package],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, f"import {package} failed:\n{done.stderr}"
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    chain = "\n    -> ".join(report["chain"])
+    assert not report["loaded"], f"import {package} loads {report['loaded']}, via:\n    {chain}"
+
+
+def _dynamic_imports(source: str) -> Iterator[tuple[str, int]]:
+    """(enclosing function or "<module>", line) of each `import_module` or `__import__` call."""
+
+    def visit(node: ast.AST, function: str) -> Iterator[tuple[str, int]]:
+        for child in ast.iter_child_nodes(node):
+            inside = (
+                child.name
+                if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef)
+                else function
+            )
+            if isinstance(child, ast.Call):
+                func = child.func
+                name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+                if name in ("import_module", "__import__"):
+                    yield inside, child.lineno
+            yield from visit(child, inside)
+
+    yield from visit(ast.parse(modules()[source].read_text()), "<module>")
+
+
+def test_dynamic_imports_only_where_named() -> None:
+    found = {(m, f): line for m in modules() for f, line in _dynamic_imports(m)}
+    bad = [
+        f"{m}:{line} in {f}()"
+        for (m, f), line in found.items()
+        if (m, f) not in ALLOWED_DYNAMIC_IMPORTS
+    ]
+    assert not bad, "modules loaded by name outside ALLOWED_DYNAMIC_IMPORTS:\n  " + "\n  ".join(bad)
+    stale = sorted(set(ALLOWED_DYNAMIC_IMPORTS) - set(found))
+    assert not stale, f"allowed but no longer found (remove the entry): {stale}"
