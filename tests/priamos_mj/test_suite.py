@@ -440,7 +440,7 @@ def test_the_goal_box_test_on_floats_is_numpys_bit_for_bit(task) -> None:
             near = min(
                 abs(abs(site.frame[0, i] * dx + site.frame[1, i] * dy) - half[i]) for i in (0, 1)
             )
-            near_sides += near <= suite._SiteFrame._NEAR_SIDE
+            near_sides += near <= physics_module._SiteFrame._NEAR_SIDE
     assert near_sides > 1000  # numpy's own arithmetic decided these
 
 
