@@ -3,7 +3,8 @@
 The failure anatomy's simulation half (the skill's half is `learning.anatomy`): whether the robot
 stands in the goal region, how far it is from the region's centre and from the goal heading,
 whether it touched anything, and its clearance to the nearest wall, from the compiled model of
-any suite scene. Nothing here is ever shown to a learner.
+any suite scene; and the paper's success rule (`succeeded`), the one every count of success
+uses. Nothing here is ever shown to a learner.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""PRIAMOS domain: go around a corner (T, L) and dock, as dm-control tasks."""
+"""PRIAMOS domain: go around a corner (T, L) and dock, as dm-control tasks.
+
+In dm_control's suite shape: the factories, one `Navigate` task for the three names, `load`,
+`ALL_TASKS` and `privileged`. The Physics and its accessors are `priamos_mj.physics`.
+"""
 
 from __future__ import annotations
 

@@ -30,9 +30,9 @@ from learning.pipeline import LearnConfig, TrainingSet, training_set
 from learning.preprocess import action_norm
 from learning.skill import Skill
 from priamos_mj import demos, recording, suite
-from priamos_mj.run_end import end_facts
+from priamos_mj.run_end import end_facts, succeeded
 from priamos_mj.teacher import TEACHERS, ScriptedTeacher
-from priamos_mj.users.simulated import SimulatedUser, UserConfig
+from priamos_mj.users import SimulatedUser, UserConfig
 
 # --------------------------------------------------------------------------------------------
 # Demonstrations, skill and training set
@@ -74,7 +74,7 @@ def _outcome_row(
     info = suite.privileged(env)
     in_goal, collision = bool(info["success"]), bool(info["collision"])
     return {
-        "success": outcome == "goal" and in_goal and not collision,
+        "success": succeeded(outcome, in_goal, collision),
         "reached": in_goal or seen_goal,
         "collision": collision,
         "steps": int(steps),

@@ -1,10 +1,11 @@
 """Demonstration files: HDF5 in robomimic's layout, checksummed and written atomically.
 
-One import for everything about them; each idea lives in its own module:
-`priamos_mj.demos.file_format` (the layout, `Episode` and `DemoSet`, the checks and the content
-digest), `priamos_mj.demos.writer` (`DemoWriter`), `priamos_mj.demos.reader` (`load`) and
-`priamos_mj.demos.summary` (`summarize`). The layout is described in `demo_format`'s docstring.
-ROS bags are imported and exported beside them, in `priamos_mj.rosbag`.
+One import for everything about them; each idea lives in its own module: `file_format` (the
+layout, `Episode` and `DemoSet`, the checks and the content digest; its docstring describes the
+layout), `writer` (`DemoWriter`), `reader` (`load`), `summary` (`summarize`) and `impairment`
+(which sensors the operator impaired, detected from the readings). MuJoCo-free: a robot's logs
+are read and written without the physics. ROS bags are imported and exported beside them, in
+`priamos_mj.rosbag`.
 """
 
 from priamos_mj.demos.file_format import (
