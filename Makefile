@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install install-extras run scenes test test-slow lint clean
+.PHONY: install install-extras run scenes test test-slow lint same-results clean
 
 $(STAMP): pyproject.toml setup.py requirements/constraints.txt $(wildcard priamos_mj/*/*.c)
 	@echo "installing into $(VENV), about a minute"
@@ -36,6 +36,11 @@ test: $(STAMP) lint
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow || test $$? -eq 5  # 5: no slow test collected
+
+# A restructuring changes no behaviour: a 2-seed replication's results.json, byte for byte,
+# at BASE (default: origin/main, else HEAD~1) and in this work tree.
+same-results: $(STAMP)
+	python3 tools/same_results.py --python $(BIN)/python $(if $(BASE),--base $(BASE))
 
 clean:
 	rm -rf $(VENV) outputs
