@@ -30,7 +30,7 @@ ALLOWED_DYNAMIC_IMPORTS = {
     ("priamos_mj", "__getattr__"): "PEP 562 lazy package names so that `import priamos_mj` "
     "loads no MuJoCo",
     ("experiments.cli", "command_module"): "only the command named on the command line, so "
-    "that `priamos --help` or `priamos demo show` loads no torch or MuJoCo",
+    "that `priamos --help` loads neither torch nor MuJoCo",
 }
 
 

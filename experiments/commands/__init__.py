@@ -1,9 +1,9 @@
 """One module per `priamos` subcommand, each with `add_parser(commands)` and `run(args)`.
 
-`experiments.cli` is the only importer: it loads the one command asked for, so that
-`priamos --help` or `priamos demo show` does not wait for torch and MuJoCo to load. A command is
-thin (its parser, its checks, its progress and messages); the work it calls lives below it, in
-the experiment libraries. Commands never import each other; what two of them share is a library.
+`experiments.cli` is the only importer: it loads the one command asked for, so that `priamos
+--help` loads neither torch nor MuJoCo and `priamos demo show` no torch. A command is thin (its
+parser, its checks, its progress and messages); the work it calls lives below it, in the
+experiment libraries. Commands never import each other; what two of them share is a library.
 """
 
 # Each subcommand in the order `priamos --help` lists them, with its line there.

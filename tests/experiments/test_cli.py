@@ -6,6 +6,7 @@ import sys
 import pytest
 
 from experiments import cli
+from experiments.commands import SUMMARIES
 
 
 def run(*args):
@@ -67,3 +68,21 @@ def test_scenes_writes_pictures(tmp_path):
     assert len(pictures) == 6
     assert "corner_t_top.png" in pictures
     assert "valid" in result.stdout
+
+
+def test_help_lists_every_command_without_loading_torch_or_mujoco():
+    # The cli loads only the command named; --help names none, so nothing heavy loads.
+    code = (
+        "import sys\n"
+        "from experiments import cli\n"
+        "try:\n"
+        "    cli.run(['--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(sorted(m for m in ('torch', 'mujoco') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in SUMMARIES:
+        assert f"\n    {name}" in done.stdout, name
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout[-200:]
