@@ -13,11 +13,11 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
-from importlib.metadata import PackageNotFoundError, version
 from types import ModuleType
 
 from experiments import interrupts
 from experiments.commands import SUMMARIES
+from experiments.versions import version_of
 
 _EPILOG = """examples:
   priamos scenes --out outputs/scenes
@@ -33,13 +33,6 @@ _EPILOG = """examples:
 """
 
 
-def _version() -> str:
-    try:
-        return version("priamos")
-    except PackageNotFoundError:
-        return "unknown (not installed)"
-
-
 def command_module(name: str) -> ModuleType:
     """The module of subcommand `name` (one of SUMMARIES), loaded on first use."""
     if name not in SUMMARIES:
@@ -48,9 +41,14 @@ def command_module(name: str) -> ModuleType:
 
 
 def named_command(argv: Sequence[str]) -> str | None:
-    """The subcommand `argv` names (its first word that is not an option), if it is one."""
-    word = next((a for a in argv if not a.startswith("-")), None)
-    return word if word in SUMMARIES else None
+    """The subcommand `argv` names (its first word that is not an option), if it is one; None
+    where the program's own -h, --help or --version comes first (they need no command)."""
+    for word in argv:
+        if word in ("-h", "--help", "--version"):
+            return None
+        if not word.startswith("-"):
+            return word if word in SUMMARIES else None
+    return None
 
 
 def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
@@ -62,7 +60,11 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"%(prog)s {version_of('priamos', 'unknown (not installed)')}",
+    )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     chosen = None if argv is None else named_command(argv)
     for name, summary in SUMMARIES.items():

@@ -10,12 +10,14 @@ from importlib.metadata import PackageNotFoundError, version
 PACKAGES = ("mujoco", "dm-control", "torch", "numpy", "priamos")
 
 
+def version_of(name: str, missing: str = "unknown") -> str:
+    """The installed version of distribution `name`, or `missing` (reported, not fatal)."""
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return missing
+
+
 def versions() -> dict[str, str]:
     """Python's version and each of PACKAGES' ("unknown" where it is not installed)."""
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:  # a missing distribution is reported, not fatal
-            out[name] = "unknown"
-    return out
+    return {"python": platform.python_version(), **{name: version_of(name) for name in PACKAGES}}

@@ -4,7 +4,8 @@ files and ROS bags (docs/design.md, "Layout").
 
 `import priamos_mj` loads no MuJoCo: it registers the Gymnasium IDs, and the demonstration
 files (`priamos_mj.demos`) and bags (`priamos_mj.rosbag`) work without the physics.
-`priamos_mj.set_pose` and `priamos_mj.get_pose` load it on first use.
+`priamos_mj.set_pose` and `priamos_mj.get_pose` load it on first use; the sub-packages and
+modules are imported by name (`from priamos_mj import suite`).
 """
 
 import importlib
@@ -13,7 +14,8 @@ from typing import Any
 
 from priamos_mj.registration import register as _register_gymnasium_ids
 
-# Offscreen rendering needs a GL backend; EGL works headless. A user with a display keeps theirs.
+# Offscreen rendering needs a GL backend; EGL works headless. A user with an X display keeps
+# dm_control's default, GLFW, which opens its windows there (so DISPLAY, not has_display()).
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
@@ -28,3 +30,7 @@ def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'priamos_mj' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

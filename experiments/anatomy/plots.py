@@ -1,9 +1,10 @@
 """Pictures of the failure anatomy: how runs ended per trial, and how far a skill generalises.
 
-`plot_ends` draws one stacked bar per trial and for the fresh starts (unrefined and refined), each
-segment a way of ending (`experiments.anatomy.COLUMNS`), so that a reader sees which layer holds a
-skill back. `plot_generalisation` draws the fresh starts' success against the distance from each
-start to the nearest demonstrated start: how far a skill from N demonstrations carries.
+`plot_ends` draws one stacked bar per trial and for the fresh starts (unrefined and refined),
+each segment a way of ending (`experiments.anatomy.ends.COLUMNS`), so that a reader sees which
+layer holds a skill back. `plot_generalisation` draws the fresh starts' success against the
+distance from each start to the nearest demonstrated start: how far a skill from N
+demonstrations carries.
 """
 
 from __future__ import annotations

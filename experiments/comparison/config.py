@@ -25,7 +25,7 @@ class CompareConfig:
     methods: tuple[str, ...] = METHODS
     starts: int = 20
     trials: int = 4  # refinement trials = DAgger rounds = PPO's first checkpoint
-    ppo_runs: int = 100  # PPO's budget of runs (the 2000 as an option)
+    ppo_runs: int = 100  # PPO's budget of runs (`--ppo-runs`: a bigger one, e.g. 2000, if wanted)
     max_steps: int = 200
     learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
     refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)

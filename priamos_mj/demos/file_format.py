@@ -57,8 +57,6 @@ _LIBVER = ("v110", "latest")
 _DEMO_RE = re.compile(r"^demo_(0|[1-9][0-9]*)$")
 # robomimic's environment type of a Gym environment (robomimic.envs.env_base.EnvType.GYM_TYPE).
 ROBOMIMIC_GYM_TYPE = 2
-# A temporary file of an unfinished atomic write: ".<name>.<random>.tmp". Never data.
-_TEMP_RE = re.compile(r"^\..+\.tmp$")
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 _EPISODE_DATASETS = {
     "obs/sonar": (NUM_SENSORS,),

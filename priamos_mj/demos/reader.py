@@ -15,7 +15,6 @@ from priamos_mj.demos.file_format import (
     _DIGEST_ATTR,
     _EPISODE_DATASETS,
     _HDF5_SIGNATURE,
-    _TEMP_RE,
     FORMAT_VERSION,
     DemoFileError,
     DemoSet,
@@ -27,6 +26,7 @@ from priamos_mj.demos.file_format import (
     _Tree,
     next_observations,
 )
+from priamos_mj.files import TEMP_RE
 from priamos_mj.readings import NUM_SENSORS
 from priamos_mj.registration import IDS
 
@@ -38,7 +38,7 @@ def load(path: str | os.PathLike[str]) -> DemoSet:
         raise DemoFileError(f"{p}: no such demonstration file")
     if not p.is_file():
         raise DemoFileError(f"{p}: not a regular file")
-    if _TEMP_RE.match(p.name):
+    if TEMP_RE.match(p.name):
         raise DemoFileError(
             f"{p}: a temporary file left by an interrupted write, not a demonstration file"
         )

@@ -1,7 +1,7 @@
 """The sonar scan against upright walls, compiled (`priamos_mj/sonar/_kernel.c`).
 
-`sonar.scan`'s wall path (the rays' hits from `wall_rays.WallSet`, the corner echoes of
-`sonar._corner_echoes`) costs about two hundred numpy operations per scan, each about a
+`priamos_mj.sonar.scan`'s wall path (the rays' hits from `wall_rays.WallSet`, the corner
+echoes of `model._corner_echoes`) costs about two hundred numpy operations per scan, each about a
 microsecond of call overhead around a few nanoseconds of arithmetic. The kernel does the same
 arithmetic in one call, operation for operation, so that its readings and echo geoms are the
 numpy path's bit for bit: the same scan, faster, not a different sonar model.
@@ -146,7 +146,7 @@ def plan(
         heights=walls.heights,
         max_range=float(config.max_range),
         cos_crit=float(cos_crit),
-        # sonar._corner_echoes's bound, `cos_beam - 1e-9`, rounded as numpy rounds it.
+        # model._corner_echoes's bound, `cos_beam - 1e-9`, rounded as numpy rounds it.
         cos_beam_limit=float(np.float64(cos_beam) - 1e-9),
         corner_tolerance=float(config.corner_tolerance),
         corner_echoes=bool(config.corner_echoes),

@@ -92,8 +92,8 @@ def _period_setpoints(physics: Any, nstep: int) -> np.ndarray:
 
 def _compiled_period(physics: Any, loop: Any, nstep: int) -> tuple[bool, bool]:
     """`_substeps` without a callback, and the final mj_forward, in one compiled call
-    (`substep_kernel.Loop.period`, which saves the starting state in `loop.saved`): (robot
-    touched anything, the period diverged); it stops where `_substeps` stops."""
+    (`priamos_mj.stepping.kernel.Loop.period`, which saves the starting state in `loop.saved`):
+    (robot touched anything, the period diverged); it stops where `_substeps` stops."""
     command = physics._command
     if command is None:  # the servos hold the set-points ctrl has
         return loop.period(None, _NO_OFFSET, _NO_OFFSET, nstep)

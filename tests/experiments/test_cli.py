@@ -1,5 +1,6 @@
 """The `priamos` command line, run as a user would."""
 
+import os
 import subprocess
 import sys
 
@@ -86,3 +87,25 @@ def test_help_lists_every_command_without_loading_torch_or_mujoco():
     for name in SUMMARIES:
         assert f"\n    {name}" in done.stdout, name
     assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout[-200:]
+
+
+@pytest.mark.parametrize("name", list(SUMMARIES))
+def test_each_command_renders_offscreen_without_a_display(name):
+    # dm_control fixes its GL backend when first imported: priamos_mj's EGL default must come
+    # first, whatever a command's libraries import (gymnasium and shimmy load dm_control).
+    code = (
+        "import importlib, sys\n"
+        f"importlib.import_module('experiments.commands.{name}')\n"
+        "render = sys.modules.get('dm_control._render')\n"
+        "print(render.BACKEND if render else 'not loaded')\n"
+    )
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")
+    }
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] in ("egl", "not loaded"), done.stdout
