@@ -22,8 +22,6 @@ COMMANDS, CLI = "experiments.commands", "experiments.cli"
 
 # Optional extras: imported where they are used, so that the package works without them.
 OPTIONAL_EXTRAS = frozenset({"ray", "rosbags", "stable_baselines3", "mujoco.viewer", "pyarrow"})
-# (module, function) pairs allowed an import in their body, each with its reason.
-ALLOWED_FUNCTION_IMPORTS: dict[tuple[str, str], str] = {}
 # (module, function) pairs allowed to load a module by name (`importlib.import_module`), which
 # `ast` sees as a call, not an import: each a deliberate first-use load, with its reason.
 ALLOWED_DYNAMIC_IMPORTS = {
@@ -239,8 +237,8 @@ def test_one_way_layers() -> None:
 
 
 def _allowed_in_function(s: Statement) -> bool:
-    """Under TYPE_CHECKING, in an allowed function, or of an optional extra."""
-    if s.type_checking or (s.source, s.function) in ALLOWED_FUNCTION_IMPORTS:
+    """Under TYPE_CHECKING, or of an optional extra."""
+    if s.type_checking:
         return True
     node = s.node
     names = [a.name for a in node.names] if isinstance(node, ast.Import) else []

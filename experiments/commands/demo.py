@@ -40,29 +40,29 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     """Add `priamos demo` and its actions."""
     demo = commands.add_parser("demo", help=SUMMARIES["demo"])
     demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
-    record = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
-    record.add_argument("--task", required=True, choices=suite.ALL_TASKS, help=TASK_HELP)
-    record.add_argument(
+    recording = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
+    recording.add_argument("--task", required=True, choices=suite.ALL_TASKS, help=TASK_HELP)
+    recording.add_argument(
         "--teacher",
         default="scripted",
         choices=["scripted"],
         help="who drives: the scripted human-like teacher",
     )
-    record.add_argument(
+    recording.add_argument(
         "--episodes", type=at_least(1), default=10, help="number of demonstrations (default 10)"
     )
-    record.add_argument(
+    recording.add_argument(
         "--seed", type=seed_type(), default=0, help="seed of the recording (default 0)"
     )
-    record.add_argument("--out", required=True, help="HDF5 file to write (.hdf5 or .h5)")
-    record.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    record.add_argument(
+    recording.add_argument("--out", required=True, help="HDF5 file to write (.hdf5 or .h5)")
+    recording.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    recording.add_argument(
         "--operator-side",
         choices=["left", "right"],
         default="left",
         help="where the operator walks beside the robot",
     )
-    record.add_argument("--no-operator", action="store_true", help="record without an operator")
+    recording.add_argument("--no-operator", action="store_true", help="record without an operator")
     show = demo_commands.add_parser("show", help="summarise a demonstration file")
     show.add_argument("path", help="HDF5 demonstration file")
     teleop = demo_commands.add_parser(

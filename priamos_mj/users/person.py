@@ -61,7 +61,6 @@ class PersonUser(SimulatedUser):
     who = "person"
 
     def __init__(self, keys: Any = None) -> None:
-
         super().__init__(UserConfig(look_ahead=False))
         self.keys = keys or KeyConfig()
         self.trial = 0

@@ -86,7 +86,6 @@ class UserConfig:
 
 
 def _known_teacher(name: str | None) -> bool:
-
     return name is None or name in TEACHERS
 
 

@@ -80,7 +80,6 @@ class TerminalUser(PersonUser):
             self._say("please give a number between -1 and 1")
 
     def drive(self, question: str, kept: np.ndarray | None) -> tuple[np.ndarray | None, str]:
-
         keep = "nothing" if kept is None else describe_action(kept)
         prompt = (
             f"{question}: f(orward), b(ack), l(eft), r(ight), tl/tr (turn), w(ait), with a size "
