@@ -41,16 +41,43 @@ __all__ = [
 # Made from the demonstrations (Section 5)
 
 
-def encountered_interval(states: object, margin: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+def encountered_interval(
+    states: object, margin: float | np.ndarray = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
     """The e_S hyperinterval [[y_m1, y_M1], ..., [y_mn, y_Mn]] around every state seen.
 
-    `margin` (in reading units) widens it on both sides so that y_mi < y_Mi strictly and a new
-    reading a sensor-noise step outside the demonstrated range is not an error at once.
+    `margin` (in reading units; one value, or one per dimension) widens it on both sides so that
+    y_mi < y_Mi strictly and a new reading a sensor-noise step outside the demonstrated range is
+    not an error at once.
     """
-    if not (float(margin) > 0):
+    margin = np.asarray(margin, dtype=np.float64)
+    if not np.all(margin > 0):
         raise ValueError(f"margin: expected margin > 0, got {margin!r}")
     y = as_readings(states, "states")
+    if margin.ndim and margin.shape != (y.shape[1],):
+        raise ValueError(f"margin: expected one value or {y.shape[1]}, got shape {margin.shape}")
     return y.min(axis=0) - margin, y.max(axis=0) + margin
+
+
+def reading_changes(percepts: Sequence[object], lo: float, hi: float) -> np.ndarray:
+    """Per sensor, the largest change of its reading between two consecutive samples of one
+    demonstration where both readings are valid (in [lo, hi)); 0 where no such pair exists."""
+    parts = [as_readings(p, "percepts") for p in percepts]
+    change = np.zeros(parts[0].shape[1])
+    for y in parts:
+        if y.shape[0] < 2:
+            continue
+        both = valid(y[1:], lo, hi) & valid(y[:-1], lo, hi)
+        step = np.where(both, np.abs(np.diff(y, axis=0)), 0.0)
+        change = np.maximum(change, step.max(axis=0))
+    return change
+
+
+def error_margin(data: TrainingSet, cfg: LearnConfig) -> float | np.ndarray:
+    """e_S's margin for `data`: the config's value, or derived as `cfg.margin_from` says."""
+    if cfg.error_margin is not None or cfg.margin_from == "translation":
+        return cfg.margin(data.translation)
+    return cfg.sensor_resolution + reading_changes(data.percepts, cfg.valid_lo, cfg.valid_hi)
 
 
 @dataclass(frozen=True)
@@ -142,8 +169,7 @@ def criteria(
     cfg = _config(config)
     dim = len(data.sensors)
     error = RegionList(dim, default=ERROR)
-    margin = cfg.margin(data.translation)
-    e_lo, e_hi = encountered_interval(np.concatenate(data.percepts), margin)
+    e_lo, e_hi = encountered_interval(np.concatenate(data.percepts), error_margin(data, cfg))
     error.insert(e_lo, e_hi, None)
     g = goal_region(
         data.percepts,

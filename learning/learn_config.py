@@ -17,6 +17,7 @@ def _is_int(v: object) -> bool:
 
 
 GOAL_SHAPES = ("cubes", "box")  # what t_S may be made of (`LearnConfig.goal_shape`)
+MARGIN_SOURCES = ("translation", "readings")  # what e_S's derived margin allows for
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,11 @@ class LearnConfig:
     min_valid: int = 4  # MIN_S
     # Null-action threshold on ||u|| (Section 4.3); the paper's symbol, hence the name.
     delta_R: float = 0.05
-    delta: float = 0.95  # share of sum ||u|| the relevant actions must reach (Section 4.1)
+    # Share of sum ||u|| the relevant actions must reach (Section 4.1; the paper allows 0.9 to 1).
+    # 0.99: the components dropped carry under 1% of the demonstrated motion together, so a
+    # component a teacher pressed on purpose stays. At 0.95 docking's rotation (K = 0.047, the
+    # heading its goal checks to 5 degrees) was dropped and a start's heading never corrected.
+    delta: float = 0.99
     r_plus: float = 0.7
     r_minus: float = 0.2
     d: int = 1  # reaction time t_r [samples]
@@ -73,6 +78,12 @@ class LearnConfig:
     # state one demonstrated step beyond every demonstrated one is still known. 0.1: the old
     # fixed margin.
     error_margin: float | None = None
+    # What the derived margin (error_margin None) allows for: "translation", one value for every
+    # sensor, `sensor_resolution` plus the longest one-sample translation (a wall facing its
+    # sensor); "readings", per sensor, `sensor_resolution` plus the largest change of that
+    # sensor's reading between two consecutive valid samples of the demonstrations, so that an
+    # oblique sensor whose beam moves to another wall in one sample (as demonstrated) stays known.
+    margin_from: str = "translation"
     sensor_resolution: float = 0.05  # [m]
     # [m] desired positioning accuracy (Section 5: the t_S width is resolution + accuracy). One
     # number per task, the one its goal region uses: `experiments.skills` takes it from the task.
@@ -133,6 +144,8 @@ class LearnConfig:
             )
         if not (math.isfinite(self.smoothing_epsilon) and self.smoothing_epsilon >= 0):
             raise bad("smoothing_epsilon", "a finite value >= 0")
+        if self.margin_from not in MARGIN_SOURCES:
+            raise bad("margin_from", f"one of {MARGIN_SOURCES}")
         if self.error_margin is not None and not (
             isinstance(self.error_margin, int | float)
             and math.isfinite(self.error_margin)

@@ -11,7 +11,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict
 
-from learning.criteria import criteria
+import numpy as np
+
+from learning.criteria import criteria, error_margin
 from learning.learn_config import LearnConfig, _config
 from learning.learn_report import LearnReport
 from learning.rbf import RBFNetwork
@@ -116,6 +118,8 @@ def learn_skill(
                 "sensor_resolution": float(cfg.sensor_resolution),
                 "goal_half_width": float(cfg.sensor_resolution + cfg.accuracy),
                 "error_margin": cfg.margin(data.translation),
+                # e_S's own margin, per sensor of R where derived from the readings.
+                "error_margins": np.broadcast_to(error_margin(data, cfg), (len(R),)).tolist(),
             },
         },
     )

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -176,6 +176,18 @@ def _run(
         rec.readings.append(_reading(ts, skill, observation_key))
 
 
+def _policy(skill: Skill, rec: TrialRecord) -> Callable[[Sequence[np.ndarray]], np.ndarray]:
+    """The skill's policy for a user who looks ahead: C_S's action after the run's readings so
+    far followed by `scans` (raw readings, oldest first), with the state built as the run
+    builds it (`Skill.state`: reaction time d, perceptual history p). The skill as it is when
+    asked: units inserted during the trial count."""
+
+    def policy(scans: Sequence[np.ndarray]) -> np.ndarray:
+        return skill.act(skill.state([*rec.readings, *scans]))
+
+    return policy
+
+
 def _ask_action(skill: Skill, user: User, x: np.ndarray, novel: bool) -> Any:
     """A new unit's action from the user: `action_for` at every step, or, from a user who has
     it, `new_situation` only where x is new (`novel`), told the action cloning would give."""
@@ -268,6 +280,9 @@ def refine_trial(
     user.begin(env)
     rec = TrialRecord()
     rec.readings.append(_reading(ts, skill, observation_key))
+    watch = getattr(user, "watch", None)
+    if watch is not None:
+        watch(_policy(skill, rec))
     counts = {"C_S": 0, "r_S": 0, "t_S": 0, "e_S": 0}
     known = skill.control.centers.detach().numpy().copy()  # what C_S knew as the trial began
     outcome, resumes = _run(skill, env, ts, user, config, rng, rec, counts, observation_key)

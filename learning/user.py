@@ -29,7 +29,10 @@ class User(Protocol):
     keeps it. `follow(step, action, expected)` before each action: what is executed next and
     r_S's expectation. `correction(criterion)` after a criterion was called wrong: an action at
     that state (rule 2's additional feedback) or None; C_S is adapted toward it there and, if
-    the run goes on, it is the next action executed.
+    the run goes on, it is the next action executed. `watch(policy)` once per trial, after
+    `begin`: the skill's policy for a user who looks ahead, `policy(scans)` being C_S's action
+    after the run's readings so far followed by `scans` (raw readings, oldest first; none: the
+    action it proposes now), the state built as the run builds it.
     """
 
     def begin(self, env: dm_env.Environment) -> None: ...

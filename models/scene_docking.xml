@@ -1,8 +1,16 @@
 <mujoco model="scene_docking">
   <!--
     Docking (paper, Figure 9): a 6 m x 6 m room with a docking station against the north wall, a
-    bay 0.84 m wide and 0.6 m deep between two blocks, closed by a charging plate. The robot must
-    enter the bay facing north and stop centred, close to the plate, within a few centimetres.
+    bay between two blocks, closed by a charging plate. The robot must enter the bay facing north
+    and stop centred, close to the plate, within the goal region's 5 cm.
+
+    A dock built for the robot's sensors: at every pose of the goal region, each sensor facing
+    the bay (sides and front) reads at least one resolution step (0.05 m) beyond the sonar's
+    blind zone (0.15 m), so clearance = 0.15 + 0.05 (the goal's half-width) + 0.05 = 0.25 m.
+    The robot is 0.60 m wide and 0.70 m long, so the bay is 0.60 + 2 x 0.25 = 1.10 m wide and
+    the plate's face lies 0.25 m ahead of the robot's front at the goal's centre (y = 2.22 + 0.35
+    + 0.25 = 2.82); the blocks reach from the plate to 0.72 m south of it, the bay's depth now
+    about the robot's length. The first dock (0.84 m wide, 0.12 m play) is scene_docking_narrow.xml.
   -->
   <include file="priamos.xml"/>
   <include file="operator.xml"/>
@@ -38,10 +46,10 @@
     <geom name="wall_south" class="wall" pos="0.000 -3.100 0.500" size="3.200 0.100 0.500" euler="0 0 0.0000000"/>
     <geom name="wall_west" class="wall" pos="-3.100 0.000 0.500" size="3.200 0.100 0.500" euler="0 0 1.5707963"/>
     <geom name="wall_east" class="wall" pos="3.100 0.000 0.500" size="3.200 0.100 0.500" euler="0 0 1.5707963"/>
-    <body name="dock" pos="0 2.4 0">
-      <geom name="dock_block_west" class="wall" material="dock" pos="-0.57 0 0.3" size="0.15 0.3 0.3"/>
-      <geom name="dock_block_east" class="wall" material="dock" pos="0.57 0 0.3" size="0.15 0.3 0.3"/>
-      <geom name="dock_plate" class="wall" material="dock" pos="0 0.45 0.3" size="0.72 0.15 0.3"/>
+    <body name="dock" pos="0 2.46 0">
+      <geom name="dock_block_west" class="wall" material="dock" pos="-0.70 0 0.3" size="0.15 0.36 0.3"/>
+      <geom name="dock_block_east" class="wall" material="dock" pos="0.70 0 0.3" size="0.15 0.36 0.3"/>
+      <geom name="dock_plate" class="wall" material="dock" pos="0 0.435 0.3" size="0.85 0.075 0.3"/>
     </body>
     <camera name="top" pos="0.00 0.00 9.00" xyaxes="1 0 0 0 1 0"/>
     <camera name="overview" pos="2.50 -3.50 6.30" mode="targetbody" target="priamos"/>

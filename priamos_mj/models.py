@@ -12,11 +12,12 @@ SCENES = {
     "t_corner": MODELS_DIR / "scene_t_corner.xml",
     "l_corner": MODELS_DIR / "scene_l_corner.xml",
     "docking": MODELS_DIR / "scene_docking.xml",
+    "docking_narrow": MODELS_DIR / "scene_docking_narrow.xml",  # the first dock
 }
 
 
 def scene_path(name: str) -> Path:
-    """The MJCF file of a named scene (t_corner, l_corner, docking) or of a path to one."""
+    """The MJCF file of a named scene (t_corner, l_corner, docking, docking_narrow) or a path."""
     if name in SCENES:
         return SCENES[name]
     path = Path(name)

@@ -214,6 +214,7 @@ def _record(
             env_seed, teacher_seed = episode_seeds(seed, attempt)
             env = teacher_env(task, env_seed, config, operator, task_kwargs)
             episode = record_episode(env, TeacherPolicy(config, teacher_seed))
+            episode.env_seed = env_seed  # so that a skill can be applied from this very start
             if only_successful and not episode.success:
                 continue
             writer.add(episode)

@@ -129,14 +129,25 @@ def docking(time_limit=_DOCKING_TIME_LIMIT, random=None, environment_kwargs=None
     Starts, as in the corners, within a robot-sized patch and +-10 degrees of a mark (the scene's
     `start_region`), where the demonstrations started too; `wide_start=True` draws them from the
     room's whole south half and +-30 degrees (`start_region_wide`), to measure how far a skill
-    generalises beyond its demonstrations.
+    generalises beyond its demonstrations. `bay`: "sensed", the dock built for the sonar (at the
+    goal the side and front sensors read 0.25 m, beyond the blind zone; scene_docking.xml), or
+    "narrow", the first dock (0.12 m play, inside the blind zone; scene_docking_narrow.xml).
     """
     wide = kwargs.pop("wide_start", False)
     if not isinstance(wide, bool):
         raise ValueError(f"wide_start: expected True or False, got {wide!r}")
+    bay = kwargs.pop("bay", "sensed")
+    if bay not in DOCKING_BAYS:
+        raise ValueError(f"bay: expected one of {list(DOCKING_BAYS)}, got {bay!r}")
     start = {"start_site": "start_region_wide", "start_yaw_spread_deg": 30.0} if wide else {}
     kwargs = {"yaw_tolerance_deg": 5.0, **start, **kwargs}
-    return _make("docking", Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit)
+    return _make(
+        DOCKING_BAYS[bay], Navigate, {"random": random, **kwargs}, environment_kwargs, time_limit
+    )
+
+
+# The docking task's bays: the scene each loads.
+DOCKING_BAYS = {"sensed": "docking", "narrow": "docking_narrow"}
 
 
 ALL_TASKS = tuple(name for name, _ in SUITE.items())

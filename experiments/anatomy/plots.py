@@ -35,7 +35,8 @@ _COLOURS = {
 def plot_ends(
     table: str, rows: Sequence[tuple[str, Mapping[str, int]]], path: str | os.PathLike
 ) -> Path:
-    """One stacked bar per (label, counts per column); shares of the runs in each bar."""
+    """One stacked bar per (label, counts per column); shares of the runs in each bar, and over
+    each bar its success (t_S in goal) and collision shares."""
     if not rows:
         raise ValueError("rows: expected at least one (label, counts) pair")
     for label, counts in rows:
@@ -52,8 +53,13 @@ def plot_ends(
         if share.any():
             ax.bar(x, share, bottom=bottom, color=_COLOURS[key], label=name, width=0.7)
         bottom += share
+    # Success and collisions beside each other over every bar: a refined skill that succeeds
+    # more but collides more is not better, and the stack alone hides the pair.
+    for i, (_, counts) in enumerate(rows):
+        won, hit = counts["goal_inside"] / totals[i], counts["collision"] / totals[i]
+        ax.text(i, 1.01, f"{won:.0%} ok\n{hit:.0%} hit", ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, [label.replace(", ", "\n") for label, _ in rows], fontsize=8)
-    ax.set_ylim(0, 1)
+    ax.set_ylim(0, 1.12)
     ax.set_ylabel("share of runs")
     ax.set_title(f"{TITLES.get(str(table), f'Table {table}')}: how the runs ended", fontsize=9)
     ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8, frameon=False)

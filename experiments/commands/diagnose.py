@@ -1,7 +1,8 @@
 """`priamos diagnose`: how one skill's runs end, and why, from fresh starts in a suite task.
 
 Applies SKILL (no refinement, exploration off) from `--starts` fresh starts of TASK, then prints
-the failure anatomy (`experiments.diagnosis`): how many runs t_S ended inside and outside the
+the failure anatomy (`experiments.diagnosis`); with `--from-demos FILE`, once from each of
+the file's demonstrations' own starts instead: how many runs t_S ended inside and outside the
 goal, e_S at the first reading and later (with the sensors that left e_S's interval),
 collisions, the limits; how new the states were and how much of their distance to the known
 ones lost echoes make. Draws a top view with every run's path, coloured by how it ended
@@ -40,6 +41,20 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         action="store_true",
         help="docking: start anywhere in the room's south half (how far the skill generalises)",
     )
+    p.add_argument(
+        "--bay",
+        choices=("sensed", "narrow"),
+        default=None,
+        help="docking: the dock built for the sonar (sensed, the default) or the first, narrow one",
+    )
+    p.add_argument(
+        "--from-demos",
+        default=None,
+        metavar="FILE",
+        help="apply the skill once from each demonstration's own start in FILE (the same "
+        "environment seed: start pose and sensor noise repeat) instead of fresh starts: can "
+        "it retrace what it was shown?",
+    )
     p.add_argument("--out", default=None, help="JSON file for every run's end object")
     p.add_argument(
         "--picture", default=None, help="PNG top view (default: next to --out, else none)"
@@ -55,6 +70,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed: expected an integer >= 0, got {args.seed}")
     if args.wide_start and args.task != "docking":
         raise ValueError("--wide-start: only the docking task has a wide start region")
+    if args.bay is not None and args.task != "docking":
+        raise ValueError("--bay: only the docking task has a bay")
+    if args.from_demos is not None and (args.wide_start or args.bay is not None):
+        raise ValueError(
+            "--from-demos: the file says where its demonstrations started; "
+            "give no --wide-start or --bay with it"
+        )
     picture = args.picture
     if picture is None and args.out is not None:
         picture = str(Path(args.out).with_suffix(".png"))
@@ -62,7 +84,15 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.out, "JSON", args.overwrite, "--out")
     if picture is not None:
         check_output(picture, "PNG", args.overwrite, "--picture")
-    result = diagnose(args.skill, args.task, args.starts, args.seed, args.wide_start)
+    result = diagnose(
+        args.skill,
+        args.task,
+        args.starts,
+        args.seed,
+        args.wide_start,
+        args.bay,
+        args.from_demos,
+    )
     print(report_text(result))
     if args.out is not None:
         write_json_atomic(Path(args.out), result)

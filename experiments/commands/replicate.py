@@ -27,6 +27,7 @@ from experiments.replication import (
     write_outputs,
 )
 from experiments.seed_files import OtherSettingsError, finished_seeds, found_settings
+from priamos_mj.users.simulated import WATCHING_HORIZON
 
 # What replicate writes into its folder, and --overwrite clears.
 OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*.png")
@@ -91,6 +92,23 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=20,
         help="fresh starts to evaluate the refined skill (default 20)",
     )
+    p.add_argument(
+        "--docking-bay",
+        choices=("sensed", "narrow"),
+        default="sensed",
+        help="Table 3's dock: 'sensed', built for the sonar (the side and front sensors read "
+        "0.25 m at the goal; default), or 'narrow', the first dock (0.12 m play, inside the "
+        "sonar's blind zone)",
+    )
+    p.add_argument(
+        "--user-horizon",
+        type=int,
+        default=WATCHING_HORIZON,
+        metavar="SAMPLES",
+        help="the simulated user judges e_S's firing by where the skill heads over this many "
+        f"samples (default {WATCHING_HORIZON}: a person watching the next seconds; 1: C_S's next "
+        "action only, the first replication's user)",
+    )
     add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
@@ -116,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         trials=args.trials,
         after_starts=args.after_starts,
         user_actions=args.user_actions,
+        docking_bay=args.docking_bay,
+        user_horizon=args.user_horizon,
         rerun=not args.no_rerun,
     )
     out = check_folder(args.out)

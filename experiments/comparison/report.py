@@ -131,7 +131,7 @@ def markdown(summary: dict, config: CompareConfig, seeds: Sequence[int], wall: f
         lines += [
             f"## {task}{_WHAT.get(task, '')}",
             "",
-            "| method | success [95% CI] | reached | collisions | mean steps | demos | "
+            "| method | success [95% CI] | reached | collisions (per run) | mean steps | demos | "
             "teacher labels | user evaluations |",
             "|---|---|---|---|---|---|---|---|",
         ]
@@ -142,7 +142,8 @@ def markdown(summary: dict, config: CompareConfig, seeds: Sequence[int], wall: f
             w = s["success"]
             lines.append(
                 f"| {label} | {w['rate']:.2f} [{w['lo']:.2f}, {w['hi']:.2f}] | "
-                f"{s['reached']:.2f} | {s['collisions']}/{s['n']} | {s['mean_steps']:.1f} | "
+                f"{s['reached']:.2f} | {s['collisions']}/{s['n']} "
+                f"({s['collisions'] / max(s['n'], 1):.2f}) | {s['mean_steps']:.1f} | "
                 f"{s['demonstrations']:.0f} | {s['teacher_labels']:.0f} | "
                 f"{s['user_evaluations']:.0f} |"
             )

@@ -9,6 +9,8 @@ from typing import Any
 
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
+from priamos_mj.suite import DOCKING_BAYS
+from priamos_mj.users.simulated import WATCHING_HORIZON
 
 # The paper's numbers (docs/design.md), per trial 1-4.
 PAPER: dict[str, dict[str, list[int]]] = {
@@ -56,11 +58,18 @@ class ReplicateConfig:
     # Every task's start region and heading spread scaled by this (1: as the scenes have them),
     # for demonstrations, trials and fresh starts alike.
     start_scale: float = 1.0
+    # Docking's bay: "sensed", built for the sonar (the side and front sensors read 0.25 m at
+    # the goal), or "narrow", the first dock (0.12 m play, inside the blind zone), reported apart.
+    docking_bay: str = "sensed"
     # Where the scripted teacher ends a demonstration ("aimed": where it meant to stop;
     # "region": at the goal region's edge, the earlier set-up) and whether the simulated user
     # waits at the goal while the robot closes in on its centre (False: stops it at the edge).
     teacher_stop: str = "aimed"
     user_waits_at_goal: bool = True
+    # Samples over which the simulated user judges e_S's firing by where the skill heads
+    # (`priamos_mj.users.simulated`): WATCHING_HORIZON, a person watching the next seconds;
+    # 1, C_S's next action only (the first replication's user), reported apart.
+    user_horizon: int = WATCHING_HORIZON
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -69,11 +78,15 @@ class ReplicateConfig:
             raise ValueError(
                 f"tables: expected some of {sorted(TABLES)}, each once, got {list(self.tables)}"
             )
+        if self.docking_bay not in DOCKING_BAYS:
+            raise ValueError(
+                f"docking_bay: expected one of {list(DOCKING_BAYS)}, got {self.docking_bay!r}"
+            )
         if self.teacher_stop not in ("aimed", "region"):
             raise ValueError(
                 f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
             )
-        for name in ("trials", "after_starts"):
+        for name in ("trials", "after_starts", "user_horizon"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"--{name.replace('_', '-')}: expected an integer >= 1, got {v}")
@@ -84,6 +97,8 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
     kwargs: dict[str, Any] = {"wide_start": True} if config.wide_start and task == "docking" else {}
     if config.start_scale != 1.0:
         kwargs["start_scale"] = float(config.start_scale)
+    if task == "docking" and config.docking_bay != "sensed":
+        kwargs["bay"] = config.docking_bay
     return kwargs
 
 

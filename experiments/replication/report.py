@@ -27,7 +27,8 @@ def table_markdown(
     table: str, summary: dict, trials: int, ends_by_run: dict[str, list[dict]] | None = None
 ) -> str:
     """The table as the paper prints it, ours beside the paper's, what the numbers say, and how
-    the runs ended (`ends_by_run`: the fresh starts' end objects, "before" and "after")."""
+    the runs ended (`ends_by_run`: the end objects of the runs from the demonstrations' own
+    starts, "reproduction", and of the fresh starts, "before" and "after")."""
     _, task, what = TABLES[table]
     paper = PAPER[table]
     head = "| function | " + " | ".join(f"trial {k + 1}" for k in range(trials)) + " |"
@@ -57,28 +58,74 @@ def table_markdown(
         s = ua["success"]
         cells = [f"{s['rate'][k]:.2f} [{s['lo'][k]:.2f}, {s['hi'][k]:.2f}]" for k in range(trials)]
         lines.append("| success, user's actions | " + " | ".join(cells) + " |")
-    a = summary["after"]
-    lines += [
-        "",
-        f"After the trials, from fresh starts with exploration off: success "
-        f"{a['rate']:.2f} [{a['lo']:.2f}, {a['hi']:.2f}] (per seed: {a['per_seed']}).",
-    ]
-    if ua is not None:
-        u = ua["after"]
-        lines.append(
-            f"With the user's actions for new units (Section 6's other option, same skill and "
-            f"starts): {u['rate']:.2f} [{u['lo']:.2f}, {u['hi']:.2f}] (per seed: "
-            f"{u['per_seed']})."
-        )
-    b = summary.get("before")
-    if b is not None:
-        lines.append(
-            f"The unrefined skill from the same starts: {b['rate']:.2f} [{b['lo']:.2f}, "
-            f"{b['hi']:.2f}] (per seed: {b['per_seed']})."
-        )
+    lines += ["", *fresh_start_lines(summary)]
     lines += ["", _verdict(table, summary, trials), ""]
     lines += anatomy_markdown(summary, trials, ends_by_run)
     return "\n".join(lines) + "\n"
+
+
+def _rate(s: dict) -> str:
+    return f"{s['rate']:.2f} [{s['lo']:.2f}, {s['hi']:.2f}]"
+
+
+def _with_collisions(s: dict) -> str:
+    """Success, and beside it the collisions per run where the runs were kept."""
+    text = f"success {_rate(s)} (per seed: {s['per_seed']})"
+    c = s.get("collisions")
+    if c is not None:
+        text += f"; collisions {c['count']} of {s['starts']}, {_rate(c)} per run"
+    return text
+
+
+def fresh_start_lines(summary: dict) -> list[str]:
+    """The fresh starts after the trials (refined, cloned and user's actions), the unrefined
+    skill from the same starts and from its demonstrations' own, each with its collisions, and
+    whether refinement left the skill as safe as it was."""
+    lines = [
+        "After the trials, from fresh starts with exploration off: "
+        + _with_collisions(summary["after"])
+        + "."
+    ]
+    ua = summary.get("user_actions")
+    if ua is not None:
+        lines.append(
+            "With the user's actions for new units (Section 6's other option, same skill and "
+            "starts): " + _with_collisions(ua["after"]) + "."
+        )
+    b = summary.get("before")
+    if b is not None:
+        lines.append("The unrefined skill from the same starts: " + _with_collisions(b) + ".")
+    r = summary.get("reproduction")
+    if r is not None:
+        lines.append(
+            f"From its own {r['starts']} demonstrations' starts (the same environment seeds), "
+            "the unrefined skill: " + _with_collisions(r) + "."
+        )
+    lines += safety_verdicts(summary)
+    return lines
+
+
+def safety_verdicts(summary: dict) -> list[str]:
+    """Per refined arm: "refined collides no more than unrefined", held or not, from the
+    collisions of the same fresh starts."""
+    before = (summary.get("before") or {}).get("collisions")
+    if before is None:
+        return []
+    arms = [("cloned actions", summary.get("after"))]
+    if "user_actions" in summary:
+        arms.append(("the user's actions", summary["user_actions"]["after"]))
+    said = []
+    for name, arm in arms:
+        after = (arm or {}).get("collisions")
+        if after is None:
+            continue
+        held = after["count"] <= before["count"]
+        said.append(
+            f"Refined with {name}, collides no more than unrefined: "
+            f"{'held' if held else 'NOT held'} ({after['count']} against {before['count']} "
+            f"collisions from the same {arm['starts']} starts)."
+        )
+    return said
 
 
 def anatomy_markdown(
@@ -88,8 +135,12 @@ def anatomy_markdown(
     rows = []
     for k, counts in enumerate(summary.get("ends", [])):
         rows.append((f"trial {k + 1}", counts))
-    for key, label in (("before", "fresh starts, unrefined"), ("after", "fresh starts, refined")):
-        if "ends" in summary.get(key, {}):
+    for key, label in (
+        ("reproduction", "own demonstrations' starts, unrefined"),
+        ("before", "fresh starts, unrefined"),
+        ("after", "fresh starts, refined"),
+    ):
+        if "ends" in (summary.get(key) or {}):
             rows.append((label, summary[key]["ends"]))
     if "user_actions" in summary:
         rows.append(
@@ -108,6 +159,7 @@ def anatomy_markdown(
         lines.append(f"| {label} | " + " | ".join(str(counts[c]) for c, _ in COLUMNS) + " |")
     for key, label in (
         ("trials", "Trials"),
+        ("reproduction", "Unrefined, from its own demonstrations' starts"),
         ("before", "Unrefined, fresh starts"),
         ("after", "Refined, fresh starts"),
     ):
@@ -195,8 +247,10 @@ def write_outputs(
             "summary": summary,
         }
         ends_by_run = {
-            key: [e["end"] for r in runs for e in r["tables"][table].get(key, {}).get("runs", [])]
-            for key in ("before", "after")
+            key: [
+                e["end"] for r in runs for e in (r["tables"][table].get(key) or {}).get("runs", [])
+            ]
+            for key in ("reproduction", "before", "after")
         }
         ends_by_run["trials"] = [
             t["end"] for r in runs for t in r["tables"][table]["trials"] if "end" in t
@@ -226,6 +280,8 @@ def _anatomy_pictures(out: Path, table: str, summary: dict, runs: list[dict], tr
     """end_<table>.png (how the runs ended) and generalisation_<table>.png (success against
     the distance to the nearest demonstrated start), where the runs hold what they need."""
     bars = [(f"trial {k + 1}", c) for k, c in enumerate(summary.get("ends", []))]
+    if "reproduction" in summary:
+        bars.insert(0, ("own starts, unrefined", summary["reproduction"]["ends"]))
     for key, label in (("before", "fresh, unrefined"), ("after", "fresh, refined")):
         if "ends" in summary.get(key, {}):
             bars.append((label, summary[key]["ends"]))

@@ -22,6 +22,7 @@ import torch
 from experiments.anatomy.ends import count_kinds
 from experiments.refinement import refine_in_suite, trial_end, trial_seed
 from experiments.replication.config import DEMONSTRATIONS, TABLES, ReplicateConfig, task_kwargs
+from experiments.reproduction import demonstration_seeds, reproduce
 from experiments.skills import apply_in_suite, learn_from_files
 from learning.pipeline import LearnConfig
 from learning.refine import TrialResult
@@ -35,10 +36,12 @@ from priamos_mj.users import SimulatedUser, UserConfig
 
 def _learn(
     task: str, seed: int, folder: Path, config: LearnConfig, kwargs: dict, teacher_stop: str
-) -> tuple[Skill, dict, list]:
+) -> tuple[Skill, dict, list, list[int]]:
     path = folder / f"{task}.hdf5"
     teacher = dataclasses.replace(TEACHERS[task], stop=teacher_stop)
-    list(record(task, DEMONSTRATIONS[task], seed, path, teacher=teacher, task_kwargs=kwargs))
+    shown = list(
+        record(task, DEMONSTRATIONS[task], seed, path, teacher=teacher, task_kwargs=kwargs)
+    )
     skill, report, _, _ = learn_from_files([path], "auto", config)
     demo_paths = [e.poses[:, :2] for e in demos.load(path).episodes]
     initial = {
@@ -52,7 +55,7 @@ def _learn(
         "C_S_units": report.control_units,
         "r_S_units": report.critic_units,
     }
-    return skill, initial, demo_paths
+    return skill, initial, demo_paths, demonstration_seeds(shown, str(path))
 
 
 def _after(
@@ -127,7 +130,11 @@ def _refine_arm(
     the nearest unit's. Returns the trials' rows (with their `end`), `after` and the true paths.
     """
     user = SimulatedUser(
-        UserConfig(teacher=task if user_actions else None, wait_at_goal=config.user_waits_at_goal)
+        UserConfig(
+            teacher=task if user_actions else None,
+            wait_at_goal=config.user_waits_at_goal,
+            horizon=config.user_horizon,
+        )
     )
     rcfg = dataclasses.replace(config.refine, seed=int(seed), ask_user_action=user_actions)
     poses: list[np.ndarray] = []
@@ -156,7 +163,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
     and `config.rerun`, writes one rerun recording per trial under `out/rerun/`.
     """
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
-    skills: dict[str, tuple[Skill, dict, list]] = {}
+    skills: dict[str, tuple[Skill, dict, list, list[int]]] = {}
     result: dict[str, Any] = {"seed": int(seed), "tables": {}}
     with tempfile.TemporaryDirectory(prefix="priamos-replicate-") as tmp:
         for table in config.tables:
@@ -170,7 +177,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                     task_kwargs(learned_in, config),
                     config.teacher_stop,
                 )
-            skill, initial, demo_paths = skills[learned_in]
+            skill, initial, demo_paths, demo_seeds = skills[learned_in]
             demo_starts = [p[0] for p in demo_paths] if learned_in == task else []
             arm = _refine_arm(
                 skill, table, task, seed, config, config.user_actions, demo_starts, out
@@ -183,6 +190,17 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                 # evaluations changed, start by start.
                 "before": _after(skill, task, seed, config, demo_starts),
                 "after": arm["after"],
+                # From its own demonstrations' starts (same environment seeds): can the
+                # unrefined skill retrace what it was shown? Only where it was shown here.
+                "reproduction": reproduce(
+                    skill,
+                    task,
+                    demo_seeds,
+                    config.refine.r_min,
+                    task_kwargs(task, config),
+                )
+                if learned_in == task
+                else None,
                 "paths": {
                     "demonstrated": [p.tolist() for p in demo_paths] if learned_in == task else [],
                     "1": arm["poses"][0][:, :2].tolist(),

@@ -1,6 +1,6 @@
 """The replication over seeds, per table and trial: each count's mean with its 95% interval,
 success and reached with Wilson's, and how the runs ended, for the unrefined and the refined
-skill from the same fresh starts."""
+skill from the same fresh starts, and the unrefined skill from its own demonstrations' starts."""
 
 from __future__ import annotations
 
@@ -26,14 +26,11 @@ def summarize(runs: Sequence[dict], table: str, trials: int) -> dict[str, Any]:
         ]
         out[name] = {key: [t[key] for t in per_trial] for key in ("rate", "lo", "hi")}
     for key in ("before", "after"):  # the unrefined and the refined skill, same fresh starts
-        if not all(key in row for row in rows):
-            continue
-        won = sum(row[key]["success"] for row in rows)
-        starts = sum(row[key]["starts"] for row in rows)
-        out[key] = wilson(won, starts)
-        out[key]["per_seed"] = [row[key]["success"] for row in rows]
-        if all("runs" in row[key] for row in rows):
-            out[key]["ends"] = count_columns(e["end"] for row in rows for e in row[key]["runs"])
+        if all(key in row for row in rows):
+            out[key] = _starts_summary([row[key] for row in rows])
+    shown = [row.get("reproduction") for row in rows]
+    if rows and all(r is not None for r in shown):
+        out["reproduction"] = _starts_summary(shown)
     if rows and all("user_actions" in row for row in rows):
         out["user_actions"] = _arm_summary([row["user_actions"] for row in rows], trials)
     if all("end" in t for row in rows for t in row["trials"]):
@@ -55,9 +52,19 @@ def _arm_summary(arms: Sequence[dict], trials: int) -> dict[str, Any]:
     out["C_S"] = {key: [t[key] for t in per_trial] for key in ("mean", "lo", "hi")}
     won = [wilson(sum(a["trials"][k]["success"] for a in arms), len(arms)) for k in range(trials)]
     out["success"] = {key: [t[key] for t in won] for key in ("rate", "lo", "hi")}
-    out["after"] = wilson(
-        sum(a["after"]["success"] for a in arms), sum(a["after"]["starts"] for a in arms)
-    )
-    out["after"]["per_seed"] = [a["after"]["success"] for a in arms]
-    out["after"]["ends"] = count_columns(e["end"] for a in arms for e in a["after"]["runs"])
+    out["after"] = _starts_summary([a["after"] for a in arms])
+    return out
+
+
+def _starts_summary(evaluations: Sequence[dict]) -> dict[str, Any]:
+    """Success over a set of starts per seed, with Wilson's interval, per seed, and where the
+    runs are kept how they ended and the collisions (count, per seed, rate with Wilson's)."""
+    starts = sum(e["starts"] for e in evaluations)
+    out = wilson(sum(e["success"] for e in evaluations), starts)
+    out["starts"] = starts
+    out["per_seed"] = [e["success"] for e in evaluations]
+    if all("runs" in e for e in evaluations):
+        out["ends"] = count_columns(r["end"] for e in evaluations for r in e["runs"])
+        hits = [sum(r["end"]["kind"] == "collision" for r in e["runs"]) for e in evaluations]
+        out["collisions"] = {**wilson(sum(hits), starts), "count": sum(hits), "per_seed": hits}
     return out

@@ -7,7 +7,9 @@ Layout (format version 1)::
                                      num_episodes, env_kwargs (JSON), extra_attrs (JSON),
                                      env_args (JSON, robomimic's), sensor_positions (24, 3),
                                      sensor_directions (24, 3)
-    data/demo_<i>/            attrs: num_samples, success, operator_sensors (int64 array)
+    data/demo_<i>/            attrs: num_samples, success, operator_sensors (int64 array),
+                                     env_seed (int64, optional: the environment seed it started
+                                     from, so that a skill can be applied from the same start)
     data/demo_<i>/obs/sonar           (T, 24) float64, metres
     data/demo_<i>/next_obs/sonar      (T, 24) float64, the reading after each action
     data/demo_<i>/actions             (T, 3)  float64, (Dx m, Dy m, Dalpha rad), body frame
@@ -132,6 +134,9 @@ class Episode:
     timestamps: np.ndarray  # (T,) float64 seconds
     operator_sensors: list[int] = field(default_factory=list)  # ground truth, may be empty
     success: bool = False
+    # The environment seed it was recorded with (`suite.load(task, {"random": env_seed})` starts
+    # at the same pose with the same sensor noise); None where unknown (a person, a bag).
+    env_seed: int | None = None
 
     def __post_init__(self) -> None:
         self.sonar = _float_array("sonar", self.sonar, (None, NUM_SENSORS))
@@ -160,6 +165,12 @@ class Episode:
         if not isinstance(self.success, bool | np.bool_):
             raise ValueError(f"success: expected a bool, got {self.success!r}")
         self.success = bool(self.success)
+        if self.env_seed is not None:
+            if isinstance(self.env_seed, bool) or not isinstance(self.env_seed, int | np.integer):
+                raise ValueError(f"env_seed: expected None or an integer, got {self.env_seed!r}")
+            if not 0 <= int(self.env_seed) < 2**32:
+                raise ValueError(f"env_seed: expected 0 <= env_seed < 2**32, got {self.env_seed}")
+            self.env_seed = int(self.env_seed)
 
     @property
     def num_samples(self) -> int:

@@ -238,6 +238,9 @@ def _parse(p: Path, tree: _Tree) -> DemoSet:
             raise DemoFileError(
                 f"{p}: attribute 'operator_sensors' on {g!r} missing or not an int array"
             )
+        env_seed = tree[g][0].get("env_seed", None)
+        if env_seed is not None and (np.ndim(env_seed) or np.asarray(env_seed).dtype.kind != "i"):
+            raise DemoFileError(f"{p}: attribute 'env_seed' on {g!r} is not an integer")
         try:
             ep = Episode(
                 sonar=arrays["obs/sonar"],
@@ -248,6 +251,7 @@ def _parse(p: Path, tree: _Tree) -> DemoSet:
                 timestamps=arrays["timestamps"],
                 operator_sensors=sensors.tolist(),
                 success=bool(_attr(p, tree, g, "success", "bool")),
+                env_seed=None if env_seed is None else int(env_seed),
             )
             _check_timestamps(g, ep.timestamps, sample_period)
         except ValueError as exc:

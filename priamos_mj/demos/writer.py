@@ -156,6 +156,7 @@ class DemoWriter:
                     "num_samples": np.int64(ep.num_samples),
                     "success": np.bool_(ep.success),
                     "operator_sensors": np.array(ep.operator_sensors, dtype=np.int64),
+                    **({} if ep.env_seed is None else {"env_seed": np.int64(ep.env_seed)}),
                 },
                 None,
             )

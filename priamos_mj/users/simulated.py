@@ -7,17 +7,37 @@ of a suite task (`suite.privileged`), which a learner never sees.
 
 When it aborts:
 - collision imminent: the action about to be executed would bring the robot into contact within
-  the next sample (a look-ahead on a copy of the physics state). Not a clearance threshold: the
-  teacher itself passes walls at 0.16-0.35 m, and a user aborting there would condemn what was
-  demonstrated;
+  the next sample (a look-ahead on the physics, its state restored), at every `horizon`. Not a
+  clearance threshold: the teacher itself passes walls at 0.16-0.35 m, and a user aborting there
+  would condemn what was demonstrated;
 - leaving the workspace: the robot is `leave_margin` farther from the goal than it started;
 - at the goal while t_S stays silent: the robot's true pose is in the goal region and the next
   action would take it no nearer the goal's centre (`wait_at_goal`; otherwise at once);
 - taking too long: after `patience` actions.
 Its answers: an abort at the goal labels the state a goal state, an abort for an imminent
 collision or for leaving the workspace an error state, an abort for impatience neither. t_S fired
-correctly iff the robot is in the goal region; e_S fired correctly iff going on with C_S's next
-action would collide within a sample or the robot is leaving the workspace.
+correctly iff the robot is in the goal region; e_S fired correctly iff the robot has collided or is
+leaving the workspace, or going on with the skill would collide within `horizon` samples.
+
+Two user models, chosen by `UserConfig.horizon`:
+- `horizon=1` (the default; the user of the first replication): e_S fired correctly iff C_S's
+  next action would touch something within one sample;
+- `horizon=WATCHING_HORIZON` (or any H > 1), a person watching the robot: they see where it is
+  heading over the next seconds with its own skill and judge e_S by that. The look-ahead drives
+  on from the state where e_S fired with the action C_S proposes there, then with C_S's actions
+  on the scans the drive itself produces (the skill's policy, which refinement hands over with
+  `watch`), for up to H samples, on the real physics; a contact or a diverging simulation within
+  them makes e_S's firing right. The drive ends harmlessly where the robot enters the goal
+  region: this user stops it there (at the goal while t_S stays silent). The person sees the
+  robot and the walls, not the skill's regions or networks, and never steers in this look.
+  The abort for a collision stays one sample ahead at every horizon: a person lets a robot
+  that heads for a wall go on while the wall is still seconds away (the skill may yet turn, and
+  the teacher passes walls closely) and stops it only when the hit is next.
+WATCHING_HORIZON is 4 samples, 4 s at the paper's 1 Hz scans: "the next seconds" taken as the
+4 s time to collision that traffic-conflict studies use as the threshold below which an approach
+counts as heading for a crash. At the robot's top speed (0.4 m a sample) that is 1.6 m, about a
+corridor's width (1.8 m): the next stretch of the corner, not the whole run. Chosen on that
+ground, not on results.
 
 The evaluation, in [-1, 1]:
 - success (t_S stopped the robot in the goal region): 1 - 0.25 * miss - 0.25 * time, where miss is
@@ -37,6 +57,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import mujoco
@@ -50,6 +71,14 @@ from priamos_mj.teacher import TEACHERS, ScriptedTeacher
 # learning.
 GOAL = "goal"
 ERROR = "error"
+
+# The look-ahead of a person watching the robot (see the module docstring): 4 s at 1 Hz.
+WATCHING_HORIZON = 4
+# The skill's C_S action after the run so far followed by the given scans (raw readings, oldest
+# first; none: the action it proposes now), as applying the skill computes it.
+Policy = Callable[[Sequence[np.ndarray]], np.ndarray]
+# What a Physics keeps beside MuJoCo's state that a step changes (the look-ahead restores it).
+_PHYSICS_FLAGS = ("_command", "_touched", "diverged")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,8 +98,13 @@ class UserConfig:
     # expert would (no hesitation, no wrong key, no reaction time). None: the user never drives.
     teacher: str | None = None
     seed: int = 0
+    # Samples over which e_S's firing is judged by driving on with the skill (module docstring):
+    # 1, C_S's next action only (the first user); WATCHING_HORIZON, a person watching.
+    horizon: int = 1
 
     def __post_init__(self) -> None:
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
+            raise ValueError(f"horizon: expected an integer >= 1 (samples), got {self.horizon!r}")
         if self.patience is not None and (
             isinstance(self.patience, bool)
             or not isinstance(self.patience, int)
@@ -101,6 +135,7 @@ class SimulatedUser:
         # The true pose before each action and at the end: for recordings and pictures only.
         self.poses: list[np.ndarray] = []
         self._stopped = False
+        self._policy: Policy | None = None
 
     # -- the protocol ------------------------------------------------------------------------
     def begin(self, env: Any) -> None:
@@ -124,6 +159,10 @@ class SimulatedUser:
             )
             self._teacher = ScriptedTeacher(expert, np.random.default_rng(self.config.seed))
             self._teacher.reset(env)
+
+    def watch(self, policy: Policy) -> None:
+        """The skill's policy for the trial that has begun (`learning.refine` hands it over)."""
+        self._policy = policy
 
     def abort(self, step: int, action: np.ndarray) -> bool:
         self._steps = step
@@ -170,7 +209,9 @@ class SimulatedUser:
         if criterion == GOAL:
             return self._in_goal()
         leaving = self._distance() > self._start_distance + self.config.leave_margin
-        return leaving or self._collided() or self.would_collide(action)
+        if self.config.horizon == 1:  # the first user, as it always was
+            return leaving or self._collided() or self.would_collide(action)
+        return leaving or self._collided() or self.heads_into_wall(action, self.config.horizon)
 
     def resume(self, criterion: str) -> bool:
         return True
@@ -256,3 +297,52 @@ class SimulatedUser:
             for k, v in saved.items():
                 setattr(physics, k, v)
         return bool(hit)
+
+    def heads_into_wall(self, action: np.ndarray, horizon: int) -> bool:
+        """Whether driving on with the skill, `action` first and then C_S's actions on the scans
+        the drive produces, would touch anything or diverge within `horizon` samples (ending
+        harmlessly in the goal region). Run on the real physics and task, both restored
+        exactly: the run goes on as if the user had not looked."""
+        if self._policy is None:
+            raise RuntimeError(
+                f"horizon {horizon}: the user needs the skill's policy; call watch(policy) first"
+            )
+        env = self.env
+        physics, task = env.physics, env.task
+        model, data = physics.model.ptr, physics.data.ptr
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, state, spec)
+        flags = {k: getattr(physics, k) for k in _PHYSICS_FLAGS}
+        # The task's own attributes (the last scan, odometry, the period's start pose) are
+        # replaced, never changed in place, by a step; its random state (the sonar's noise)
+        # advances in place, so it is saved apart.
+        kept = dict(vars(task))
+        random_state = task.random.get_state()
+        n_sub = round(env.control_timestep() / physics.timestep())
+        scans: list[np.ndarray] = []
+        u = np.asarray(action, dtype=np.float64)
+        try:
+            for k in range(horizon):
+                # What dm_control's Environment.step does, without its bookkeeping: the step
+                # counter, the reward and the observation stay the real run's.
+                task.before_step(u, physics)
+                physics.step(n_sub)
+                if physics.collided() or physics.diverged:
+                    return True
+                if k == horizon - 1:
+                    return False
+                task.after_step(physics)  # the scan the skill acts on next, with its noise
+                if task.success(physics):
+                    return False  # this user stops the robot at the goal
+                scans.append(task.get_observation(physics)["sonar"])
+                u = np.asarray(self._policy(scans), dtype=np.float64)
+            return False
+        finally:
+            mujoco.mj_setState(model, data, state, spec)
+            mujoco.mj_forward(model, data)
+            for k, v in flags.items():
+                setattr(physics, k, v)
+            vars(task).clear()
+            vars(task).update(kept)
+            task.random.set_state(random_state)

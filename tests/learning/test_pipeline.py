@@ -53,7 +53,11 @@ def test_report_counts(corridor_skill, corridor_demos):
         assert d.kept == d.states - 1
     assert report.control_units == skill.control.n_units
     assert report.critic_units == skill.critic.n_units
-    assert report.relevant_actions == [0]  # driven along x; the sideways jitter is noise
+    # Driven along x with a sideways jitter that carries 2% of the motion: kept at the default
+    # delta = 0.99 (dropped components carry under 1%), dropped at the paper's lower 0.95.
+    assert report.relevant_actions == [0, 1]
+    at_95 = training_set(corridor_demos, config=dataclasses.replace(FAST, delta=0.95))
+    assert at_95.actions == [0]
     assert set(report.goal_dims) <= set(report.sensors) <= set(report.allowed)
     text = str(report)
     assert "C_S:" in text and "r_S:" in text and "demo 0" in text

@@ -1,0 +1,132 @@
+"""The skill from its own demonstrations' starts: the seeds kept with each episode, the runs
+from exactly those starts, and how the replication counts and prints them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from experiments.diagnosis import demonstration_starts, diagnose, report_text
+from experiments.replication.report import table_markdown
+from experiments.replication.summary import summarize
+from experiments.reproduction import demonstration_seeds, reproduce
+from experiments.skills import learn_from_files
+from learning.pipeline import LearnConfig
+from priamos_mj import demos, suite
+from priamos_mj.recording import record
+
+
+@pytest.fixture(scope="module")
+def docking_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("reproduction") / "docking.hdf5"
+    episodes = list(record("docking", 2, 3, path))
+    return path, episodes
+
+
+def test_recorded_episodes_keep_their_environment_seed(docking_file):
+    path, episodes = docking_file
+    loaded = demos.load(path).episodes
+    assert [e.env_seed for e in loaded] == [e.env_seed for e in episodes]
+    assert all(isinstance(e.env_seed, int) for e in loaded)
+    for episode in loaded:
+        # The seed alone gives the demonstration's start pose and its first scan (the
+        # operator's sensors aside: the operator walks beside the robot only then).
+        env = suite.load("docking", {"random": episode.env_seed, "end_at_goal": False})
+        first = env.reset().observation["sonar"]
+        np.testing.assert_array_equal(suite.privileged(env)["pose"], episode.poses[0])
+        free = [i for i in range(24) if i not in episode.operator_sensors]
+        np.testing.assert_array_equal(first[free], episode.sonar[0][free])
+
+
+def test_reproduce_runs_from_each_demonstrations_start(docking_file):
+    path, episodes = docking_file
+    skill, _, _, _ = learn_from_files([path], "auto", LearnConfig())
+    result = reproduce(skill, "docking", demonstration_seeds(episodes))
+    assert result["starts"] == 2
+    assert [r["start"] for r in result["runs"]] == [e.poses[0].tolist() for e in episodes]
+    assert result["success"] == sum(r["success"] for r in result["runs"])
+    assert result["rate"] == result["success"] / 2
+    assert sum(result["ends"].values()) == 2
+
+
+def test_diagnose_from_demos_uses_the_files_starts(docking_file, tmp_path):
+    path, episodes = docking_file
+    skill, _, _, _ = learn_from_files([path], "auto", LearnConfig())
+    skill_path = tmp_path / "docking.safetensors"
+    skill.save(skill_path)
+    result = diagnose(str(skill_path), "docking", 20, 100, from_demos=str(path))
+    assert result["starts"] == 2
+    assert result["seeds"] == [e.env_seed for e in episodes]
+    assert "the starts of the 2 demonstrations" in report_text(result)
+    with pytest.raises(ValueError, match="demonstrations of 'docking', not 'corner_t'"):
+        demonstration_starts(path, "corner_t")
+
+
+def test_episodes_without_a_seed_are_named():
+    episode = demos.Episode(
+        sonar=np.ones((2, 24)),
+        actions=np.zeros((2, 3)),
+        rewards=np.zeros(2),
+        dones=np.array([False, True]),
+        poses=np.zeros((2, 3)),
+        timestamps=np.array([0.0, 1.0]),
+    )
+    with pytest.raises(ValueError, match=r"bag.hdf5: episodes \[0\] carry no environment seed"):
+        demonstration_seeds([episode], "bag.hdf5")
+
+
+@pytest.mark.parametrize("bad", [-1, 2**32, 1.5, True, "3"])
+def test_a_bad_environment_seed_is_refused(bad):
+    with pytest.raises(ValueError, match="env_seed"):
+        demos.Episode(
+            sonar=np.ones((1, 24)),
+            actions=np.zeros((1, 3)),
+            rewards=np.zeros(1),
+            dones=np.array([True]),
+            poses=np.zeros((1, 3)),
+            timestamps=np.array([0.0]),
+            env_seed=bad,
+        )
+
+
+def _end(kind: str) -> dict:
+    return {"kind": kind, "steps": 3, "inside": kind == "goal"}
+
+
+def _row(won: int, starts: int, reproduction: dict | None) -> dict:
+    trial = {"C_S": 1, "r_S": 1, "t_S": 0, "e_S": 0, "success": True, "reached": True}
+    trial["outcome"] = "goal"
+    fresh = {"success": won, "starts": starts}
+    return {"trials": [trial], "before": fresh, "after": fresh, "reproduction": reproduction}
+
+
+def _shown(won: list[bool]) -> dict:
+    ends = [_end("goal" if w else "collision") for w in won]
+    return {
+        "starts": len(won),
+        "success": sum(won),
+        "runs": [{"success": w, "end": e} for w, e in zip(won, ends, strict=True)],
+    }
+
+
+def test_the_replication_counts_reproduction_per_seed():
+    runs = [
+        {"tables": {"3": _row(1, 4, _shown([True, False]))}},
+        {"tables": {"3": _row(0, 4, _shown([False, False]))}},
+    ]
+    summary = summarize(runs, "3", 1)
+    assert summary["reproduction"]["per_seed"] == [1, 0]
+    assert summary["reproduction"]["starts"] == 4
+    assert summary["reproduction"]["rate"] == pytest.approx(0.25)
+    assert summary["reproduction"]["ends"]["collision"] == 3
+    text = table_markdown("3", summary, 1)
+    assert "From its own 4 demonstrations' starts" in text
+    assert "0.25 [" in text and "(per seed: [1, 0])" in text
+    assert "| own demonstrations' starts, unrefined | 1 | 0 | 0 | 0 | 3 |" in text
+
+
+def test_a_table_refined_elsewhere_has_no_reproduction():
+    runs = [{"tables": {"2": _row(1, 4, None)}}]
+    summary = summarize(runs, "2", 1)
+    assert "reproduction" not in summary
+    assert "demonstrations' starts" not in table_markdown("2", summary, 1)
