@@ -10,8 +10,9 @@ What we chose (each documented where it is made): e_S's interval is widened by a
 several demonstrations t_S is one cube per goal state ("cubes") or one box around them all
 ("box"), bounded only on dimensions chosen greedily to tell the goals from every other
 demonstrated state; a region refinement adds is a cube (`_cube`), on t_S by default over the
-dimensions t_S already describes goals by (`goal_dimensions`); a wrong e_S grows the known
-interval (`grow_known`) instead of gaining a cube.
+dimensions t_S already describes goals by (`goal_dimensions`); a wrong e_S gains an unlabelled
+cube around the state (the paper's; `RefineConfig.known_region`) or, the earlier set-up, grows
+the known interval to include it (`grow_known`).
 """
 
 from __future__ import annotations

@@ -13,6 +13,9 @@ def _finite(name: str, v: float, lo: float = -math.inf, hi: float = math.inf) ->
         raise ValueError(f"{name}: expected a finite number in [{lo}, {hi}], got {v!r}")
 
 
+KNOWN_REGIONS = ("grow", "cube")  # what a wrong e_S makes known (`RefineConfig.known_region`)
+
+
 @dataclass(frozen=True)
 class RefineConfig:
     """Every setting of refinement, with the principle each default follows.
@@ -46,8 +49,15 @@ class RefineConfig:
     exclusion_half_width: half-width of an unlabelled region that corrects a wrong t_S, on the
         dimensions t_S describes goals by: the sensor resolution, the smallest difference in a
         reading that tells two states apart.
-    known_margin: how far past the final state a wrong e_S grows the known interval. None:
-        e_S's own margin (`skill.info["criteria"]`).
+    known_margin: how far past the final state a wrong e_S grows the known interval (or the
+        half-width of the known cube, `known_region="cube"`). None: e_S's own margin
+        (`skill.info["criteria"]`).
+    known_region: what a wrong e_S makes known. "cube" (the default, the paper's Section 6: "a
+        new unlabelled region covering the current state is inserted, thereby excluding a part
+        of the old region from the error ... criterion"): an unlabelled cube around the final
+        state alone. "grow", the earlier set-up: the known interval grows to include the final
+        state, so every state between the demonstrated ones and it becomes known too, and the
+        next run drives on through states no one called safe.
     goal_from_run: a rule-1 goal region is built from the whole run as Section 5 builds t_S from a
         demonstration (dimensions chosen to tell the final state from the run's other states),
         instead of a cube on the dimensions of the initial t_S.
@@ -72,6 +82,7 @@ class RefineConfig:
     error_half_width: float | None = None
     exclusion_half_width: float = 0.05
     known_margin: float | None = None
+    known_region: str = "cube"
     goal_from_run: bool = False
     # What a region t_S gains in refinement (a rule-1 goal region, an exclusion) bounds: "goal",
     # the dimensions t_S describes goals by (the terms of its initial cubes); "all", every
@@ -102,6 +113,10 @@ class RefineConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name}: expected an integer >= 0, got {v!r}")
+        if self.known_region not in KNOWN_REGIONS:
+            raise ValueError(
+                f"known_region: expected one of {KNOWN_REGIONS}, got {self.known_region!r}"
+            )
         if self.region_dims not in ("goal", "all"):
             raise ValueError(f"region_dims: expected 'goal' or 'all', got {self.region_dims!r}")
         for name in ("goal_half_width", "error_half_width", "exclusion_half_width", "known_margin"):

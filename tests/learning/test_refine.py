@@ -179,11 +179,46 @@ def test_wrong_error_criterion_grows_the_known_states(corridor_skill):
     env = Corridor(seed=1, start=(0.2, 0.21))
     refined = copy.deepcopy(skill)
     user = ScriptedUser(correct=False, resume=False)
-    res = rf.refine_trial(refined, env, user, rf.RefineConfig(), np.random.default_rng(0))
+    cfg = rf.RefineConfig(known_region="grow")
+    res = rf.refine_trial(refined, env, user, cfg, np.random.default_rng(0))
     assert res.outcome == "error" and res.e_S == 1
     y0 = res.record.readings[0]
     assert skill.in_error(y0) and not refined.in_error(y0)
     assert len(refined.error) == len(skill.error)  # grown, not a new cube
+
+
+def test_wrong_error_criterion_with_the_papers_cube_makes_only_that_state_known(corridor_skill):
+    skill, _ = corridor_skill
+    grown, cubed = copy.deepcopy(skill), copy.deepcopy(skill)
+    for refined, how in ((grown, "grow"), (cubed, "cube")):
+        user = ScriptedUser(correct=False, resume=False)
+        env = Corridor(seed=1, start=(0.2, 0.21))  # against the back wall: e_S fires at once
+        cfg = rf.RefineConfig(known_region=how)
+        res = rf.refine_trial(refined, env, user, cfg, np.random.default_rng(0))
+        assert res.outcome == "error" and res.e_S == 1
+    first = res.record.readings[0]
+    assert skill.in_error(first) and not grown.in_error(first) and not cubed.in_error(first)
+    assert len(grown.error) == len(skill.error)
+    assert len(cubed.error) == len(skill.error) + 1 and cubed.error.labels[-1] is None
+    # A state as the corrected one but, on one sensor, at the far edge of the demonstrated
+    # interval: known once the interval grew over both, still an error beside the paper's cube.
+    y0 = skill.perception(first)
+    lo, hi = skill.error.lo[0], skill.error.hi[0]
+    margin = cfg.widths(skill)["known"]
+    inside = (y0 >= lo) & (y0 <= hi)
+    far = np.where(y0 - lo > hi - y0, lo + 1e-6, hi - 1e-6)
+    j = int(np.argmax(np.where(inside, np.abs(far - y0), -1.0)))
+    assert inside[j] and abs(far[j] - y0[j]) > margin
+    between = y0.copy()
+    between[j] = far[j]
+    assert grown.error.classify(between) is None
+    assert cubed.error.classify(between) == ERROR
+
+
+@pytest.mark.parametrize("bad", ["box", None])
+def test_an_unknown_known_region_is_named(bad):
+    with pytest.raises(ValueError, match="known_region"):
+        rf.RefineConfig(known_region=bad)
 
 
 def test_rule_3_critic_moves_toward_the_evaluation_when_control_is_adapted(corridor_skill):
@@ -234,9 +269,11 @@ def test_far_start_inserts_units_in_both_networks(corridor_skill):
     env = Corridor(seed=3, start=(0.5, 0.6))
     env.reset = _offset_reset(env, y=0.4)
     refined = copy.deepcopy(skill)
-    # e_S fires at once there; the user says the robot is fine, e_S learns the state, it goes on.
+    # e_S fires at once there; the user says the robot is fine, e_S learns the states between
+    # (the grown interval: with the paper's cube e_S fires again a step later), it goes on.
     user = ScriptedUser(correct=False)
-    res = rf.refine_trial(refined, env, user, rf.RefineConfig(), np.random.default_rng(0))
+    cfg = rf.RefineConfig(known_region="grow")
+    res = rf.refine_trial(refined, env, user, cfg, np.random.default_rng(0))
     assert res.e_S >= 1 and res.steps > 0
     assert res.C_S >= 1 and res.r_S >= 1
     assert refined.control.n_units == skill.control.n_units + res.C_S
