@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from learning.learn_config import GOAL_SHAPES, LearnConfig, _config
+from learning.learn_config import GOAL_DESCRIPTIONS, GOAL_SHAPES, LearnConfig, _config
 from learning.preprocess import VALID_HI, VALID_LO, as_readings, valid
 from learning.regions import ERROR, GOAL, RegionList
 from learning.skill import Skill
@@ -99,6 +99,7 @@ def goal_region(
     lo: float = VALID_LO,
     hi: float = VALID_HI,
     shape: str = "cubes",
+    describe: str = "greedy",
 ) -> GoalDescription:
     """The termination criterion t_S: hypercubes around the goal states y(T) (Section 5).
 
@@ -113,8 +114,14 @@ def goal_region(
     (non-goal state, cube) pairs apart (every sample but the last of each demonstration is a
     non-goal state), until no non-goal state lies in any cube. Sensors valid in every goal state
     are tried first: a lost echo is a poor description of a goal. States that no dimension
-    separates from some cube are counted in `indistinguishable`.
+    separates from some cube are counted in `indistinguishable`. `describe="valid"` bounds every
+    sensor valid in every goal state from the start (the goal as fully as the sensors see it),
+    then adds the others greedily if states remain: a goal that the greedy choice told apart
+    from the demonstrated states by the side sensors alone also fires wherever the sides read
+    alike, e.g. at a bay's mouth.
     """
+    if describe not in GOAL_DESCRIPTIONS:
+        raise ValueError(f"describe: expected one of {list(GOAL_DESCRIPTIONS)}, got {describe!r}")
     if not (float(resolution) >= 0 and float(accuracy) >= 0 and resolution + accuracy > 0):
         raise ValueError(
             f"resolution, accuracy: expected >= 0 with a positive sum, "
@@ -143,7 +150,12 @@ def goal_region(
     goal_valid = valid(goals, lo, hi).all(axis=0)
     remaining = np.ones(apart.shape[:2], dtype=bool)  # (state, cube) pairs not yet apart
     dims: list[int] = []
-    for tier in (np.flatnonzero(goal_valid), np.flatnonzero(~goal_valid)):
+    tiers = [np.flatnonzero(goal_valid), np.flatnonzero(~goal_valid)]
+    if describe == "valid":
+        dims = [int(i) for i in tiers.pop(0)]
+        if dims:
+            remaining &= ~apart[:, :, dims].any(axis=2)
+    for tier in tiers:
         pool = [int(i) for i in tier]
         while remaining.any() and pool:
             gain = (apart[:, :, pool] & remaining[:, :, None]).sum(axis=(0, 1))
@@ -179,6 +191,7 @@ def criteria(
         cfg.valid_lo,
         cfg.valid_hi,
         cfg.goal_shape,
+        cfg.goal_dims,
     )
     goal = RegionList(dim, default=None)
     for lo, hi in zip(g.lo, g.hi, strict=True):

@@ -18,6 +18,7 @@ def _is_int(v: object) -> bool:
 
 GOAL_SHAPES = ("cubes", "box")  # what t_S may be made of (`LearnConfig.goal_shape`)
 MARGIN_SOURCES = ("translation", "readings")  # what e_S's derived margin allows for
+GOAL_DESCRIPTIONS = ("greedy", "valid")  # which sensors t_S bounds (`LearnConfig.goal_dims`)
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,10 @@ class LearnConfig:
     lost_echo: str = "raw"
     # t_S: a cube around each demonstration's goal state ("cubes") or one around them all ("box")
     goal_shape: str = "cubes"
+    # Which sensors t_S bounds: "greedy", added one by one until the goal states are apart from
+    # every other demonstrated state (Section 5); "valid", every sensor valid in every goal
+    # state, then greedily more if needed.
+    goal_dims: str = "greedy"
     action_lo: tuple[float, ...] | None = None  # None: from the demonstrations (and 0)
     action_hi: tuple[float, ...] | None = None
     critic_bounds: tuple[float, float] = (-1.0, 1.0)  # the range of the user's evaluation
@@ -144,6 +149,8 @@ class LearnConfig:
             )
         if not (math.isfinite(self.smoothing_epsilon) and self.smoothing_epsilon >= 0):
             raise bad("smoothing_epsilon", "a finite value >= 0")
+        if self.goal_dims not in GOAL_DESCRIPTIONS:
+            raise bad("goal_dims", f"one of {GOAL_DESCRIPTIONS}")
         if self.margin_from not in MARGIN_SOURCES:
             raise bad("margin_from", f"one of {MARGIN_SOURCES}")
         if self.error_margin is not None and not (

@@ -36,6 +36,7 @@ from learning.skill import Skill
 from priamos_mj import suite
 from priamos_mj.files import write_json_atomic
 from priamos_mj.users import SimulatedUser, TerminalUser, UserConfig, WindowConfig, WindowUser
+from priamos_mj.users.simulated import WATCHING_HORIZON
 from priamos_mj.window.display import has_display
 
 
@@ -88,6 +89,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="a new unit takes the user's action (the simulated user: an expert teacher's) "
         "instead of the nearest unit's",
     )
+    p.add_argument(
+        "--user-horizon",
+        type=at_least(1),
+        default=WATCHING_HORIZON,
+        metavar="SAMPLES",
+        help="the simulated user judges e_S's firing by where the skill heads over this many "
+        f"samples (default {WATCHING_HORIZON}: a person watching; 1: the next action only)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -113,7 +122,9 @@ def run(args: argparse.Namespace) -> int:
     if args.interactive:
         user = _person(args.pace)
     else:
-        user = SimulatedUser(UserConfig(teacher=args.task if args.user_actions else None))
+        user = SimulatedUser(
+            UserConfig(teacher=args.task if args.user_actions else None, horizon=args.user_horizon)
+        )
     print(f"refining a skill learned for {skill.info.get('task', '?')} in {args.task}")
     answers: list[dict] = []
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from experiments.arguments import at_least
 from experiments.backends import Backend
 from experiments.backends import add_arguments as add_backend_arguments
 from experiments.backends import from_args as backend_from_args
@@ -102,7 +103,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--user-horizon",
-        type=int,
+        type=at_least(1),
         default=WATCHING_HORIZON,
         metavar="SAMPLES",
         help="the simulated user judges e_S's firing by where the skill heads over this many "

@@ -33,6 +33,7 @@ from priamos_mj import demos, recording, suite
 from priamos_mj.run_end import end_facts, succeeded
 from priamos_mj.teacher import TEACHERS, ScriptedTeacher
 from priamos_mj.users import SimulatedUser, UserConfig
+from priamos_mj.users.simulated import WATCHING_HORIZON
 
 # --------------------------------------------------------------------------------------------
 # Demonstrations, skill and training set
@@ -187,10 +188,20 @@ def method_rbf(skill, data, task, seed, config, n_demos) -> dict:
     return {"runs": runs, "demonstrations": n_demos, "teacher_labels": 0, "user_evaluations": 0}
 
 
+def _watching_user() -> SimulatedUser:
+    """The replication's simulated user: judges e_S over the skill's next seconds."""
+    return SimulatedUser(UserConfig(horizon=WATCHING_HORIZON))
+
+
 def method_rbf_refine(skill, data, task, seed, config, n_demos) -> dict:
     rcfg = dataclasses.replace(config.refine, seed=int(seed))
     refined, trials = refine_in_suite(
-        copy.deepcopy(skill), task, config.trials, seed, SimulatedUser(UserConfig()), rcfg
+        copy.deepcopy(skill),
+        task,
+        config.trials,
+        seed,
+        SimulatedUser(UserConfig(horizon=WATCHING_HORIZON)),
+        rcfg,
     )
     runs = evaluate(task, seed, config, lambda env: run_skill(refined, env, config.max_steps))
     return {
@@ -256,7 +267,11 @@ def method_ppo(skill, data, task, seed, config, n_demos) -> dict:
         return trial_seed(seed, k if k < config.trials else PPO_OFFSET + k)
 
     env = ppo_baseline.make_env(
-        task, skill, lambda: SimulatedUser(UserConfig()), episode_seed, config.max_steps
+        task,
+        skill,
+        lambda: SimulatedUser(UserConfig(horizon=WATCHING_HORIZON)),
+        episode_seed,
+        config.max_steps,
     )
     learner = ppo_baseline.PPOLearner(env, dataclasses.replace(config.ppo, seed=int(seed)))
     learner.build()
