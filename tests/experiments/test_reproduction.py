@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from experiments.diagnosis import demonstration_starts, diagnose, report_text
+from experiments.replication.config import ReplicateConfig, fingerprint, task_kwargs
 from experiments.replication.report import table_markdown
 from experiments.replication.summary import summarize
 from experiments.reproduction import demonstration_seeds, reproduce
@@ -130,3 +131,16 @@ def test_a_table_refined_elsewhere_has_no_reproduction():
     summary = summarize(runs, "2", 1)
     assert "reproduction" not in summary
     assert "demonstrations' starts" not in table_markdown("2", summary, 1)
+
+
+def test_the_replication_names_its_dock_and_user():
+    assert task_kwargs("docking", ReplicateConfig()) == {}
+    narrow = ReplicateConfig(docking_bay="narrow")
+    assert task_kwargs("docking", narrow) == {"bay": "narrow"}
+    assert task_kwargs("corner_t", narrow) == {}
+    assert fingerprint(narrow)["docking_bay"] == "narrow"
+    assert fingerprint(ReplicateConfig())["user_horizon"] == 4
+    with pytest.raises(ValueError, match="docking_bay"):
+        ReplicateConfig(docking_bay="wide")
+    with pytest.raises(ValueError, match="user-horizon"):
+        ReplicateConfig(user_horizon=0)
