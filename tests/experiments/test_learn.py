@@ -277,7 +277,9 @@ def test_window_and_terminal_share_one_protocol(tight_corner_skill):
     from learning.refine import RefineConfig
 
     skill = tight_corner_skill
-    config = RefineConfig(seed=26, ask_user_action=True)
+    # The grown known interval: after e_S is called wrong the run goes on to a new situation
+    # (with the paper's cube e_S fires again a step later, before any new situation).
+    config = RefineConfig(seed=26, ask_user_action=True, known_region="grow")
     runs = {}
     for name, make in (("window", _window_person), ("terminal", _terminal_person)):
         user = make(_Policy())

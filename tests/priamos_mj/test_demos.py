@@ -68,6 +68,7 @@ def assert_same_episode(a: Episode, b: Episode) -> None:
         assert x.tobytes() == y.tobytes(), name  # exact, bit for bit (also -0.0, subnormals)
     assert a.operator_sensors == b.operator_sensors
     assert a.success == b.success
+    assert a.env_seed == b.env_seed
 
 
 def assert_same_set(a: demos.DemoSet, b: demos.DemoSet) -> None:
@@ -120,6 +121,7 @@ def episodes(draw) -> Episode:
         timestamps=draw(st.floats(-1e6, 1e6)) + np.arange(T) * 0.5,
         operator_sensors=draw(st.lists(st.integers(0, 23), max_size=5)),
         success=draw(st.booleans()),
+        env_seed=draw(st.none() | st.integers(0, 2**32 - 1)),
     )
 
 
