@@ -58,9 +58,15 @@ class Backend:
                 "add --backend ray, or drop --address"
             )
 
-    def describe(self) -> str:
+    def describe(self, tasks: int | None = None) -> str:
+        """Where the tasks run, in words; with `tasks`, the local workers that will start (one
+        per task at most, as `run_tasks` starts them)."""
         if self.name == "local":
-            return f"local, {self.workers} worker process{'es' if self.workers != 1 else ''}"
+            used = self.workers if tasks is None else max(1, min(self.workers, tasks))
+            text = f"local, {used} worker process{'es' if used != 1 else ''}"
+            return text + (
+                f" ({self.workers} asked, one per task at most)" if used < self.workers else ""
+            )
         where = f"the Ray cluster at {self.address}" if self.address else "a local Ray"
         return f"ray ({where}, {self.workers} worker(s) asked)"
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -95,6 +96,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     except KeyboardInterrupt:
         print(interrupts.message(), file=sys.stderr)
         status = interrupts.EXIT_STATUS
+    except BrokenPipeError:
+        # The reader went away (`priamos demo show FILE | head -3`): what it wanted it has. As
+        # Python's documentation advises, point stdout at devnull so that the flush at exit
+        # does not fail again, and exit as `head`'s writers do.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        status = 141  # 128 + SIGPIPE
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, OSError) as error:
         print(f"priamos: error: {error}", file=sys.stderr)
         status = 1

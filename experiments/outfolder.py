@@ -38,7 +38,10 @@ class OtherConfigurationError(ValueError):
 
 
 def check_folder(path: str | os.PathLike, option: str = "--out") -> Path:
-    """Refuse, before any work, a folder path that cannot be created or written."""
+    """Refuse, before any work, a folder path that cannot be created or written, or an empty
+    one (which would mean the current folder, and `--overwrite` would clear what is there)."""
+    if not str(path).strip():
+        raise ValueError(f"{option}: expected a folder name, got {str(path)!r}")
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{option}: {path} is a file; expected a folder")
@@ -139,7 +142,10 @@ def claim(
     clears `outputs` (glob patterns of what `command` writes) first, whatever they hold.
     """
     folder = check_folder(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OSError(f"--out: cannot create the folder {folder}: {e.strerror}") from None
     wanted = {"command": command, "settings": json.loads(json.dumps(settings))}
     with locked(folder):
         held = _recorded(folder)

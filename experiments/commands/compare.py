@@ -106,9 +106,10 @@ def run(args: argparse.Namespace) -> int:
 def _compare(out: Path, seeds: list[int], config: CompareConfig, backend: Backend) -> int:
     if "ppo" in config.methods and ppo_baseline.available() is not None:
         print(ppo_baseline.MISSING)
+    where = backend.describe(len(seeds) * len(config.tasks))
     print(
         f"comparing {', '.join(config.methods)} in {', '.join(config.tasks)} over "
-        f"{len(seeds)} seeds x {config.starts} starts on {backend.describe()} into {out}"
+        f"{len(seeds)} seeds x {config.starts} starts on {where} into {out}"
     )
     progress = tqdm(total=len(seeds) * len(config.tasks), desc="seeds x tasks", unit="job")
     try:

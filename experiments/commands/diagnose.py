@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from experiments.anatomy.plots import plot_run_ends
+from experiments.arguments import SEED_MAX, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.diagnosis import diagnose, report_text
 from experiments.files import check_output
@@ -34,8 +35,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("skill", help="skill file written by `priamos learn` or `priamos refine`")
     p.add_argument("--task", required=True, choices=suite.ALL_TASKS, help="where to apply it")
-    p.add_argument("--starts", type=int, default=20, help="fresh starts (default 20)")
-    p.add_argument("--seed", type=int, default=100, help="first start's seed (default 100)")
+    p.add_argument("--starts", type=at_least(1), default=20, help="fresh starts (default 20)")
+    p.add_argument("--seed", type=seed_type(), default=100, help="first start's seed (default 100)")
     p.add_argument(
         "--wide-start",
         action="store_true",
@@ -64,10 +65,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `priamos diagnose`."""
-    if args.starts < 1:
-        raise ValueError(f"--starts: expected an integer >= 1, got {args.starts}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected an integer >= 0, got {args.seed}")
+    if args.seed + args.starts - 1 > SEED_MAX:
+        raise ValueError(
+            f"--seed, --starts: the starts' seeds {args.seed}..{args.seed + args.starts - 1} "
+            f"must end at {SEED_MAX} or below"
+        )
     if args.wide_start and args.task != "docking":
         raise ValueError("--wide-start: only the docking task has a wide start region")
     if args.bay is not None and args.task != "docking":

@@ -37,10 +37,11 @@ OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*
 def _seed_list(args: argparse.Namespace) -> list[int]:
     if args.seed_list is not None:
         expected = f"distinct integers 0..{MAX_SEED} separated by commas, like 0,1,2"
-        try:
-            seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
-        except ValueError:
-            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}") from None
+        items = args.seed_list.split(",")
+        # Digits only: an empty item (1,,2) or one padded with spaces is a typing slip, not a seed.
+        if not all(item.isascii() and item.isdigit() for item in items):
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}")
+        seeds = [int(item) for item in items]
         if (
             not seeds
             or len(set(seeds)) != len(seeds)
@@ -149,7 +150,7 @@ def _replicate(out: Path, seeds: list[int], config: ReplicateConfig, backend: Ba
     total = len(seeds) * len(config.tables) * config.trials
     print(
         f"replicating tables {', '.join(config.tables)} over {len(seeds)} seeds on "
-        f"{backend.describe()} into {out}"
+        f"{backend.describe(len(seeds))} into {out}"
     )
     progress = tqdm(total=total, desc="seeds x tables x trials", unit="trial")
     try:

@@ -60,7 +60,7 @@ def _sweep(backend: backends.Backend, spec: Spec, out: Path) -> int:
     total = len(spec.points) * len(spec.seeds)
     print(
         f"sweeping {len(spec.points)} point(s) x {len(spec.seeds)} seed(s) = {total} task(s) "
-        f"on {backend.describe()} into {out}"
+        f"on {backend.describe(total)} into {out}"
     )
     bar = tqdm(total=total, desc="tasks", unit="task")
 

@@ -182,6 +182,9 @@ def parse_spec(text: str, source: str = "spec") -> Spec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SpecError(f"{source}: not valid TOML: {e}") from None
+    if not data:
+        # An empty file would otherwise run the default replication as a "sweep" of one point.
+        raise SpecError(f"{source}: the spec is empty; expected seeds, [base] and [axes]")
     where = _lines(text)
 
     def at(section: str, name: str) -> str:
@@ -295,9 +298,14 @@ def _apply(obj: Any, settings: dict[str, Any]) -> Any:
 def load_spec(path: str | Path) -> Spec:
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise SpecError(f"{path}: cannot read the spec: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise SpecError(
+            f"{path}: not a text file in UTF-8 (byte {e.start} is 0x{e.object[e.start]:02x}); "
+            "expected a TOML sweep spec"
+        ) from None
     return parse_spec(text, str(path))
 
 

@@ -37,7 +37,11 @@ def load(path: str | os.PathLike[str]) -> DemoSet:
     if not p.exists():
         raise DemoFileError(f"{p}: no such demonstration file")
     if not p.is_file():
-        raise DemoFileError(f"{p}: not a regular file")
+        what = "a folder" if p.is_dir() else "not a regular file"
+        raise DemoFileError(
+            f"{p}: {what}; expected a demonstration file (.hdf5, written by `priamos demo "
+            "record`, `teleop` or `import`)"
+        )
     if TEMP_RE.match(p.name):
         raise DemoFileError(
             f"{p}: a temporary file left by an interrupted write, not a demonstration file"

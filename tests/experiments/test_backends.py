@@ -59,3 +59,14 @@ def test_no_tasks_yield_nothing():
     assert list(run_tasks(_square, {}, Backend("local", 2))) == []
     assert Backend("ray", 3).describe() == "ray (a local Ray, 3 worker(s) asked)"
     assert "the Ray cluster at auto" in Backend("ray", 1, "auto").describe()
+
+
+def test_local_describes_the_workers_that_will_start():
+    assert Backend("local", 2).describe() == "local, 2 worker processes"
+    assert Backend("local", 2).describe(tasks=5) == "local, 2 worker processes"
+    assert Backend("local", 100000).describe(tasks=2) == (
+        "local, 2 worker processes (100000 asked, one per task at most)"
+    )
+    assert Backend("local", 4).describe(tasks=1) == (
+        "local, 1 worker process (4 asked, one per task at most)"
+    )

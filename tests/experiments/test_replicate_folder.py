@@ -141,6 +141,8 @@ def test_a_second_run_into_the_folder_is_refused_at_once_naming_the_first(tmp_pa
         (["--seeds", "10000000000"], "--seeds: expected an integer from 1 to 429496"),
         (["--seed-list", "99999999999"], "--seed-list: expected distinct integers 0..429495"),
         (["--seed-list", "-1"], "--seed-list: expected distinct integers 0..429495"),
+        (["--seed-list", "1,,2"], "--seed-list: expected distinct integers 0..429495"),
+        (["--seed-list", " 3 "], "--seed-list: expected distinct integers 0..429495"),
         (["--tables", "1,1"], "--tables: table 1 given twice in '1,1'"),
     ],
 )
@@ -151,6 +153,23 @@ def test_bad_seeds_and_tables_are_one_line_before_any_work(tmp_path, capsys, arg
     (line,) = err.strip().splitlines()
     assert expected in line
     assert not out.exists()
+
+
+def test_an_empty_out_is_refused_and_nothing_in_the_current_folder_is_touched(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "other.txt").write_text("someone else's")
+    status, _, err = priamos(capsys, "replicate", "--out", "", "--overwrite", *TINY)
+    assert status == 1 and "--out: expected a folder name, got ''" in err
+    assert (tmp_path / "runs" / "other.txt").read_text() == "someone else's"
+
+
+def test_an_out_that_cannot_be_created_is_named(capsys):
+    status, _, err = priamos(capsys, "replicate", "--out", "/proc/priamos-nope", *TINY)
+    assert status == 1
+    assert "--out: cannot create the folder /proc/priamos-nope: No such file or directory" in err
 
 
 def test_one_trial_gives_no_sentences_about_later_trials(finished):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from experiments import cli
 from experiments.diagnosis import demonstration_starts, diagnose, report_text
 from experiments.replication.config import ReplicateConfig, fingerprint, task_kwargs
 from experiments.replication.report import table_markdown
@@ -144,3 +145,18 @@ def test_the_replication_names_its_dock_and_user():
         ReplicateConfig(docking_bay="wide")
     with pytest.raises(ValueError, match="user-horizon"):
         ReplicateConfig(user_horizon=0)
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--seed", "10000000000"], "argument --seed: expected an integer 0..4294967295"),
+        (["--seed", "4294967295", "--starts", "2"], "must end at 4294967295 or below"),
+        (["--starts", "0"], "argument --starts: expected an integer >= 1"),
+    ],
+)
+def test_diagnose_names_a_bad_seed_or_count(tmp_path, capsys, argv, expected):
+    with pytest.raises(SystemExit):
+        cli.main(["diagnose", str(tmp_path / "s.safetensors"), "--task", "docking", *argv])
+    (line,) = capsys.readouterr().err.strip().splitlines()[-1:]
+    assert expected in line

@@ -281,3 +281,13 @@ def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     assert resumed == 3 and len(calls) == 1
     assert f"{journal} line 1 ignored (its task is redone): {why}" in capsys.readouterr().err
     assert all(e["status"] == "ok" for e in entries)
+
+
+def test_an_empty_or_binary_spec_is_refused(tmp_path):
+    for text in ("", "\n# only a comment\n"):
+        with pytest.raises(sweeps.SpecError, match="the spec is empty"):
+            sweeps.parse_spec(text, "empty.toml")
+    binary = tmp_path / "nonutf8.toml"
+    binary.write_bytes(b"\xffseeds = 2\n")
+    with pytest.raises(sweeps.SpecError, match=r"nonutf8.toml: not a text file in UTF-8 \(byte 0"):
+        sweeps.load_spec(binary)

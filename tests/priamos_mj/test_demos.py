@@ -267,7 +267,7 @@ def test_missing_empty_and_foreign_files(tmp_path: Path) -> None:
     (tmp_path / "text.hdf5").write_text("not hdf5\n")
     with pytest.raises(DemoFileError, match=r"text\.hdf5: not an HDF5 file \(a text file\)"):
         demos.load(tmp_path / "text.hdf5")
-    with pytest.raises(DemoFileError, match="not a regular file"):
+    with pytest.raises(DemoFileError, match="a folder; expected a demonstration file"):
         demos.load(tmp_path)
     with h5py.File(tmp_path / "other.hdf5", "w") as f:
         f["x"] = 1
