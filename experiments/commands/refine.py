@@ -192,4 +192,10 @@ def _person(pace: float | None):
     """The person as the user: at the window where there is a display, else at the terminal."""
     if has_display():
         return WindowUser(WindowConfig(pace=pace))
+    if sys.stdin is None or sys.stdin.closed:
+        # Found before any step runs: otherwise input() fails at the first question, mid-trial.
+        raise ValueError(
+            "--interactive: no display and no terminal input (stdin is closed) to answer the "
+            "questions; run it in a terminal, or under a display for the window"
+        )
     return TerminalUser()
