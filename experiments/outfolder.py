@@ -153,7 +153,7 @@ def claim(
             held = {"command": command, "settings": json.loads(json.dumps(found))}
         if overwrite:
             clear(folder, outputs)
-        elif held is not None and held != wanted:
+        elif held is not None and held != wanted and _holds_results(folder, outputs):
             if held.get("command") != command:
                 what = f"results of `priamos {held.get('command')}`, not of `priamos {command}`"
             else:
@@ -167,6 +167,16 @@ def claim(
             )
         write_json_atomic(folder / RECORD, wanted)
         yield folder
+
+
+def _holds_results(folder: Path, names: Sequence[str]) -> bool:
+    """Whether any of the command's results (the globbed `names`) is in `folder`: a run that
+    was stopped before it wrote one left settings but nothing another run could mix with."""
+    for pattern in names:
+        for path in folder.glob(pattern):
+            if path.is_file() or (path.is_dir() and any(p.is_file() for p in path.rglob("*"))):
+                return True
+    return False
 
 
 def _recorded(folder: Path) -> dict[str, Any] | None:

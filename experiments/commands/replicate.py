@@ -31,7 +31,16 @@ from experiments.seed_files import OtherSettingsError, finished_seeds, found_set
 from priamos_mj.users.simulated import WATCHING_HORIZON
 
 # What replicate writes into its folder, and --overwrite clears.
-OUTPUTS = ("runs", "rerun", "results.json", "tables.md", "table_*.png", "paths_*.png")
+OUTPUTS = (
+    "runs",
+    "rerun",
+    "results.json",
+    "tables.md",
+    "table_*.png",
+    "paths_*.png",
+    "end_*.png",
+    "generalisation_*.png",
+)
 
 
 def _seed_list(args: argparse.Namespace) -> list[int]:

@@ -60,6 +60,15 @@ def test_other_settings_are_refused_naming_both_and_overwrite_clears(tmp_path):
     assert json.loads((out / "run.json").read_text())["settings"]["trials"] == 3
 
 
+def test_settings_with_no_result_yet_do_not_hold_the_folder(tmp_path):
+    out = tmp_path / "R"
+    with claim(out, "replicate", {"trials": 4}, False, ["runs", "x.md"]):
+        (out / "runs").mkdir()  # stopped before its first seed was written
+    with claim(out, "replicate", {"trials": 3}, False, ["runs", "x.md"]):
+        pass
+    assert json.loads((out / "run.json").read_text())["settings"]["trials"] == 3
+
+
 _HOLD = """
 import sys, time
 from experiments.outfolder import claim
