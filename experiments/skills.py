@@ -31,7 +31,15 @@ def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[l
         return list(range(NUM_SENSORS)), "allowed sensors: all 24"
     if allowed == "auto":
         readings = [e.sonar for s in demo_sets for e in s.episodes]
-        impaired = detect_impaired_sensors(readings)
+        try:
+            impaired = detect_impaired_sensors(readings)
+        except ValueError as e:
+            files = ", ".join(str(s.path) for s in demo_sets)
+            detail = str(e).removeprefix("readings_list: ")
+            raise ValueError(
+                f"--allowed auto: cannot find the operator's sensors in {files}: {detail}. "
+                "Give the sensors to use (--allowed 0,1,2,...) or allow all (--allowed all)"
+            ) from None
         truth = sorted({i for s in demo_sets for e in s.episodes for i in e.operator_sensors})
         line = f"operator-impaired sensors detected from the readings: {impaired}"
         if truth:

@@ -160,3 +160,31 @@ def test_diagnose_names_a_bad_seed_or_count(tmp_path, capsys, argv, expected):
         cli.main(["diagnose", str(tmp_path / "s.safetensors"), "--task", "docking", *argv])
     (line,) = capsys.readouterr().err.strip().splitlines()[-1:]
     assert expected in line
+
+
+def test_too_little_evidence_for_the_operator_names_the_file_and_the_way_out(tmp_path):
+    # A robot that barely moved: no sensor's reading changes, so no operator can be told apart.
+    path = tmp_path / "still.hdf5"
+    T = 30
+    episode = demos.Episode(
+        sonar=np.full((T, 24), 2.0),
+        actions=np.tile([0.1, 0.0, 0.0], (T, 1)),
+        rewards=np.zeros(T),
+        dones=np.r_[np.zeros(T - 1, bool), True],
+        poses=np.zeros((T, 3)),
+        timestamps=np.arange(T, dtype=float),
+    )
+    with demos.DemoWriter(
+        path,
+        task="corner_t",
+        seed=0,
+        sample_period=1.0,
+        sensor_positions=np.zeros((24, 3)),
+        sensor_directions=np.tile([1.0, 0.0, 0.0], (24, 1)),
+    ) as writer:
+        writer.add(episode)
+    with pytest.raises(ValueError) as refused:
+        learn_from_files([path], "auto")
+    message = str(refused.value)
+    assert message.startswith(f"--allowed auto: cannot find the operator's sensors in {path}")
+    assert "--allowed all" in message and "readings_list" not in message
