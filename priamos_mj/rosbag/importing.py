@@ -183,11 +183,24 @@ def _expected_types(role: str) -> tuple[str, ...]:
 
 
 def _check_bag_kind(path: Path) -> None:
-    if path.is_dir() or path.suffix in (".bag", ".mcap", ".db3"):
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            raise BagError(
+                f"{path / 'metadata.yaml'}: missing; a ROS 2 bag folder holds its metadata.yaml "
+                "beside the .db3 or .mcap files (or give the .db3 / .mcap file itself)"
+            )
+        return
+    if path.suffix in (".bag", ".mcap", ".db3"):
         return
     raise BagError(
         f"{path}: expected a ROS 1 bag (.bag), a ROS 2 bag folder, or a .mcap or .db3 file"
     )
+
+
+def _one_line(exc: BaseException, limit: int = 240) -> str:
+    """An error from the bag library as one line (YAML's errors span five, with a caret)."""
+    text = f"{type(exc).__name__}: " + " ".join(str(exc).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str, _Series]:
@@ -204,7 +217,7 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
         reader = highlevel.AnyReader([bag], default_typestore=get_typestore(Stores.LATEST))
         reader.open()
     except Exception as exc:  # rosbags raises its own errors, and OSError, on damaged bags
-        raise BagError(f"{bag}: cannot read it as a bag ({type(exc).__name__}: {exc})") from None
+        raise BagError(f"{bag}: cannot read it as a bag ({_one_line(exc)})") from None
     try:
         topics = reader.topics
         missing = [t for t in roles if t not in topics]

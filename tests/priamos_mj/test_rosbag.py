@@ -522,6 +522,14 @@ def test_not_a_bag_and_no_bag(tmp_path, capsys):
     broken.write_bytes(b"#ROSBAG V2.0\nnot really")
     code, _, err = run_cli(["demo", "import", str(broken), "--out", str(tmp_path / "o.h5")], capsys)
     assert code == 1 and "broken.bag: cannot read it as a bag" in err
+    folder = tmp_path / "bagdir"
+    folder.mkdir()
+    code, _, err = run_cli(["demo", "import", str(folder), "--out", str(tmp_path / "o.h5")], capsys)
+    assert code == 1 and "bagdir/metadata.yaml: missing; a ROS 2 bag folder" in err
+    (folder / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: [5\n")
+    code, _, err = run_cli(["demo", "import", str(folder), "--out", str(tmp_path / "o.h5")], capsys)
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "bagdir: cannot read it as a bag (" in err and "metadata.yaml" in err
     code, _, err = run_cli(
         ["demo", "import", str(tmp_path / "gone"), "--out", str(tmp_path / "o.h5")], capsys
     )
