@@ -222,7 +222,8 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
         topics = reader.topics
         missing = [t for t in roles if t not in topics]
         if missing:
-            raise BagError(_missing_message(bag, missing, roles, sorted(topics)))
+            types = {t: c.msgtype for t, c in topics.items()}
+            raise BagError(_missing_message(bag, missing, roles, sorted(topics), types))
         for topic, role in roles.items():
             kind = topics[topic].msgtype or "messages of several types"
             if kind not in _expected_types(role):
@@ -263,7 +264,13 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
     return series
 
 
-def _missing_message(bag: Path, missing: list[str], roles: dict[str, str], have: list[str]) -> str:
+def _missing_message(
+    bag: Path,
+    missing: list[str],
+    roles: dict[str, str],
+    have: list[str],
+    types: dict[str, str | None] | None = None,
+) -> str:
     shown = ", ".join(have[:12]) + (f" and {len(have) - 12} more" if len(have) > 12 else "")
     text = f"{bag}: no topic {missing[0]} ({roles[missing[0]]})"
     if len(missing) > 1:
@@ -276,6 +283,9 @@ def _missing_message(bag: Path, missing: list[str], roles: dict[str, str], have:
             f". It has {present} of the {present + len(ranges)} range topics: give their names "
             "with --range-topics, or name the sensors the robot has with --allowed"
         )
+        scans = [t for t, kind in (types or {}).items() if kind and kind.endswith("/LaserScan")]
+        if scans and not present:
+            text += f"; it has a LaserScan on {scans[0]}: read that with --scan-topic {scans[0]}"
     return text
 
 

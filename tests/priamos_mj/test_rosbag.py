@@ -326,6 +326,9 @@ def test_a_laser_scan_gives_the_sectors_nearest_rays(tmp_path, fmt):
     assert ep.num_samples == 5
     for row in ep.sonar:
         np.testing.assert_allclose(row, expected, rtol=1e-6)
+    # Read for Range topics, the same bag says where its readings are.
+    with pytest.raises(rosbag.BagError, match="read that with --scan-topic /scan"):
+        rosbag.read_bag(bag.writer.path, rosbag.ImportConfig())
 
 
 def test_commands_integrate_to_the_offset_they_drive():
