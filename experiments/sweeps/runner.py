@@ -6,6 +6,7 @@ A task that fails (after Ray's retries) is written down as failed and redone on 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -62,6 +63,7 @@ class Journal:
         return {e["key"]: e for e in self.read(problems) if e["status"] == "ok"}
 
     def append(self, entry: dict) -> None:
+        entry = {**entry, "sha256": _digest(entry)}
         line = json.dumps(entry, sort_keys=True).encode() + b"\n"
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
@@ -78,12 +80,21 @@ class Journal:
             os.close(fd)
 
 
+def _digest(entry: dict) -> str:
+    """SHA-256 of an entry's canonical JSON, its own checksum left out."""
+    body = {k: v for k, v in entry.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
 def _why_not_entry(entry: Any) -> str:
-    """Why a journal line is not a task's entry ("" when it is one)."""
+    """Why a journal line is not a task's entry ("" when it is one): not an entry, a checksum
+    that does not match (an edited line), or a seed that is not its task key's."""
     if not isinstance(entry, dict):
         return f"expected a JSON object, found {type(entry).__name__}"
     if not isinstance(entry.get("key"), str) or entry.get("status") not in ("ok", "failed"):
         return "no task key and status"
+    if "sha256" in entry and entry["sha256"] != _digest(entry):
+        return "its checksum does not match its content (the line was edited)"
     if entry["status"] == "ok":
         run = entry.get("run")
         tables = run.get("tables") if isinstance(run, dict) else None
@@ -92,6 +103,14 @@ def _why_not_entry(entry: Any) -> str:
             for t in tables.values()
         ):
             return 'an "ok" entry without its run'
+    try:
+        keyed = json.loads(entry["key"]).get("seed")
+    except (ValueError, AttributeError):
+        return "a task key that is not one"
+    run = entry.get("run")
+    run_seed = run.get("seed", keyed) if isinstance(run, dict) else keyed
+    if not (entry.get("seed") == keyed == run_seed):
+        return f"seed {entry.get('seed')!r} is not its task's ({keyed!r})"
     return ""
 
 

@@ -283,6 +283,29 @@ def test_a_journal_line_that_is_no_entry_is_named_and_its_task_redone(
     assert all(e["status"] == "ok" for e in entries)
 
 
+def test_an_edited_journal_line_is_named_and_its_task_redone(tmp_path, monkeypatch, capsys):
+    spec = sweeps.parse_spec(SMALL)
+    monkeypatch.setattr(sweep_run, "run_task", _fake_run([], fail=set()))
+    sweeps.sweep(spec, tmp_path)
+    journal = tmp_path / "sweep.jsonl"
+    lines = journal.read_text().splitlines()
+    first = json.loads(lines[0])
+    assert first["seed"] == 0 and len(first["sha256"]) == 64
+    edited = dict(first, seed=5)  # the seed changed by hand, the checksum kept
+    unsummed = {k: v for k, v in edited.items() if k != "sha256"}  # and with it removed
+    for bad, why in (
+        (edited, "its checksum does not match its content (the line was edited)"),
+        (unsummed, "seed 5 is not its task's (0)"),
+    ):
+        journal.write_text("\n".join([json.dumps(bad), *lines[1:]]) + "\n")
+        capsys.readouterr()
+        calls: list = []
+        monkeypatch.setattr(sweep_run, "run_task", _fake_run(calls, fail=set()))
+        _, resumed = sweeps.sweep(spec, tmp_path)
+        assert resumed == 3 and len(calls) == 1
+        assert f"{journal} line 1 ignored (its task is redone): {why}" in capsys.readouterr().err
+
+
 def test_an_empty_or_binary_spec_is_refused(tmp_path):
     for text in ("", "\n# only a comment\n"):
         with pytest.raises(sweeps.SpecError, match="the spec is empty"):
