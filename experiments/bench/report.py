@@ -31,7 +31,9 @@ from priamos_mj.stepping import kernel as substep_kernel
 
 SCHEMA = "priamos-bench/2"
 MIN_REPEATS = 5
-TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}
+TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}  # at most
+# Figures where more is better: two workers must give at least this many times the seeds/s.
+TARGETS_AT_LEAST = {"parallel_speedup": 1.8}
 
 
 def check_repeats(repeats: int) -> int:
@@ -94,6 +96,7 @@ def run_bench(
         "ratios": ratios,
         "before_ratios": before_ratios,
         "targets": dict(TARGETS),
+        "targets_at_least": dict(TARGETS_AT_LEAST),
         "seconds_this_machine": figures,
         "profile_corner_t_control_step": profile_control_step(),
         "versions": versions(),
@@ -121,9 +124,13 @@ def format_report(result: dict[str, Any]) -> str:
     ]
 
     def row(name: str, task: str, figure: dict[str, float]) -> None:
-        target = TARGETS.get(name)
-        mark = "" if target is None else (" ok" if figure["ratio"] <= target else " over")
-        target_text = "-" if target is None else f"<={target:g}"
+        target, floor = TARGETS.get(name), TARGETS_AT_LEAST.get(name)
+        if target is not None:
+            mark, target_text = (" ok" if figure["ratio"] <= target else " over"), f"<={target:g}"
+        elif floor is not None:
+            mark, target_text = (" ok" if figure["ratio"] >= floor else " under"), f">={floor:g}"
+        else:
+            mark, target_text = "", "-"
         old = f"{figure['before_ratio']:8.3f}" if "before_ratio" in figure else f"{'-':>8}"
         lines.append(
             f"{name:<28} {task:<9} {old} {figure['ratio']:8.3f} {target_text:>8}{mark:<4}"

@@ -55,6 +55,7 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
     assert result["schema"] == bench.SCHEMA
     assert result["repeats"] == bench.MIN_REPEATS
     assert set(result["targets"]) == {"env_step_over_physics", "sonar_over_physics"}
+    assert result["targets_at_least"] == {"parallel_speedup": 1.8}
     for name in ("python", "mujoco", "numpy", "torch"):
         assert result["versions"][name]
     seconds = result["seconds_this_machine"]
@@ -82,6 +83,20 @@ def test_report_is_a_table_that_names_the_missing_figures(result):
     assert "env_step_over_physics" in text and "corner_t" in text
     assert "not measured (--no-replication)" in text and "replicate_over_physics" in text
     assert "where one control step of corner_t goes" in text
+
+
+@pytest.mark.parametrize("speedup, mark", [(1.98, ">=1.8 ok"), (1.5, ">=1.8 under")])
+def test_the_parallel_speedup_is_held_to_its_floor(result, speedup, mark):
+    seconds = {
+        **result["seconds_this_machine"],
+        "replicate_over_physics": {
+            "ratio": 30.0, "numerator_s": 3.0, "denominator_s": 0.1, "sub_steps": 200
+        },
+        "parallel_speedup": {"ratio": speedup, "numerator_s": 1.0, "denominator_s": 1.0},
+    }  # fmt: skip
+    text = bench.format_report({**result, "seconds_this_machine": seconds})
+    (line,) = [row for row in text.splitlines() if row.startswith("parallel_speedup")]
+    assert mark in line
 
 
 @pytest.mark.parametrize("repeats", [0, 4])
