@@ -17,6 +17,7 @@ import os
 import shutil
 import socket
 import sys
+import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -146,6 +147,16 @@ def claim(
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise OSError(f"--out: cannot create the folder {folder}: {e.strerror}") from None
+    for name in outputs:  # a result folder a run will write into, found read-only now, not later
+        sub = folder / name
+        if sub.is_dir():
+            try:  # a real write: permissions, a read-only mount or an immutable folder alike
+                with tempfile.TemporaryFile(dir=sub):
+                    pass
+            except OSError as e:
+                raise PermissionError(
+                    f"--out: cannot write in {sub}, where results go: {e.strerror}"
+                ) from None
     wanted = {"command": command, "settings": json.loads(json.dumps(settings))}
     with locked(folder):
         held = _recorded(folder)

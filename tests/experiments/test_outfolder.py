@@ -69,6 +69,35 @@ def test_settings_with_no_result_yet_do_not_hold_the_folder(tmp_path):
     assert json.loads((out / "run.json").read_text())["settings"]["trials"] == 3
 
 
+def _make_read_only(folder) -> list[str]:
+    """Make `folder` unwritable; the command that undoes it. Root writes through permissions,
+    so for root it becomes a read-only mount (skipped where root may not mount)."""
+    if os.geteuid() != 0:
+        folder.chmod(0o555)
+        return ["chmod", "755", str(folder)]
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "ro", "tmpfs", str(folder)], capture_output=True
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot make a read-only folder here: {mounted.stderr.decode().strip()}")
+    return ["umount", str(folder)]
+
+
+def test_a_read_only_results_folder_is_found_before_any_work(tmp_path):
+    out = tmp_path / "R"
+    (out / "runs").mkdir(parents=True)
+    undo = _make_read_only(out / "runs")
+    try:
+        with (
+            pytest.raises(PermissionError, match=r"cannot write in .*runs, where results go"),
+            claim(out, "replicate", {"trials": 4}, False, ["runs"]),
+        ):
+            pass
+    finally:
+        subprocess.run(undo, check=True)
+    assert not (out / "run.json").exists()
+
+
 _HOLD = """
 import sys, time
 from experiments.outfolder import claim
