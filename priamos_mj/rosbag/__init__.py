@@ -8,8 +8,11 @@ or not finite, is a lost echo and reads MAX_RANGE, as the simulated sonar does.
 
 Times are the header stamps, not when the bag received a message: a robot's driver stamps a
 reading when it was measured, and the bag may lag behind. Sample k lies at t0 + k * period,
-t0 being the first stamp at which every topic has a message; each sample takes, per topic, the
-last message stamped at or before it, and the demonstration ends at the last sample that every
+t0 being the first stamp at which every topic has a message. Each sample takes, per reading topic
+(Range, LaserScan), the message stamped nearest to it (the earlier of two as near): a ring of
+sensors stamps one scan's readings tens of milliseconds apart, on both sides of the sample, and
+"the last at or before it" would mix two scans in one sample. Per odometry topic it takes the
+last message stamped at or before it. The demonstration ends at the last sample that every
 topic still covers. A gap of more than two periods in a topic is refused rather than bridged,
 since a sample would then repeat a stale reading.
 

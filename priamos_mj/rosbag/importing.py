@@ -238,7 +238,8 @@ def read_series(path: str | os.PathLike[str], config: ImportConfig) -> dict[str,
             role = roles[connection.topic]
             if hasattr(msg, "header"):
                 stamp = _stamp_ns(msg.header.stamp)
-                if stamp <= 0:
+                # A first stamp of exactly 0 is simulated time starting; a later one is unset.
+                if stamp <= 0 and (stamp < 0 or rows[connection.topic]):
                     raise BagError(
                         f"{bag}, topic {connection.topic}: message {len(rows[connection.topic])}"
                         " has no header stamp (0); the readings' times come from the stamps"
@@ -331,17 +332,27 @@ def to_episode(
     times = t0 + period * np.arange(n, dtype=np.int64)
 
     def at_samples(topic: str) -> np.ndarray:
+        """The last message stamped at or before each sample (odometry)."""
         s = series[topic]
         return s.values[np.searchsorted(s.stamps, times, side="right") - 1]
+
+    def nearest_at_samples(topic: str) -> np.ndarray:
+        """The message stamped nearest each sample, the earlier of two as near (readings: one
+        scan's messages lie on both sides of its sample)."""
+        s = series[topic]
+        before = np.searchsorted(s.stamps, times, side="right") - 1
+        after = np.minimum(before + 1, len(s.stamps) - 1)
+        later = (s.stamps[after] - times) < (times - s.stamps[before])
+        return s.values[np.where(later, after, before)]
 
     sonar = np.full((n, NUM_SENSORS), MAX_RANGE)
     for topic, role in roles.items():
         if role == "scan":
-            sonar = at_samples(topic)
+            sonar = nearest_at_samples(topic)
             absent = [i for i in range(NUM_SENSORS) if i not in config.sensors]
             sonar[:, absent] = MAX_RANGE
         elif role.startswith("range"):
-            values = at_samples(topic)
+            values = nearest_at_samples(topic)
             if np.any(values[:, 0] < 0):
                 k = int(np.flatnonzero(values[:, 0] < 0)[0])
                 raise BagError(

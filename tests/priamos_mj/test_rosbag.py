@@ -331,6 +331,40 @@ def test_a_laser_scan_gives_the_sectors_nearest_rays(tmp_path, fmt):
         rosbag.read_bag(bag.writer.path, rosbag.ImportConfig())
 
 
+def _ring_bag(path: Path, fmt: str, jitter_ns, start: int = BASE, seconds: int = 6) -> Path:
+    """One scan a second, each sensor's message stamped `jitter_ns(k, i)` off the scan's time
+    (a ring of sensors firing in turn), odometry at 10 Hz."""
+    bag = BagFile(path, fmt)
+    for k in range(seconds):
+        for i in range(24):
+            bag.range(f"/sonar/{i}", start + k * NS + int(jitter_ns(k, i)), reading(k, i))
+    for k in range(10 * seconds + 1):
+        bag.odom(start + k * NS // 10, 0.1 * k / 10, 0.0, 0.0)
+    bag.close()
+    return path
+
+
+@pytest.mark.parametrize("fmt", rosbag.FORMATS)
+def test_a_ring_stamped_around_each_scan_gives_one_scan_per_sample(tmp_path, fmt):
+    rng = np.random.default_rng(0)
+    jitter = rng.uniform(-0.02, 0.02, (6, 24)) * NS  # +-20 ms, as a firing sequence spreads
+    name = "ring.bag" if fmt == "rosbag1" else "ring"
+    exact = rosbag.read_bag(_ring_bag(tmp_path / f"a{name}", fmt, lambda k, i: 0)).episode
+    spread = _ring_bag(tmp_path / f"b{name}", fmt, lambda k, i: jitter[k, i])
+    ep = rosbag.read_bag(spread).episode
+    assert ep.num_samples >= 5
+    expected = np.array([[reading(k, i) for i in range(24)] for k in range(ep.num_samples)])
+    np.testing.assert_allclose(ep.sonar, expected, rtol=1e-6)  # every sample one scan
+    np.testing.assert_allclose(exact.sonar[: ep.num_samples], expected, rtol=1e-6)
+
+
+def test_simulated_time_starting_at_zero_is_read(tmp_path):
+    path = _ring_bag(tmp_path / "sim", "rosbag2", lambda k, i: 0, start=0)
+    ep = rosbag.read_bag(path).episode
+    assert ep.num_samples == 6
+    np.testing.assert_allclose(ep.sonar[0], [reading(0, i) for i in range(24)], rtol=1e-6)
+
+
 def test_commands_integrate_to_the_offset_they_drive():
     # Half a second of pure turning, then half a second straight ahead along the new heading.
     stamps = np.array([BASE, BASE + NS // 2], dtype=np.int64)
@@ -454,7 +488,7 @@ BAD_BAGS = {
     "no stamps": (
         lambda p: synthetic_bag(p, zero_stamps=True),
         [],
-        r"b, topic /sonar/0: message 0 has no header stamp \(0\)",
+        r"b, topic /sonar/0: message 1 has no header stamp \(0\)",
     ),
     "a gap": (
         lambda p: synthetic_bag(p, skip={5: range(4, 10)}),
