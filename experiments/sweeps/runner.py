@@ -81,8 +81,9 @@ class Journal:
 
 
 def _digest(entry: dict) -> str:
-    """SHA-256 of an entry's canonical JSON, its own checksum left out."""
-    body = {k: v for k, v in entry.items() if k != "sha256"}
+    """SHA-256 of an entry's canonical JSON, its own checksum and its wall time left out (the
+    time is the one field two backends may differ in; it decides nothing)."""
+    body = {k: v for k, v in entry.items() if k not in ("sha256", "seconds")}
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
