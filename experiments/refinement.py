@@ -6,6 +6,7 @@ its rerun recording.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import dataclasses
 from collections.abc import Callable, Sequence
@@ -14,11 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from experiments.anatomy.ends import end_object
+from experiments.arguments import at_least
 from learning.refine import RefineConfig, TrialResult, User, refine
 from learning.skill import Skill
 from priamos_mj import env_pool, suite
 from priamos_mj.rerun_log import log_trial
 from priamos_mj.run_end import end_facts
+from priamos_mj.users.simulated import WATCHING_HORIZON
 
 ROWS = ("C_S", "r_S", "t_S", "e_S", "success", "reached", "evaluation", "outcome", "steps")
 
@@ -171,4 +174,17 @@ def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -
         evaluation=result.evaluation,
         events=[*rec.events, *said],
         title=f"refine in {task}, trial {trial}",
+    )
+
+
+def add_user_horizon_argument(parser: argparse.ArgumentParser) -> None:
+    """`--user-horizon SAMPLES`: how far ahead the simulated user judges e_S's firing."""
+    parser.add_argument(
+        "--user-horizon",
+        type=at_least(1),
+        default=WATCHING_HORIZON,
+        metavar="SAMPLES",
+        help="the simulated user judges e_S's firing by where the skill heads over this many "
+        f"samples (default {WATCHING_HORIZON}: a person watching the next seconds; 1: C_S's "
+        "next action only, the first replication's user)",
     )

@@ -338,11 +338,12 @@ def _correct(
         dims = _region_dims(skill, config)
         skill.goal.insert(*_cube(p, config.widths(skill)["exclusion"], dims), None)
         counts["t_S"] += 1
-    elif config.known_region == "cube":  # the paper's: the final state alone becomes known
-        skill.error.insert(*_cube(p, config.widths(skill)["known"]), None)
-        counts["e_S"] += 1
     else:
-        grow_known(skill, p, config.widths(skill)["known"])
+        margin = config.widths(skill)["known"]
+        if config.known_region == "cube":  # the paper's: the final state alone becomes known
+            skill.error.insert(*_cube(p, margin), None)
+        else:
+            grow_known(skill, p, margin)
         counts["e_S"] += 1
     rec.events.append({"step": len(rec.actions), "kind": f"{fired}_corrected"})
 

@@ -21,6 +21,7 @@ from experiments.diagnosis import diagnose, report_text
 from experiments.files import check_output
 from priamos_mj import suite
 from priamos_mj.files import write_json_atomic
+from priamos_mj.suite import DOCKING_BAYS
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -44,7 +45,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--bay",
-        choices=("sensed", "narrow"),
+        choices=tuple(DOCKING_BAYS),
         default=None,
         help="docking: the dock built for the sonar (sensed, the default) or the first, narrow one",
     )

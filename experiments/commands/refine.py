@@ -22,6 +22,7 @@ from experiments.commands import SUMMARIES
 from experiments.files import check_output
 from experiments.refinement import (
     MAX_SEED,
+    add_user_horizon_argument,
     describe_end,
     person_record,
     record_trial,
@@ -36,7 +37,6 @@ from learning.skill import Skill
 from priamos_mj import suite
 from priamos_mj.files import write_json_atomic
 from priamos_mj.users import SimulatedUser, TerminalUser, UserConfig, WindowConfig, WindowUser
-from priamos_mj.users.simulated import WATCHING_HORIZON
 from priamos_mj.window.display import has_display
 
 
@@ -89,14 +89,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="a new unit takes the user's action (the simulated user: an expert teacher's) "
         "instead of the nearest unit's",
     )
-    p.add_argument(
-        "--user-horizon",
-        type=at_least(1),
-        default=WATCHING_HORIZON,
-        metavar="SAMPLES",
-        help="the simulated user judges e_S's firing by where the skill heads over this many "
-        f"samples (default {WATCHING_HORIZON}: a person watching; 1: the next action only)",
-    )
+    add_user_horizon_argument(p)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,13 +13,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from experiments.arguments import at_least
 from experiments.backends import Backend
 from experiments.backends import add_arguments as add_backend_arguments
 from experiments.backends import from_args as backend_from_args
 from experiments.commands import SUMMARIES
 from experiments.outfolder import check_folder, claim
-from experiments.refinement import MAX_SEED
+from experiments.refinement import MAX_SEED, add_user_horizon_argument
 from experiments.replication import (
     TABLES,
     ReplicateConfig,
@@ -28,7 +27,7 @@ from experiments.replication import (
     write_outputs,
 )
 from experiments.seed_files import OtherSettingsError, finished_seeds, found_settings
-from priamos_mj.users.simulated import WATCHING_HORIZON
+from priamos_mj.suite import DOCKING_BAYS
 
 # What replicate writes into its folder, and --overwrite clears.
 OUTPUTS = (
@@ -105,21 +104,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--docking-bay",
-        choices=("sensed", "narrow"),
+        choices=tuple(DOCKING_BAYS),
         default="sensed",
         help="Table 3's dock: 'sensed', built for the sonar (the side and front sensors read "
         "0.25 m at the goal; default), or 'narrow', the first dock (0.12 m play, inside the "
         "sonar's blind zone)",
     )
-    p.add_argument(
-        "--user-horizon",
-        type=at_least(1),
-        default=WATCHING_HORIZON,
-        metavar="SAMPLES",
-        help="the simulated user judges e_S's firing by where the skill heads over this many "
-        f"samples (default {WATCHING_HORIZON}: a person watching the next seconds; 1: C_S's next "
-        "action only, the first replication's user)",
-    )
+    add_user_horizon_argument(p)
     add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
