@@ -26,6 +26,9 @@
       <default class="sonar">
         <site type="cylinder" size="0.022 0.006" group="4" material="priamos_sonar"/>
       </default>
+      <default class="laser">
+        <site type="box" size="0.04 0.05 0.04" group="4" material="priamos_laser"/>
+      </default>
       <default class="base_servo">
         <!-- Position servos on the planar joints; `priamos_mj.base` moves the set-point along a
              minimum-jerk profile within each sample period, so the servo only tracks. -->
@@ -43,6 +46,7 @@
     <material name="priamos_rubber" rgba="0.10 0.10 0.10 1"/>
     <material name="priamos_sonar" rgba="0.75 0.65 0.20 1"/>
     <material name="priamos_marker" rgba="0.90 0.20 0.10 1"/>
+    <material name="priamos_laser" rgba="0.20 0.45 0.85 1"/>
   </asset>
 
   <worldbody>
@@ -90,6 +94,13 @@
       <site name="sonar_21" class="sonar" pos="0.3000 -0.3000 0.40" zaxis="0.7071 -0.7071 0"/>
       <site name="sonar_22" class="sonar" pos="0.3500 -0.2021 0.40" zaxis="0.8660 -0.5000 0"/>
       <site name="sonar_23" class="sonar" pos="0.3500 -0.0938 0.40" zaxis="0.9659 -0.2588 0"/>
+
+      <!-- Two 2D laser scanners of the SICK LMS200 class, back to back (180 degrees each), their
+           +x axis the middle of the scan and their scan plane 0.45 m above the floor, clear of
+           the sonar ring and below the dock's 0.6 m blocks; sites only, so the physics does not change
+           (priamos_mj.laser). -->
+      <site name="laser_front" class="laser" pos="0.27 0 0.45" xyaxes="1 0 0 0 1 0"/>
+      <site name="laser_rear" class="laser" pos="-0.27 0 0.45" xyaxes="-1 0 0 0 -1 0"/>
     </body>
   </worldbody>
 

@@ -38,6 +38,7 @@ class EpisodeBuffer:
     def __init__(self, env: Any, first: Any) -> None:
         self.env = env
         self.sonar: list[np.ndarray] = []
+        self.laser: list[np.ndarray] = []  # where the task carries the laser scanner
         self.actions: list[np.ndarray] = []
         self.rewards: list[float] = []
         self.poses: list[np.ndarray] = []
@@ -49,6 +50,8 @@ class EpisodeBuffer:
     def _observe(self, timestep: Any) -> None:
         privileged = suite.privileged(self.env)
         self.sonar.append(timestep.observation["sonar"])
+        if "laser" in timestep.observation:
+            self.laser.append(timestep.observation["laser"])
         self.poses.append(privileged["pose"])
         self.hits.append(privileged["operator_sensors"])
         self.times.append(float(self.env.physics.data.time))
@@ -81,6 +84,7 @@ class EpisodeBuffer:
             timestamps=np.array(self.times),
             operator_sensors=[int(i) for i in np.flatnonzero(share >= OPERATOR_SHARE)],
             success=bool(suite.privileged(self.env)["success"]),
+            laser=np.array(self.laser) if self.laser else None,
         )
 
 

@@ -16,12 +16,14 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from priamos_mj import base as omnibase
+from priamos_mj import laser as laser_model
 from priamos_mj import sonar as sonar_model
 from priamos_mj.lookup import require_finite
 from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, is_parked
 from priamos_mj.physics import Physics, cos_sin
 from priamos_mj.pose import set_pose
+from priamos_mj.sensors import DEFAULT_SENSOR, sensor_spec
 
 _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
@@ -168,8 +170,10 @@ class Navigate(base.Task):
     Action: the body-frame offset (Dx [m], Dy [m], Dalpha [rad]) for one sample period,
     bounded by the base's speed limits; executed smoothly within the period.
     Observation: `sonar` (24 readings, m) and `odometry` (the body-frame offset actually
-    executed during the last period). The true pose is not observed; `privileged(physics)`
-    gives it to teachers and evaluators.
+    executed during the last period); with `sensor="laser"` also `laser`, the laser scanners'
+    24 sectors (`priamos_mj.laser`), whose noise has its own stream, so that the start pose and
+    the sonar's readings are those of the sonar run. The true pose is not observed;
+    `privileged(physics)` gives it to teachers and evaluators.
     Reward: in [0, 1], 1 inside the goal region (with heading), decaying with distance.
     Termination: reaching the goal (discount 0), a collision (discount 0), a diverging
     simulation (discount 0); the time limit ends with discount 1. With `end_at_goal=False`
@@ -189,7 +193,13 @@ class Navigate(base.Task):
         operator: OperatorConfig | None = None,
         sonar_config: sonar_model.SonarConfig | None = None,
         end_at_goal: bool = True,
+        sensor: str = DEFAULT_SENSOR,
+        laser_config: laser_model.LaserConfig | None = None,
     ) -> None:
+        self.sensor = sensor_spec(sensor).name
+        self.laser_config = laser_config or laser_model.DEFAULT_CONFIG
+        self._laser_noise: np.random.Generator | None = None
+        self._laser: np.ndarray | None = None
         if not isinstance(end_at_goal, bool):
             raise ValueError(f"end_at_goal: expected True or False, got {end_at_goal!r}")
         self.end_at_goal = end_at_goal
@@ -238,6 +248,8 @@ class Navigate(base.Task):
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
         self._pose_before = physics.planar_floats()
         self._heading_before = cos_sin(self._pose_before[2])
+        if self.sensor == "laser":
+            self._laser_noise = laser_model.episode_noise(self.random)
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
@@ -263,6 +275,8 @@ class Navigate(base.Task):
         c, s = self._heading_before  # the frame at the period's start
         self._odometry = np.array([c * dx + s * dy, -s * dx + c * dy, dalpha])
         self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
+        if self.sensor == "laser":
+            self._laser = laser_model.read(physics, self._laser_noise, self.laser_config)
 
     # -- specs ----------------------------------------------------------------------------
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
@@ -281,8 +295,9 @@ class Navigate(base.Task):
         )
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
-        """`sonar` (24,) float64 in [0, max_range] (MAX_RANGE by default); `odometry` (3,)."""
-        return collections.OrderedDict(
+        """`sonar` (24,) float64 in [0, max_range] (MAX_RANGE by default); `odometry` (3,);
+        with the laser, `laser` (24,) float64 in [0, its max_range]."""
+        spec = collections.OrderedDict(
             sonar=specs.BoundedArray(
                 (sonar_model.NUM_SENSORS,),
                 np.float64,
@@ -292,12 +307,25 @@ class Navigate(base.Task):
             ),
             odometry=specs.Array((3,), np.float64, name="odometry"),
         )
+        if self.sensor == "laser":
+            spec["laser"] = specs.BoundedArray(
+                (sonar_model.NUM_SENSORS,),
+                np.float64,
+                0.0,
+                self.laser_config.max_range,
+                name="laser",
+            )
+        return spec
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        """The sonar scan of this step and the odometry of the last period (fresh copies)."""
-        return collections.OrderedDict(
+        """The sonar scan of this step and the odometry of the last period (fresh copies);
+        with the laser, its sectors too."""
+        obs = collections.OrderedDict(
             sonar=self._scan.readings.copy(), odometry=self._odometry.copy()
         )
+        if self.sensor == "laser":
+            obs["laser"] = self._laser.copy()
+        return obs
 
     # -- outcome --------------------------------------------------------------------------
     def success(self, physics: Physics) -> bool:

@@ -12,6 +12,8 @@ Layout (format version 1)::
                                      from, so that a skill can be applied from the same start)
     data/demo_<i>/obs/sonar           (T, 24) float64, metres
     data/demo_<i>/next_obs/sonar      (T, 24) float64, the reading after each action
+    data/demo_<i>/obs/laser           (T, 24) float64, metres (optional: recorded with the
+    data/demo_<i>/next_obs/laser       laser scanner, `priamos_mj.laser`; its 24 sectors)
     data/demo_<i>/actions             (T, 3)  float64, (Dx m, Dy m, Dalpha rad), body frame
     data/demo_<i>/rewards             (T,)    float64
     data/demo_<i>/dones               (T,)    bool
@@ -137,6 +139,8 @@ class Episode:
     # The environment seed it was recorded with (`suite.load(task, {"random": env_seed})` starts
     # at the same pose with the same sensor noise); None where unknown (a person, a bag).
     env_seed: int | None = None
+    # The laser scanner's 24 sectors (T, 24), where the demonstration was recorded with it.
+    laser: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.sonar = _float_array("sonar", self.sonar, (None, NUM_SENSORS))
@@ -146,6 +150,10 @@ class Episode:
         # A negative distance is a leaked rangefinder miss (-1), not a reading.
         if np.any(self.sonar < 0):
             raise ValueError(f"sonar: readings must be >= 0 metres, min is {self.sonar.min()}")
+        if self.laser is not None:
+            self.laser = _float_array("laser", self.laser, (T, NUM_SENSORS))
+            if np.any(self.laser < 0):
+                raise ValueError(f"laser: readings must be >= 0 metres, min is {self.laser.min()}")
         self.actions = _float_array("actions", self.actions, (T, 3))
         self.rewards = _float_array("rewards", self.rewards, (T,))
         self.poses = _float_array("poses", self.poses, (T, 3))
@@ -171,6 +179,20 @@ class Episode:
             if not 0 <= int(self.env_seed) < 2**32:
                 raise ValueError(f"env_seed: expected 0 <= env_seed < 2**32, got {self.env_seed}")
             self.env_seed = int(self.env_seed)
+
+    def readings(self, sensor: str = "sonar") -> np.ndarray:
+        """The (T, 24) readings of `sensor` ("sonar" or "laser"); a file recorded without the
+        laser is refused with what to do."""
+        if sensor == "sonar":
+            return self.sonar
+        if sensor == "laser":
+            if self.laser is None:
+                raise ValueError(
+                    "laser: this demonstration holds no laser readings; record it with "
+                    "--sensor laser (or learn with --sensor sonar)"
+                )
+            return self.laser
+        raise ValueError(f"sensor: expected 'sonar' or 'laser', got {sensor!r}")
 
     @property
     def num_samples(self) -> int:

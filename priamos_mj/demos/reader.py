@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 from pathlib import Path
@@ -149,14 +150,16 @@ def _check_robomimic(p: Path, tree: _Tree, task: str, num_episodes: int) -> None
             raise DemoFileError(
                 f"{p}: env_args names {args['env_name']!r}, but the file's task is {task!r}"
             )
-    for i in range(num_episodes):
-        key = f"data/demo_{i}/next_obs/sonar"
+    for i, sensor in itertools.product(range(num_episodes), ("sonar", "laser")):
+        key = f"data/demo_{i}/next_obs/{sensor}"
         if key not in tree:
             continue
-        sonar = tree[f"data/demo_{i}/obs/sonar"][1]
+        obs = tree.get(f"data/demo_{i}/obs/{sensor}", (None, None))[1]
         nxt = tree[key][1]
-        if nxt is None or sonar is None or not np.array_equal(nxt, next_observations(sonar)):
-            raise DemoFileError(f"{p}: dataset {key!r} does not follow obs/sonar by one sample")
+        if nxt is None or obs is None or not np.array_equal(nxt, next_observations(obs)):
+            raise DemoFileError(
+                f"{p}: dataset {key!r} does not follow obs/{sensor} by one sample"
+            )
 
 
 def _parse(p: Path, tree: _Tree) -> DemoSet:
@@ -231,6 +234,14 @@ def _parse(p: Path, tree: _Tree) -> DemoSet:
                     f"{p}: dataset {key!r} should be {np.dtype(want)}, got {arr.dtype}"
                 )
             arrays[rel] = arr
+        laser = tree.get(f"{g}/obs/laser", (None, None))[1]
+        if laser is not None:
+            if laser.ndim != 2 or laser.shape[1] != NUM_SENSORS or laser.dtype != np.float64:
+                raise DemoFileError(
+                    f"{p}: dataset '{g}/obs/laser' should be float64 (T, 24), "
+                    f"got {laser.dtype} {laser.shape}"
+                )
+            arrays["obs/laser"] = laser
         T = int(_attr(p, tree, g, "num_samples", "int"))
         lengths = {rel: a.shape[0] for rel, a in arrays.items()}
         if any(n != T for n in lengths.values()):
@@ -256,6 +267,7 @@ def _parse(p: Path, tree: _Tree) -> DemoSet:
                 operator_sensors=sensors.tolist(),
                 success=bool(_attr(p, tree, g, "success", "bool")),
                 env_seed=None if env_seed is None else int(env_seed),
+                laser=laser,
             )
             _check_timestamps(g, ep.timestamps, sample_period)
         except ValueError as exc:

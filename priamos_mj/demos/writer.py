@@ -165,6 +165,9 @@ class DemoWriter:
             tree[f"{g}/privileged"] = ({}, None)
             tree[f"{g}/obs/sonar"] = ({}, ep.sonar)
             tree[f"{g}/next_obs/sonar"] = ({}, next_observations(ep.sonar))
+            if ep.laser is not None:
+                tree[f"{g}/obs/laser"] = ({}, ep.laser)
+                tree[f"{g}/next_obs/laser"] = ({}, next_observations(ep.laser))
             tree[f"{g}/actions"] = ({}, ep.actions)
             tree[f"{g}/rewards"] = ({}, ep.rewards)
             tree[f"{g}/dones"] = ({}, ep.dones)

@@ -28,7 +28,8 @@ file's demonstrations back as bags with the same topics and the velocity command
 to each action, so that ROS tools can replay them and the round trip can be checked.
 
 Modules: `messages` (the types and topics, building a message), `conversions` (numpy only:
-sectors, lost echoes, offsets and twists), `importing` and `exporting`. Everything runs on numpy
+lost echoes, offsets and twists; a scan's sectors come from `priamos_mj.sectors`, which the
+simulated laser scanner uses too), `importing` and `exporting`. Everything runs on numpy
 and the pure-Python `rosbags` library (the `[ros]` extra), with no ROS installation; nothing here
 calls MuJoCo (importing `priamos_mj` still loads it, through the package's `__init__`).
 """
@@ -38,7 +39,6 @@ from priamos_mj.rosbag.conversions import (
     integrate_twist,
     nominal_layout,
     pose_offsets,
-    scan_sectors,
     sonar_value,
     twist_for_offset,
     yaw_of,
@@ -72,6 +72,7 @@ from priamos_mj.rosbag.messages import (
     build_message,
     require_rosbags,
 )
+from priamos_mj.sectors import scan_sectors
 
 __all__ = [
     "DEFAULT_ODOM_TOPIC",

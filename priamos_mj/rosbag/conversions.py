@@ -1,4 +1,5 @@
-"""Readings and motions between ROS messages and our arrays: sectors, lost echoes, offsets.
+"""Readings and motions between ROS messages and our arrays: lost echoes, offsets (a scan's
+sectors: `priamos_mj.sectors.scan_sectors`, shared with the simulated laser scanner).
 
 numpy only. Offsets (Dx, Dy, Dalpha) are in the robot's frame at the start of a sample period,
 as `priamos_mj.base` executes them; twists are body-frame velocities held constant between
@@ -15,8 +16,7 @@ import numpy as np
 from priamos_mj.angles import wrap_angle
 from priamos_mj.readings import MAX_RANGE, NUM_SENSORS
 from priamos_mj.rosbag.messages import NS
-
-_SECTOR = 2 * math.pi / NUM_SENSORS
+from priamos_mj.sectors import SECTOR as _SECTOR
 
 
 def nominal_layout() -> tuple[np.ndarray, np.ndarray]:
@@ -32,25 +32,6 @@ def sonar_value(reading: float, max_range: float) -> float:
     if not math.isfinite(reading) or reading > max_range or reading >= MAX_RANGE:
         return MAX_RANGE
     return float(reading)
-
-
-def scan_sectors(
-    ranges: Sequence[float] | np.ndarray,
-    angle_min: float,
-    angle_increment: float,
-    range_min: float,
-    range_max: float,
-) -> np.ndarray:
-    """A LaserScan as 24 readings: sector j spans 15 j +- 7.5 degrees (counter-clockwise from
-    forward) and reads its nearest ray; a sector with no ray in [range_min, range_max] reads
-    MAX_RANGE, as a sonar whose echo was lost."""
-    r = np.asarray(ranges, dtype=np.float64)
-    angles = angle_min + angle_increment * np.arange(r.size)
-    sector = np.floor(np.mod(angles + _SECTOR / 2, 2 * np.pi) / _SECTOR).astype(int) % NUM_SENSORS
-    ok = np.isfinite(r) & (r >= range_min) & (r <= range_max) & (r < MAX_RANGE)
-    out = np.full(NUM_SENSORS, MAX_RANGE)
-    np.minimum.at(out, sector[ok], r[ok])
-    return out
 
 
 def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:

@@ -18,7 +18,6 @@ from priamos_mj.rosbag.conversions import (
     command_offsets,
     nominal_layout,
     pose_offsets,
-    scan_sectors,
     sonar_value,
     yaw_of,
 )
@@ -34,6 +33,7 @@ from priamos_mj.rosbag.messages import (
     BagError,
     require_rosbags,
 )
+from priamos_mj.sectors import scan_sectors
 
 
 def range_topic_names(spec: str, sensors: Sequence[int]) -> list[str]:

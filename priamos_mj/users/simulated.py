@@ -319,6 +319,11 @@ class SimulatedUser:
         # advances in place, so it is saved apart.
         kept = dict(vars(task))
         random_state = task.random.get_state()
+        # The laser scanner's noise stream (a sensor="laser" task) advances in place too.
+        laser_noise = getattr(task, "_laser_noise", None)
+        laser_state = None if laser_noise is None else laser_noise.bit_generator.state
+        # The skill reads the task's sensor (its environment is loaded with the skill's).
+        key = getattr(task, "sensor", "sonar")
         n_sub = round(env.control_timestep() / physics.timestep())
         scans: list[np.ndarray] = []
         u = np.asarray(action, dtype=np.float64)
@@ -335,7 +340,7 @@ class SimulatedUser:
                 task.after_step(physics)  # the scan the skill acts on next, with its noise
                 if task.success(physics):
                     return False  # this user stops the robot at the goal
-                scans.append(task.get_observation(physics)["sonar"])
+                scans.append(task.get_observation(physics)[key])
                 u = np.asarray(self._policy(scans), dtype=np.float64)
             return False
         finally:
@@ -346,3 +351,5 @@ class SimulatedUser:
             vars(task).clear()
             vars(task).update(kept)
             task.random.set_state(random_state)
+            if laser_noise is not None:
+                laser_noise.bit_generator.state = laser_state

@@ -1,0 +1,22 @@
+"""The laser scanner beside the sonar (docs/design.md, "The laser scanner"): two SICK
+LMS200-class scanners back to back, reduced to the sonar ring's 24 sectors."""
+
+from priamos_mj.laser.model import (
+    DEFAULT_CONFIG,
+    SCANNER_SITES,
+    LaserConfig,
+    LaserScan,
+    episode_noise,
+    read,
+    scan,
+)
+
+__all__ = [
+    "DEFAULT_CONFIG",
+    "SCANNER_SITES",
+    "LaserConfig",
+    "LaserScan",
+    "episode_noise",
+    "read",
+    "scan",
+]

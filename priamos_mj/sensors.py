@@ -1,0 +1,57 @@
+"""The range sensors a skill can be learned from, without MuJoCo: each one's name, the value a
+lost return reads, the learner's validity bounds and its resolution (docs/design.md, "The laser
+scanner").
+
+`sonar` is the ring of 24 ultrasonic sensors (`priamos_mj.sonar`); `laser` two 2D laser
+scanners back to back (`priamos_mj.laser`), reduced to the ring's 24 sectors. Both reach the
+learner as 24 readings per sample; only these numbers differ.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from priamos_mj.readings import MAX_RANGE, MIN_VALID
+
+DEFAULT_SENSOR = "sonar"
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorSpec:
+    """What a sensor's readings mean to the learner."""
+
+    name: str
+    lost: float  # [m] what a lost return reads (nothing in range, or reflected away)
+    valid_lo: float  # [m] the paper's valid(): valid_lo <= y < valid_hi
+    valid_hi: float
+    resolution: float  # [m] the smallest difference of readings that means something
+    description: str
+
+
+SENSORS: dict[str, SensorSpec] = {
+    "sonar": SensorSpec(
+        "sonar",
+        lost=MAX_RANGE,
+        valid_lo=MIN_VALID,
+        valid_hi=MAX_RANGE,
+        resolution=0.05,
+        description="24 Polaroid-type ultrasonic sensors (the paper's)",
+    ),
+    # SICK LMS200 (models/README.md): 8 m in its mm mode, 10 mm resolution; a return is valid
+    # from the scanner's front glass on (no blind zone is specified).
+    "laser": SensorSpec(
+        "laser",
+        lost=8.0,
+        valid_lo=0.0,
+        valid_hi=8.0,
+        resolution=0.01,
+        description="two SICK LMS200-class laser scanners back to back, in 24 sectors",
+    ),
+}
+
+
+def sensor_spec(name: str) -> SensorSpec:
+    """The sensor called `name`; an unknown name is refused, naming the known ones."""
+    if not isinstance(name, str) or name not in SENSORS:
+        raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {name!r}")
+    return SENSORS[name]
