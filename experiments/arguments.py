@@ -49,3 +49,18 @@ def non_negative(text: str) -> float:
     if not (value > 0 and value != float("inf")):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
     return value
+
+
+def add_sensor_argument(parser: argparse.ArgumentParser, *, of_skill: bool = False) -> None:
+    """`--sensor sonar|laser` (`priamos_mj.sensors`). `of_skill`: the command runs a skill, whose
+    file names its sensor, so the default is the skill's own and a different one is refused."""
+    from priamos_mj.sensors import SENSORS
+
+    kinds = ", ".join(f"'{name}': {spec.description}" for name, spec in SENSORS.items())
+    default = "the skill's own (its file names it)" if of_skill else "sonar"
+    parser.add_argument(
+        "--sensor",
+        choices=sorted(SENSORS),
+        default=None if of_skill else "sonar",
+        help=f"the range sensor the skill reads; {kinds} (default: {default})",
+    )

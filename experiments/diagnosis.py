@@ -8,7 +8,7 @@ from pathlib import Path
 
 from experiments.anatomy.ends import breakdown_markdown, count_columns, count_kinds, notes
 from experiments.reproduction import demonstration_seeds
-from experiments.skills import apply_in_suite
+from experiments.skills import apply_in_suite, check_skill_sensor
 from learning.skill import Skill
 from priamos_mj import demos
 
@@ -35,10 +35,12 @@ def diagnose(
     wide_start: bool = False,
     bay: str | None = None,
     from_demos: str | None = None,
+    sensor: str | None = None,
 ) -> dict:
     """Apply the skill from `starts` fresh starts (environment seeds seed..seed+starts-1), or,
     with `from_demos` (a demonstration file), once from each of its episodes' own starts."""
     skill = Skill.load(skill_path)
+    sensor = check_skill_sensor(skill, sensor, skill_path)
     kwargs: dict = {"wide_start": True} if wide_start else {}
     if bay is not None:
         kwargs["bay"] = bay
@@ -50,6 +52,7 @@ def diagnose(
     return {
         "skill": str(skill_path),
         "task": task,
+        "sensor": sensor,
         "seed": seed if from_demos is None else None,
         "seeds": [int(s) for s in seeds],
         "from_demos": from_demos,

@@ -16,6 +16,7 @@ import numpy as np
 
 from experiments.anatomy.ends import end_object
 from experiments.arguments import at_least
+from experiments.skills import sensor_task_kwargs
 from learning.refine import RefineConfig, TrialResult, User, refine
 from learning.skill import Skill
 from priamos_mj import env_pool, suite
@@ -62,7 +63,8 @@ def refine_in_suite(
 
         def make_env(k: int):
             leases.close()
-            kwargs = {**(task_kwargs or {}), "random": trial_seed(seed, k), "end_at_goal": False}
+            kwargs = {**sensor_task_kwargs(skill, task_kwargs), "random": trial_seed(seed, k)}
+            kwargs["end_at_goal"] = False
             env = leases.enter_context(env_pool.lease(task, kwargs))
             if period is not None and period != env.control_timestep():
                 raise ValueError(

@@ -15,22 +15,26 @@ from experiments.anatomy.ends import breakdown_markdown, end_object, notes
 from learning.anatomy import skill_side
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig, LearnReport, learn_skill, training_set
-from learning.skill import Skill
+from learning.skill import Skill, sensor_of
 from priamos_mj import demos, env_pool, suite
 from priamos_mj.demos.impairment import agreement, detect_impaired_sensors
 from priamos_mj.run_end import end_facts, succeeded
+from priamos_mj.sensors import DEFAULT_SENSOR, sensor_spec
 from priamos_mj.sonar import NUM_SENSORS
 
 
-def allowed_sensors(demo_sets: Sequence[demos.DemoSet], allowed: str) -> tuple[list[int], str]:
-    """The set A of allowed sensors: `all`, `auto` (detect the operator) or a list `0,1,5`.
+def allowed_sensors(
+    demo_sets: Sequence[demos.DemoSet], allowed: str, sensor: str = DEFAULT_SENSOR
+) -> tuple[list[int], str]:
+    """The set A of allowed sensors: `all`, `auto` (detect the operator in `sensor`'s readings)
+    or a list `0,1,5`.
 
     Returns the set and one line that says how it was chosen.
     """
     if allowed == "all":
         return list(range(NUM_SENSORS)), "allowed sensors: all 24"
     if allowed == "auto":
-        readings = [e.sonar for s in demo_sets for e in s.episodes]
+        readings = [e.readings(sensor) for s in demo_sets for e in s.episodes]
         try:
             impaired = detect_impaired_sensors(readings)
         except ValueError as e:
@@ -70,17 +74,64 @@ def with_task_accuracy(config: LearnConfig | None, task: str) -> LearnConfig:
     return dataclasses.replace(cfg, goal_accuracy=suite.positioning_accuracy(task))
 
 
+def with_sensor_bounds(config: LearnConfig, sensor: str) -> LearnConfig:
+    """`config` with the validity bounds and resolution of `sensor` (`priamos_mj.sensors`).
+
+    The sonar's are the learner's defaults, so a sonar config is returned as it is (and a
+    setting the caller changed stays); another sensor's replace them."""
+    spec = sensor_spec(sensor)
+    if spec.name == DEFAULT_SENSOR:
+        return config
+    return dataclasses.replace(
+        config,
+        valid_lo=spec.valid_lo,
+        valid_hi=spec.valid_hi,
+        sensor_resolution=spec.resolution,
+    )
+
+
+def sensor_task_kwargs(skill: Skill, task_kwargs: dict | None) -> dict:
+    """`task_kwargs` with the skill's sensor, so that the task observes what the skill reads
+    (nothing is added for the sonar, which every task carries)."""
+    kwargs = dict(task_kwargs or {})
+    sensor = sensor_of(skill)
+    if sensor != DEFAULT_SENSOR:
+        given = kwargs.setdefault("sensor", sensor)
+        if given != sensor:
+            raise ValueError(
+                f"sensor: the skill was learned from the {sensor}, but the task is set to {given}"
+            )
+    return kwargs
+
+
+def check_skill_sensor(skill: Skill, sensor: str | None, name: str = "the skill") -> str:
+    """The sensor a command runs `skill` with: its own, or `sensor` where given and the same;
+    another is refused, since the skill's regions and networks are in its own sensor's metres."""
+    own = sensor_of(skill)
+    if sensor is not None and sensor != own:
+        raise ValueError(
+            f"--sensor {sensor}: {name} was learned from the {own}'s readings and cannot act on "
+            f"the {sensor}'s; learn one from {sensor} demonstrations (priamos demo record "
+            f"--sensor {sensor}, then priamos learn --sensor {sensor}), or drop --sensor"
+        )
+    return own
+
+
 def learn_from_files(
     paths: Sequence[str | Path],
     allowed: str = "auto",
     config: LearnConfig | None = None,
     progress: Callable[[str], None] | None = None,
+    sensor: str = DEFAULT_SENSOR,
 ) -> tuple[Skill, LearnReport, str, str]:
     """Learn one skill from every episode of the given demonstration files.
 
     Returns the skill, the learning report, the line on the allowed sensors, and the task.
     `progress(stage)` is called as each stage ends: reading, preprocessing, networks.
+    `sensor`: whose readings to learn from ("sonar", or "laser" where the files hold it); the
+    skill's info names it, and its validity bounds are the sensor's (`with_sensor_bounds`).
     """
+    sensor = sensor_spec(sensor).name
     if not paths:
         raise ValueError("expected at least one demonstration file")
     resolved = [Path(p).resolve() for p in paths]
@@ -94,9 +145,15 @@ def learn_from_files(
     tasks = {s.task for s in demo_sets}
     if len(tasks) != 1:
         raise ValueError(f"demonstration files of one skill must share a task, got {sorted(tasks)}")
-    A, allowed_line = allowed_sensors(demo_sets, allowed)
-    config = with_task_accuracy(config, next(iter(tasks)))
-    pairs = [(e.sonar, e.actions) for s in demo_sets for e in s.episodes]
+    for s in demo_sets:
+        if sensor != DEFAULT_SENSOR and any(e.laser is None for e in s.episodes):
+            raise ValueError(
+                f"{s.path}: holds no {sensor} readings; record it with --sensor {sensor}, "
+                f"or learn from the sonar (--sensor sonar)"
+            )
+    A, allowed_line = allowed_sensors(demo_sets, allowed, sensor)
+    config = with_sensor_bounds(with_task_accuracy(config, next(iter(tasks))), sensor)
+    pairs = [(e.readings(sensor), e.actions) for s in demo_sets for e in s.episodes]
     names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
     progress("read the files; preprocessing")
     # Preprocessing alone first (fast), so that its errors come before the long part and the
@@ -112,7 +169,10 @@ def learn_from_files(
     # What applying the skill needs to know besides its functions: a (Dx, Dy, Dalpha) offset
     # only means something for the sample period it was demonstrated with.
     skill.info.update(
-        task=task, sample_period=periods.pop(), demonstrations=[str(p) for p in paths]
+        task=task,
+        sample_period=periods.pop(),
+        demonstrations=[str(p) for p in paths],
+        sensor=sensor,
     )
     return skill, report, allowed_line, task
 
@@ -138,7 +198,8 @@ def apply_in_suite(
     results = []
     for seed in seeds:
         # A kept environment of these settings, seeded anew: the same run as a fresh one.
-        kwargs = {**(task_kwargs or {}), "random": int(seed), "end_at_goal": False}
+        kwargs = {**sensor_task_kwargs(skill, task_kwargs), "random": int(seed)}
+        kwargs["end_at_goal"] = False
         with env_pool.lease(task, kwargs) as env:
             period = skill.info.get("sample_period")
             if period is not None and period != env.control_timestep():

@@ -14,7 +14,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from learning.skill import Skill
+from learning.skill import Skill, sensor_of
 
 GOAL = "goal"  # t_S fired
 ERROR = "error"  # e_S fired
@@ -71,20 +71,22 @@ def apply_skill(
     env: dm_env.Environment,
     *,
     max_steps: int = 200,
-    observation_key: str = "sonar",
+    observation_key: str | None = None,
     stop: Callable[[int, np.ndarray], bool] | None = None,
     timestep: dm_env.TimeStep | None = None,
 ) -> ApplicationRecord:
     """Apply `skill` in `env` until t_S, e_S, the episode's end, `max_steps` or `stop(step, y)`.
 
     `timestep`: start from this time step instead of calling `env.reset()` (e.g. after placing
-    the robot). Criteria are checked on every reading, the first one included, goal before error
-    (the goal lies inside the known states, and reaching it is what the run is for).
+    the robot). `observation_key`: the readings the skill acts on; None, its own sensor's
+    (`sensor_of(skill)`). Criteria are checked on every reading, the first one included, goal
+    before error (the goal lies inside the known states, and reaching it is what the run is for).
     """
     if not isinstance(max_steps, int) or max_steps < 0:
         raise ValueError(f"max_steps: expected an integer >= 0, got {max_steps!r}")
     lo, hi, dtype = _action_bounds(env.action_spec(), skill.n_actions)
     ts = env.reset() if timestep is None else timestep
+    observation_key = observation_key or sensor_of(skill)
 
     def reading(ts: dm_env.TimeStep) -> np.ndarray:
         obs = ts.observation

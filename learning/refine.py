@@ -59,7 +59,7 @@ from learning.criteria import _cube, goal_dimensions, goal_region, grow_known
 from learning.refine_config import RefineConfig
 from learning.regions import ERROR as ERROR_LABEL
 from learning.regions import GOAL as GOAL_LABEL
-from learning.skill import Skill
+from learning.skill import Skill, sensor_of
 from learning.trial_record import TrialRecord, TrialResult
 from learning.user import ABORTED, User
 
@@ -265,9 +265,12 @@ def refine_trial(
     config: RefineConfig,
     rng: np.random.Generator,
     timestep: dm_env.TimeStep | None = None,
-    observation_key: str = "sonar",
+    observation_key: str | None = None,
 ) -> TrialResult:
-    """One trial of Section 6 on `skill`, which is modified in place (see `refine`)."""
+    """One trial of Section 6 on `skill`, which is modified in place (see `refine`).
+
+    `observation_key`: the readings the skill acts on; None, its own sensor's."""
+    observation_key = observation_key or sensor_of(skill)
     if not isinstance(config, RefineConfig):
         raise TypeError(f"config: expected a RefineConfig, got {type(config).__name__}")
     if not isinstance(user, User):

@@ -340,6 +340,12 @@ class Skill:
             raise SkillFileError(f"{name}: inconsistent skill content ({e})") from e
 
 
+def sensor_of(skill: Skill) -> str:
+    """The sensor whose readings the skill was learned from (`info["sensor"]`); a skill of
+    before the laser scanner was added names none and is the sonar's."""
+    return str(skill.info.get("sensor", "sonar"))
+
+
 def _foreign_kind(data: bytes) -> str | None:
     """What `data` is if it is plainly not a safetensors file (None: it may be one)."""
     if data[:8] == _HDF5_SIGNATURE:

@@ -8,10 +8,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from experiments import interrupts
-from experiments.arguments import SEED_MAX, TASK_HELP, at_least, seed_type
+from experiments.arguments import SEED_MAX, TASK_HELP, add_sensor_argument, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.files import check_output
-from experiments.skills import apply_in_suite, summarize_runs
+from experiments.skills import apply_in_suite, check_skill_sensor, summarize_runs
 from learning.skill import Skill
 from priamos_mj import suite
 from priamos_mj.files import write_json_atomic
@@ -47,6 +47,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=200,
         help="actions before a run is stopped (one per sample period; default 200)",
     )
+    add_sensor_argument(apply, of_skill=True)
     apply.add_argument("--out", default=None, help="JSON file for the per-run results")
     apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
@@ -61,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output(args.out, "JSON", args.overwrite, "--out")
     skill = Skill.load(args.skill)
-    print(f"skill learned for {skill.info.get('task', 'an unrecorded task')}")
+    sensor = check_skill_sensor(skill, args.sensor, args.skill)
+    print(f"skill learned for {skill.info.get('task', 'an unrecorded task')} from the {sensor}")
     results = []
     for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="runs", unit="run"):
         results += apply_in_suite(skill, args.task, [seed], args.max_steps)
@@ -71,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
     for outcome in sorted({r["outcome"] for r in results}):
         print(f"  {OUTCOMES.get(outcome, outcome)}")
     if args.out is not None:
-        write_json_atomic(Path(args.out), {"skill": args.skill, "task": args.task, "runs": results})
+        write_json_atomic(
+            Path(args.out),
+            {"skill": args.skill, "task": args.task, "sensor": sensor, "runs": results},
+        )
         print(f"wrote {args.out}")
     return 0

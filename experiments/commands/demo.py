@@ -15,7 +15,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from experiments import interrupts
-from experiments.arguments import TASK_HELP, at_least, seed_type
+from experiments.arguments import TASK_HELP, add_sensor_argument, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.files import check_distinct_inputs, check_output, episodes_kept
 from priamos_mj import demos, rosbag, scene_geometry, suite
@@ -63,6 +63,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="where the operator walks beside the robot",
     )
     recording.add_argument("--no-operator", action="store_true", help="record without an operator")
+    add_sensor_argument(recording)
     show = demo_commands.add_parser("show", help="summarise a demonstration file")
     show.add_argument("path", help="HDF5 demonstration file")
     teleop = demo_commands.add_parser(
@@ -108,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
             args.out,
             overwrite=args.overwrite,
             operator=operator,
+            task_kwargs={"sensor": args.sensor} if args.sensor != "sonar" else None,
         )
         samples = []
         progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")

@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from experiments.anatomy.plots import plot_run_ends
-from experiments.arguments import SEED_MAX, at_least, seed_type
+from experiments.arguments import SEED_MAX, add_sensor_argument, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.diagnosis import diagnose, report_text
 from experiments.files import check_output
@@ -57,6 +57,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "environment seed: start pose and sensor noise repeat) instead of fresh starts: can "
         "it retrace what it was shown?",
     )
+    add_sensor_argument(p, of_skill=True)
     p.add_argument("--out", default=None, help="JSON file for every run's end object")
     p.add_argument(
         "--picture", default=None, help="PNG top view (default: next to --out, else none)"
@@ -95,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         args.wide_start,
         args.bay,
         args.from_demos,
+        args.sensor,
     )
     print(report_text(result))
     if args.out is not None:

@@ -7,7 +7,7 @@ import argparse
 
 from tqdm import tqdm
 
-from experiments.arguments import at_least, non_negative, seed_type
+from experiments.arguments import add_sensor_argument, at_least, non_negative, seed_type
 from experiments.commands import SUMMARIES
 from experiments.files import check_distinct_inputs, check_output
 from experiments.skills import learn_from_files
@@ -48,6 +48,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     learn.add_argument(
         "--seed", type=seed_type(), default=0, help="seed of the network construction (default 0)"
     )
+    add_sensor_argument(learn)
     learn.add_argument("--overwrite", action="store_true", help="replace an existing skill file")
 
 
@@ -77,11 +78,11 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         skill, report, allowed_line, task = learn_from_files(
-            args.demos, args.allowed, config, progress=stage
+            args.demos, args.allowed, config, progress=stage, sensor=args.sensor
         )
     finally:
         stages.close()
-    print(f"task: {task}")
+    print(f"task: {task}, sensor: {args.sensor}")
     print(allowed_line)
     print(LEGEND)
     print(report)

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from experiments import interrupts
-from experiments.arguments import at_least, seed_type
+from experiments.arguments import add_sensor_argument, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.files import check_output
 from experiments.refinement import (
@@ -32,6 +32,7 @@ from experiments.refinement import (
     table,
     trial_end,
 )
+from experiments.skills import check_skill_sensor
 from learning.refine import RefineConfig, TrialResult
 from learning.skill import Skill
 from priamos_mj import suite
@@ -58,6 +59,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=0,
         help="seed of the starts and exploration (default 0)",
     )
+    add_sensor_argument(p, of_skill=True)
     p.add_argument("--out", required=True, help="refined skill file to write (.safetensors)")
     p.add_argument("--report", default=None, help="JSON file for the per-trial results")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -106,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--pace: expected seconds >= 0, got {args.pace}")
     interrupts.keep(f"nothing was written; {args.skill} is unchanged")
     skill = Skill.load(args.skill)
+    sensor = check_skill_sensor(skill, args.sensor, args.skill)
     config = RefineConfig(
         seed=args.seed,
         explore=not args.no_explore,
@@ -118,7 +121,10 @@ def run(args: argparse.Namespace) -> int:
         user = SimulatedUser(
             UserConfig(teacher=args.task if args.user_actions else None, horizon=args.user_horizon)
         )
-    print(f"refining a skill learned for {skill.info.get('task', '?')} in {args.task}")
+    print(
+        f"refining a skill learned for {skill.info.get('task', '?')} from the {sensor} "
+        f"in {args.task}"
+    )
     answers: list[dict] = []
 
     ends: list[dict] = []

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from experiments.arguments import add_sensor_argument
 from experiments.backends import Backend
 from experiments.backends import add_arguments as add_backend_arguments
 from experiments.backends import from_args as backend_from_args
@@ -111,6 +112,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "sonar's blind zone)",
     )
     add_user_horizon_argument(p)
+    add_sensor_argument(p)
     add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
@@ -138,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         user_actions=args.user_actions,
         docking_bay=args.docking_bay,
         user_horizon=args.user_horizon,
+        sensor=args.sensor,
         rerun=not args.no_rerun,
     )
     out = check_folder(args.out)

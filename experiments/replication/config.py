@@ -9,6 +9,7 @@ from typing import Any
 
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
+from priamos_mj.sensors import DEFAULT_SENSOR, SENSORS
 from priamos_mj.suite import DOCKING_BAYS
 from priamos_mj.users.simulated import WATCHING_HORIZON
 
@@ -70,6 +71,10 @@ class ReplicateConfig:
     # (`priamos_mj.users.simulated`): WATCHING_HORIZON, a person watching the next seconds;
     # 1, C_S's next action only (the first replication's user), reported apart.
     user_horizon: int = WATCHING_HORIZON
+    # The range sensor the skills are learned from and act on (`priamos_mj.sensors`): "sonar",
+    # the paper's ring, or "laser", two LMS200-class scanners in the same 24 sectors. The starts,
+    # the teacher and the user are the same either way.
+    sensor: str = DEFAULT_SENSOR
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -82,6 +87,8 @@ class ReplicateConfig:
             raise ValueError(
                 f"docking_bay: expected one of {list(DOCKING_BAYS)}, got {self.docking_bay!r}"
             )
+        if self.sensor not in SENSORS:
+            raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {self.sensor!r}")
         if self.teacher_stop not in ("aimed", "region"):
             raise ValueError(
                 f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
@@ -99,6 +106,8 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
         kwargs["start_scale"] = float(config.start_scale)
     if task == "docking" and config.docking_bay != "sensed":
         kwargs["bay"] = config.docking_bay
+    if config.sensor != DEFAULT_SENSOR:
+        kwargs["sensor"] = config.sensor
     return kwargs
 
 
