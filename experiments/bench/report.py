@@ -18,6 +18,7 @@ from experiments.bench.timings import (
     REPLICATION_FIGURES,
     WARMUP,
     env_step_over_physics,
+    laser_over_physics,
     learn_and_rbf,
     profile_control_step,
     replication_figures,
@@ -31,7 +32,11 @@ from priamos_mj.stepping import kernel as substep_kernel
 
 SCHEMA = "priamos-bench/2"
 MIN_REPEATS = 5
-TARGETS = {"env_step_over_physics": 1.25, "sonar_over_physics": 0.15}  # at most
+TARGETS = {  # at most
+    "env_step_over_physics": 1.25,
+    "sonar_over_physics": 0.15,
+    "laser_over_physics": 0.3,
+}
 # Figures where more is better: two workers must give at least this many times the seeds/s.
 TARGETS_AT_LEAST = {"parallel_speedup": 1.8}
 
@@ -70,6 +75,7 @@ def run_bench(
     figures: dict[str, Any] = {
         "env_step_over_physics": env_steps,
         "sonar_over_physics": sonar_over_physics(repeats),
+        "laser_over_physics": laser_over_physics(repeats),
         **learn_and_rbf(repeats, demonstrations),
         **(replication_figures() if replication else {}),
     }
@@ -140,6 +146,8 @@ def format_report(result: dict[str, Any]) -> str:
     for task, figure in seconds["env_step_over_physics"].items():
         row("env_step_over_physics", task, figure)
     row("sonar_over_physics", "corner_t", seconds["sonar_over_physics"])
+    if "laser_over_physics" in seconds:
+        row("laser_over_physics", "corner_t", seconds["laser_over_physics"])
     rbf = seconds["rbf_forward_batch_over_loop"]
     row("rbf_forward_batch_over_loop", "corner_t", rbf)
     learn = seconds["learn_over_physics"]

@@ -8,6 +8,8 @@ Absolute times are kept too, labelled as this machine's: they say nothing about 
   reward, termination) over the bare `mj_step` calls of one control period, run on a copy of the
   same state of the same model. Target: at most 1.25.
 - `sonar_over_physics`: one `priamos_mj.sonar.scan` over those bare physics. Target: at most 0.15.
+- `laser_over_physics`: one scan of both laser scanners (`priamos_mj.laser.scan`, with noise,
+  reduced to 24 sectors) over those bare physics. Target: at most 0.3.
 
 Those two, and `replicate_over_physics`, are also timed "before": the control step as it was
 before the second speed step (`experiments.bench.reference`, which gives the same trajectories
@@ -43,7 +45,7 @@ from experiments.bench import reference as bench_reference
 from experiments.pool import WorkerPool
 from experiments.replication import ReplicateConfig, replicate_seed
 from learning.pipeline import learn_skill
-from priamos_mj import sonar, suite
+from priamos_mj import laser, sonar, suite
 from priamos_mj.demos.impairment import detect_impaired_sensors
 from priamos_mj.recording import record
 from priamos_mj.sonar import reference as sonar_reference
@@ -174,6 +176,23 @@ def sonar_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]
             old_reads.append(t_old)
             physics.append(t_physics)
     return _figure(reads, physics, old_reads)
+
+
+def laser_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]:
+    """One scan of both laser scanners over the bare physics of one period, at the poses of a
+    random run."""
+    s = _Stepper(task)
+    noise = laser.episode_noise(np.random.RandomState(1))
+    scans, physics = [], []
+    for k in range(WARMUP + repeats):
+        s.step(s.action())
+        s.copy_state()
+        t_scan = _timed(lambda: laser.scan(s.env.physics, noise))
+        t_physics = _timed(s.bare_physics)
+        if k >= WARMUP:
+            scans.append(t_scan)
+            physics.append(t_physics)
+    return _figure(scans, physics)
 
 
 def _record_corner_demos(count: int) -> list:

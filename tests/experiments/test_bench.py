@@ -22,6 +22,7 @@ def test_every_ratio_is_a_finite_positive_number(result):
     assert set(ratios) == {
         "env_step_over_physics",
         "sonar_over_physics",
+        "laser_over_physics",
         "rbf_forward_batch_over_loop",
         "learn_over_physics",
     }
@@ -54,13 +55,18 @@ def test_the_step_and_the_sonar_are_also_timed_as_before(result):
 def test_schema_names_repeats_versions_times_and_the_profile(result):
     assert result["schema"] == bench.SCHEMA
     assert result["repeats"] == bench.MIN_REPEATS
-    assert set(result["targets"]) == {"env_step_over_physics", "sonar_over_physics"}
+    assert set(result["targets"]) == {
+        "env_step_over_physics",
+        "sonar_over_physics",
+        "laser_over_physics",
+    }
     assert result["targets_at_least"] == {"parallel_speedup": 1.8}
     for name in ("python", "mujoco", "numpy", "torch"):
         assert result["versions"][name]
     seconds = result["seconds_this_machine"]
     figures = [seconds["env_step_over_physics"]["corner_t"]]
-    figures += [seconds[k] for k in ("sonar_over_physics", "learn_over_physics")]
+    figures += [seconds[k] for k in ("sonar_over_physics", "laser_over_physics")]
+    figures += [seconds["learn_over_physics"]]
     figures += [seconds["rbf_forward_batch_over_loop"]]
     for figure in figures:
         assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0

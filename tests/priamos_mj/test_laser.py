@@ -43,7 +43,7 @@ def test_a_backward_scanner_lands_in_the_rear_sectors():
 
 
 def test_a_beam_on_a_boundary_belongs_to_the_sector_counter_clockwise_of_it():
-    assert beam_sectors(np.radians([7.5, -7.5, 352.5, 367.5])).tolist() == [1, 0, 0, 1]
+    assert beam_sectors(np.radians([7.5, -7.5, 352.5, 22.4, 180.0])).tolist() == [1, 0, 0, 1, 12]
 
 
 def test_the_bag_import_reduces_a_laser_scan_with_the_same_function():
@@ -174,35 +174,13 @@ def test_a_laser_skill_names_its_sensor_and_runs_only_on_it(laser_demos, tmp_pat
     path = tmp_path / "laser.safetensors"
     skill.save(path)
     assert check_skill_sensor(skill, None) == "laser"
-    code = cli.main(
-        [
-            "apply",
-            str(path),
-            "--task",
-            "docking",
-            "--episodes",
-            "1",
-            "--max-steps",
-            "5",
-            "--sensor",
-            "sonar",
-        ]
-    )
+    base = ["apply", str(path), "--task", "docking", "--episodes", "1", "--max-steps", "5"]
+    with pytest.raises(SystemExit) as refused:
+        cli.main([*base, "--sensor", "sonar"])
     err = capsys.readouterr().err
-    assert code != 0 and "learned from the laser's readings" in err
+    assert refused.value.code == 1 and "learned from the laser's readings" in err
+    assert err.count("\n") == 1  # one line
     out = tmp_path / "runs.json"
-    code = cli.main(
-        [
-            "apply",
-            str(path),
-            "--task",
-            "docking",
-            "--episodes",
-            "1",
-            "--max-steps",
-            "5",
-            "--out",
-            str(out),
-        ]
-    )
-    assert code == 0 and '"sensor": "laser"' in out.read_text()
+    with pytest.raises(SystemExit) as ok:
+        cli.main([*base, "--out", str(out)])
+    assert ok.value.code == 0 and '"sensor": "laser"' in out.read_text()
