@@ -151,8 +151,11 @@ def rerun_path(path: Path, trial: int) -> Path:
     return path.with_name(f"{path.stem}_trial_{trial}{path.suffix}")
 
 
-def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -> Path:
-    """The trial in rerun, the person's answers among its events."""
+def record_trial(
+    path: Path, task: str, trial: int, result: TrialResult, user, sensor: str = "sonar"
+) -> Path:
+    """The trial in rerun, the person's answers among its events; `sensor`: whose readings
+    the skill acted on."""
     rec = result.record
     last = len(rec.readings) - 1
     said = [
@@ -176,6 +179,7 @@ def record_trial(path: Path, task: str, trial: int, result: TrialResult, user) -
         evaluation=result.evaluation,
         events=[*rec.events, *said],
         title=f"refine in {task}, trial {trial}",
+        sensor=sensor,
     )
 
 

@@ -16,6 +16,7 @@ Layout of a recording (application id "priamos"):
     world/robot/hull       static   the hull's outline, with a heading mark
     world/robot/sonar      per step one beam per sensor, green valid, grey lost
     world/robot/sonar/echoes        the valid echoes as points
+    world/robot/laser      (a laser skill's trial) the same for the scanners' 24 sectors
     world/operator         per step the operator's position, where given
     world/path             per step the path so far
     learner/activation_max per action   Scalars
@@ -44,6 +45,8 @@ import rerun.blueprint as rrb
 
 from priamos_mj import scene_geometry, suite
 from priamos_mj.files import atomic_path
+from priamos_mj.laser import laser_sector_layout
+from priamos_mj.sensors import SENSORS, SensorSpec, sensor_spec
 from priamos_mj.sonar import MAX_RANGE, NUM_SENSORS, sensor_layout, valid
 
 APPLICATION_ID = "priamos"
@@ -114,10 +117,12 @@ def _check_events(events: Iterable[Mapping[str, Any]], last_step: int) -> list[M
     return checked
 
 
-def _beams(positions: np.ndarray, directions: np.ndarray, readings: np.ndarray) -> np.ndarray:
+def _beams(
+    positions: np.ndarray, directions: np.ndarray, readings: np.ndarray, lost: float = MAX_RANGE
+) -> np.ndarray:
     """(n, 24, 2, 3) beam segments in the robot's frame, sensor to the measured range, for
-    readings (n, 24)."""
-    ranges = np.minimum(readings, MAX_RANGE)[:, :, None]
+    readings (n, 24); a lost return is drawn at `lost`."""
+    ranges = np.minimum(readings, lost)[:, :, None]
     ends = positions[None] + ranges * directions[None]
     return np.stack([np.broadcast_to(positions, ends.shape), ends], axis=2)
 
@@ -172,6 +177,7 @@ def log_trial(
     events: Iterable[Mapping[str, Any]] = (),
     title: str = "",
     operator: np.ndarray | None = None,
+    sensor: str = "sonar",
 ) -> Path:
     """Write one trial of `task` to the rerun recording `path` and return its path.
 
@@ -180,9 +186,11 @@ def log_trial(
     C_S's largest activation and r_S when each action was chosen; evaluation: the user's
     verdict, logged at the last step; events: dicts with "step" (0..T) and "kind" (e.g.
     "unit_C_S", "goal_fired", "abort"), other keys shown with them; operator: (T+1, 2) the
-    operator's world x, y where one walked beside the robot. Bad input raises a ValueError
-    naming it, before any file is made.
+    operator's world x, y where one walked beside the robot; sensor: whose readings these are
+    ("laser": the scanners' 24 sectors, drawn from the scanners, under `world/robot/laser`).
+    Bad input raises a ValueError naming it, before any file is made.
     """
+    spec = sensor_spec(sensor)
     _require("task", task in suite.ALL_TASKS, f"one of {list(suite.ALL_TASKS)}", repr(task))
     poses = _as_array("poses", poses, (-1, 3), "shape (T+1, 3): x, y, yaw per sample")
     _require("poses", len(poses) >= 1, "at least one sample", "shape (0, 3)")
@@ -208,7 +216,9 @@ def log_trial(
     goal = scene_geometry.region_outline(physics, "goal_region")
     start = scene_geometry.region_outline(physics, "start_region")
     hull = scene_geometry.hull_outline(physics)
-    positions, directions = sensor_layout(physics)
+    positions, directions = (
+        sensor_layout(physics) if spec.name == "sonar" else laser_sector_layout(physics)
+    )
     sensor_z = float(positions[0, 2])
 
     path = Path(path)
@@ -225,6 +235,7 @@ def log_trial(
             events=events,
             operator=operator,
             geometry=(walls, goal, start, hull, positions, directions, sensor_z),
+            sensor=spec,
         )
     return path
 
@@ -242,6 +253,7 @@ def _write(
     events: list[Mapping[str, Any]],
     operator: np.ndarray | None,
     geometry: tuple,
+    sensor: SensorSpec = SENSORS["sonar"],
 ) -> None:
     walls, goal, start, hull, positions, directions, sensor_z = geometry
     rec = rr.RecordingStream(APPLICATION_ID)
@@ -313,12 +325,12 @@ def _write(
                 ),
             ),
         )
-        is_valid = valid(readings)
-        beams = _beams(positions, directions, readings)
+        is_valid = valid(readings, sensor.valid_lo, sensor.valid_hi)
+        beams = _beams(positions, directions, readings, sensor.lost)
         ends = beams[:, :, 1]
         flat_valid = is_valid.reshape(-1)
         rec.send_columns(
-            "world/robot/sonar",
+            f"world/robot/{sensor.name}",
             indexes=times,
             columns=rr.LineStrips3D.columns(
                 strips=beams.reshape(-1, 2, 3),
@@ -328,7 +340,7 @@ def _write(
         )
         counts = is_valid.sum(axis=1)
         rec.send_columns(
-            "world/robot/sonar/echoes",
+            f"world/robot/{sensor.name}/echoes",
             indexes=times,
             columns=rr.Points3D.columns(
                 positions=ends[is_valid].reshape(-1, 3),

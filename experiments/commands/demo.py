@@ -81,6 +81,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     teleop.add_argument("--out", default=None, help="HDF5 file to write (default demos/TASK.hdf5)")
     teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    add_sensor_argument(teleop)
     teleop.add_argument(
         "--view",
         choices=["follow", "top"],
@@ -150,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
             args.out or f"demos/{args.task}.hdf5",
             overwrite=args.overwrite,
             view=args.view,
+            sensor=args.sensor,
         )
     raise AssertionError(args.demo_command)
 

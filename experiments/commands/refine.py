@@ -135,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
         if args.interactive:
             answers.append(person_record(user))
         if rerun is not None:
-            print(f"wrote {record_trial(rerun_path(rerun, k + 1), args.task, k + 1, result, user)}")
+            kept = record_trial(rerun_path(rerun, k + 1), args.task, k + 1, result, user, sensor)
+            print(f"wrote {kept}")
             interrupts.keep(
                 f"the recordings of trials 1-{k + 1} ({rerun_path(rerun, 1)}, ...); no skill "
                 f"or report was written, {args.skill} is unchanged"

@@ -103,7 +103,9 @@ def _after(
     }
 
 
-def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, poses) -> None:
+def _record_trial(
+    out: Path, table: str, seed: int, k: int, task: str, result, poses, sensor: str
+) -> None:
     rec = result.record.arrays()
     path = out / "rerun" / table / str(seed) / f"trial_{k + 1}.rrd"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -117,6 +119,7 @@ def _record_trial(out: Path, table: str, seed: int, k: int, task: str, result, p
         evaluation=result.evaluation,
         events=result.record.events,
         title=f"Table {table}, seed {seed}, trial {k + 1}",
+        sensor=sensor,
     )
 
 
@@ -150,7 +153,7 @@ def _refine_arm(
         poses.append(np.asarray(user.poses))  # the true path, for pictures only
         ends.append(trial_end(res, user))
         if out is not None and config.rerun:
-            _record_trial(Path(out), table, seed, k, task, res, user.poses)
+            _record_trial(Path(out), table, seed, k, task, res, user.poses, config.sensor)
 
     kwargs = task_kwargs(task, config)
     refined, trials = refine_in_suite(skill, task, config.trials, seed, user, rcfg, keep, kwargs)

@@ -7,6 +7,7 @@ from priamos_mj.laser.model import (
     LaserConfig,
     LaserScan,
     episode_noise,
+    laser_sector_layout,
     read,
     scan,
 )
@@ -17,6 +18,7 @@ __all__ = [
     "LaserConfig",
     "LaserScan",
     "episode_noise",
+    "laser_sector_layout",
     "read",
     "scan",
 ]

@@ -172,6 +172,20 @@ def scan(
     return LaserScan(ranges=ranges, readings=readings)
 
 
+def laser_sector_layout(physics: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Where each of the 24 sectors is seen from, for pictures: positions (24, 3) in the robot's
+    frame (the front scanner for the sectors ahead of the sides, else the rear one) and the
+    sectors' middle directions (24, 3)."""
+    model, _ = raw(physics)
+    layout = _layout(model)
+    angles = np.arange(NUM_SENSORS) * (2 * math.pi / NUM_SENSORS)
+    directions = np.stack([np.cos(angles), np.sin(angles), np.zeros(NUM_SENSORS)], axis=1)
+    front = model.site_pos[layout.sites["laser_front"]]
+    rear = model.site_pos[layout.sites["laser_rear"]]
+    positions = np.where((directions[:, 0] >= -1e-9)[:, None], front, rear)
+    return positions, directions
+
+
 def read(
     physics: Any, noise: np.random.Generator | None = None, config: LaserConfig = DEFAULT_CONFIG
 ) -> np.ndarray:

@@ -10,32 +10,48 @@ import numpy as np
 from dm_control.mujoco import wrapper as dm_wrapper
 from PIL import Image
 
-from priamos_mj.lookup import name_id, raw
-from priamos_mj.sonar import MAX_RANGE, SENSOR_SITES, valid
+from priamos_mj.laser import laser_sector_layout
+from priamos_mj.lookup import ROBOT_BODY, name_id, raw
+from priamos_mj.sensors import sensor_spec
+from priamos_mj.sonar import SENSOR_SITES, valid
 
 _ECHO_RGBA = np.array([0.1, 0.8, 0.2, 0.9], dtype=np.float32)
 _INVALID_RGBA = np.array([0.9, 0.2, 0.1, 0.5], dtype=np.float32)
 _MISS_RGBA = np.array([0.5, 0.5, 0.5, 0.25], dtype=np.float32)
 
 
-def beam_drawer(readings: np.ndarray):
+def _beam_starts(physics: Any, sensor: str) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (24, 3) and directions (24, 3) each reading is drawn from and along:
+    the sonar sites' axes, or the laser sectors' middles from their scanners."""
+    model, data = raw(physics)
+    if sensor == "sonar":
+        ids = [name_id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SENSOR_SITES]
+        return data.site_xpos[ids], data.site_xmat[ids].reshape(-1, 3, 3)[:, :, 2]
+    body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
+    rot = data.xmat[body].reshape(3, 3)
+    positions, directions = laser_sector_layout(physics)
+    return data.xpos[body] + positions @ rot.T, directions @ rot.T
+
+
+def beam_drawer(readings: np.ndarray, sensor: str = "sonar"):
     """A dm_control `scene_callback` that draws each sensor's reading as a line along its axis:
-    green for a valid echo, red for an invalid one (blind zone), faint grey for no echo."""
+    green for a valid echo, red for an invalid one (blind zone), faint grey for no echo.
+    `sensor`: "laser" draws the scanners' 24 sectors from the scanners instead."""
+    spec = sensor_spec(sensor)
 
     def draw(physics: Any, scene: Any) -> None:
         scene = getattr(scene, "ptr", scene)  # dm_control wraps the MjvScene
-        model, data = raw(physics)
-        for k, site in enumerate(SENSOR_SITES):
+        starts, axes = _beam_starts(physics, spec.name)
+        for k in range(len(starts)):
             if scene.ngeom >= scene.maxgeom:
                 return
-            sid = name_id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-            start = data.site_xpos[sid]
-            axis = data.site_xmat[sid].reshape(3, 3)[:, 2]
+            start, axis = starts[k], axes[k]
             reading = float(readings[k])
-            if reading >= MAX_RANGE:
+            if reading >= spec.lost:
                 rgba, length = _MISS_RGBA, 0.6
             else:
-                rgba, length = (_ECHO_RGBA if valid(reading) else _INVALID_RGBA), reading
+                ok = valid(reading, spec.valid_lo, spec.valid_hi)
+                rgba, length = (_ECHO_RGBA if ok else _INVALID_RGBA), reading
             scene.ngeom += 1  # the geoms view only reaches ngeom, so grow it first
             geom = scene.geoms[scene.ngeom - 1]
             mujoco.mjv_initGeom(
@@ -54,9 +70,11 @@ def render(
     readings: np.ndarray | None = None,
     width: int = 640,
     height: int = 480,
+    sensor: str = "sonar",
 ) -> np.ndarray:
-    """An RGB image (height, width, 3) from a named camera, with sonar beams if given."""
-    callback = beam_drawer(readings) if readings is not None else None
+    """An RGB image (height, width, 3) from a named camera, with the beams of `sensor`'s
+    readings if given."""
+    callback = beam_drawer(readings, sensor) if readings is not None else None
     option = dm_wrapper.MjvOption()
     option.sitegroup[5] = 1  # start, goal and waypoint regions
     return physics.render(

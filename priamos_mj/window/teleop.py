@@ -33,6 +33,7 @@ import numpy as np
 from priamos_mj import demos
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.recording import EpisodeBuffer, demonstration_env
+from priamos_mj.sensors import sensor_spec
 from priamos_mj.sonar import sensor_layout
 from priamos_mj.window.viewer import OverlayText, open_viewer
 
@@ -141,8 +142,10 @@ class TeleopSession:
         overwrite: bool = False,
         keys: KeyConfig | None = None,
         operator: OperatorConfig | None = None,
+        sensor: str = "sonar",
     ) -> None:
         keys = keys or KeyConfig()
+        self.sensor = sensor_spec(sensor).name
         self.task, self.seed, self.keys = task, seed, keys
         self.out = Path(out)
         self.operator = operator or OperatorConfig()
@@ -155,7 +158,8 @@ class TeleopSession:
         self.message = ""
         self._pending: tuple[int, int, int] | None = None
         self._end: str | None = None
-        self.env = demonstration_env(task, seed, self.operator)
+        sensor_kwargs = {"sensor": self.sensor} if self.sensor != "sonar" else {}
+        self.env = demonstration_env(task, seed, self.operator, sensor_kwargs)
         positions, directions = sensor_layout(self.env.physics)
         self.writer = demos.DemoWriter(
             out,
@@ -165,6 +169,7 @@ class TeleopSession:
             sensor_positions=positions,
             sensor_directions=directions,
             overwrite=overwrite,
+            **({"env_kwargs": sensor_kwargs} if sensor_kwargs else {}),
             extra_attrs={"teacher": "keyboard", "episode_seed": "one seeded stream per session"},
         )
         self.buffer = self._new_run()
@@ -299,13 +304,14 @@ def run_viewer(
     *,
     overwrite: bool = False,
     view: str = "follow",
+    sensor: str = "sonar",
 ) -> int:
     """Drive `task` in a viewer window (needs a display); returns an exit status.
 
     Escape or closing the window ends the session (0); Ctrl-C or SIGTERM too (130). Kept runs
     are on disk as soon as they are kept, so an interrupted session loses only the current run.
     """
-    session = TeleopSession(task, seed, out, overwrite=overwrite)
+    session = TeleopSession(task, seed, out, overwrite=overwrite, sensor=sensor)
     print(__doc__)
     period = session.env.control_timestep()
     physics = session.env.physics  # one environment for the session: runs share its physics
@@ -323,7 +329,8 @@ def run_viewer(
                 if time.monotonic() >= next_tick and session.due():
                     next_tick = time.monotonic() + period
                     session.tick()
-                viewer.set_readings(session.buffer.sonar[-1])
+                shown = session.buffer.laser if session.sensor == "laser" else session.buffer.sonar
+                viewer.set_readings(shown[-1], session.sensor)
                 viewer.set_overlay(session.overlay(viewer.view))
                 viewer.sync()
                 time.sleep(0.05)

@@ -112,9 +112,11 @@ class TaskViewer:
         font = mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtFont.mjFONT_BIG
         self._texts = [(font[t.big], CORNERS[t.corner], t.left, t.right) for t in texts]
 
-    def set_readings(self, readings: np.ndarray | None) -> None:
-        """Sonar readings (24,) to draw as beams from the next `sync` on; None draws none."""
+    def set_readings(self, readings: np.ndarray | None, sensor: str = "sonar") -> None:
+        """Readings (24,) of `sensor` ("sonar" or "laser") to draw as beams from the next
+        `sync` on; None draws none."""
         self._readings = None if readings is None else np.array(readings, dtype=float)
+        self._sensor = sensor
 
     def is_running(self) -> bool:
         """False once the person has closed the window."""
@@ -129,7 +131,7 @@ class TaskViewer:
         scene = self.handle.user_scn
         scene.ngeom = 0
         if self._readings is not None:
-            beam_drawer(self._readings)(self.physics, scene)
+            beam_drawer(self._readings, getattr(self, "_sensor", "sonar"))(self.physics, scene)
         if self._texts is not None:
             self.handle.set_texts(self._texts)
             self._texts = None
