@@ -13,7 +13,10 @@ workers.
 - `ray`: Ray tasks of one CPU each, retried up to `max_retries` times when they raise or their
   worker or node dies, then reported as failed. `address` names an existing cluster (`auto`
   for the one this machine belongs to); without it a local Ray with `workers` CPUs is started
-  for the run and shut down after it.
+  for the run and shut down after it. That local Ray ends with the run however the run ends,
+  SIGKILL included: its processes are started with a `ChildReaper`'s mark, whose watchdog ends
+  them all (`experiments.child_processes`; Ray's own fate-sharing reaches only the GCS and the
+  raylet, whose agents and workers then wait for a dead GCS for 30 s or more).
 
 Closing the iterator early (an interrupt, an error of the caller) stops the work at once: the
 local workers are terminated, the Ray tasks in flight cancelled.
@@ -30,6 +33,7 @@ from typing import Any
 
 import torch
 
+from experiments.child_processes import ChildReaper
 from experiments.pool import iter_pool
 
 BACKENDS = ("local", "ray")
@@ -182,11 +186,18 @@ def _local(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], workers: int
 def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backend):
     ray = import_ray()
     started = not ray.is_initialized()
+    reaper = None
     if started:
         if backend.address:
             ray.init(address=backend.address, log_to_driver=False)
         else:
-            ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+            reaper = ChildReaper()  # our local cluster ends with us, a SIGKILL included
+            try:
+                with reaper.marking():
+                    ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+            except BaseException:
+                reaper.close()
+                raise
     pending: dict = {}
     try:
         remote = ray.remote(num_cpus=1, max_retries=backend.max_retries, retry_exceptions=True)(
@@ -209,7 +220,11 @@ def _ray(fn: Callable[..., Any], tasks: Mapping[Hashable, tuple], backend: Backe
             # Our own local cluster: shutting it down ends its tasks. Cancelling them first
             # raced with their replies after a Ctrl-C to the process group (a Ray check
             # failure that ended the program with status 1, in 4 runs of 10).
-            ray.shutdown()
+            try:
+                ray.shutdown()
+            finally:
+                if reaper is not None:
+                    reaper.close()  # what ray.shutdown left running
         else:
             for ref in pending:
                 ray.cancel(ref, force=True)

@@ -9,7 +9,8 @@ recording list; `--table`, `--seed` and `--trial` narrow the choice.
 The viewer is the `rerun` executable that ships with rerun-sdk, the same version that wrote the
 files (a recording is only readable by nearby viewer versions). Without a display it says so and
 prints the command to run where there is one; `--web` serves rerun's web viewer instead and
-prints the address to open in a browser.
+prints the address to open in a browser. The viewer ends with the command, a `kill -9` of it
+included (`experiments.child_processes`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 
+from experiments.child_processes import ChildReaper
 from experiments.commands import SUMMARIES
 from experiments.recordings import (
     LAYOUT,
@@ -64,17 +66,21 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def _launch(command: list[str]) -> int:
-    """Run the viewer until it is closed (or Ctrl-C); its exit status."""
-    process = subprocess.Popen(command)
-    try:
-        return process.wait()
-    except KeyboardInterrupt:
-        process.terminate()
+    """Run the viewer until it is closed (or Ctrl-C); its exit status. The viewer ends with
+    this process however it ends, SIGKILL included: `rerun` is a launcher script whose child,
+    the viewer, serves the web viewer, and a killed launcher leaves it serving, so both carry
+    a `ChildReaper`'s mark and its watchdog ends them."""
+    with ChildReaper() as reaper:
+        process = subprocess.Popen(command, env=reaper.env())
         try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-        raise
+            return process.wait()
+        except KeyboardInterrupt:
+            process.terminate()
+            try:
+                process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                process.kill()
+            raise
 
 
 def _describe(files: Sequence[Path], directory: Path) -> str:

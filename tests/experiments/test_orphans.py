@@ -1,10 +1,12 @@
 """No process outlives a command killed with SIGKILL: rerun's web viewer under `priamos review
 --web`, and Ray's local cluster (GCS, raylet, its agents, its workers) under a `--backend ray`
 run. Real processes: each test starts the command, waits until its children are up, kills the
-command with -9, and looks for what is left (the local pool's workers: tests/test_pool.py)."""
+command with -9, and looks for what is left (the local pool's workers:
+test_pool.py)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -17,6 +19,7 @@ import numpy as np
 import pytest
 
 from experiments import recordings
+from experiments.child_processes import LOOK_S, ChildReaper
 
 ROOT = Path(__file__).parents[2]
 GONE_WITHIN_S = 10  # everything the command started is gone this long after its SIGKILL
@@ -78,10 +81,8 @@ def _listening(port: int) -> bool:
 def _kill(processes: set[tuple[int, str]]) -> None:
     """SIGKILL what is left, so that a failing test leaves nothing behind either."""
     for pid, _ in _alive(processes):
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
 
 
 def _wait_until(condition, seconds: float, step: float = 0.1) -> float:
@@ -94,6 +95,27 @@ def _wait_until(condition, seconds: float, step: float = 0.1) -> float:
     return float("inf")
 
 
+def test_closing_the_reaper_ends_the_marked_processes_and_their_children_only():
+    reaper = ChildReaper()
+    # A marked shell whose child clears its environment: found as the marked one's child.
+    shell = "env -i sleep 60 & wait"
+    marked = subprocess.Popen(["sh", "-c", shell], env=reaper.env(), start_new_session=True)
+    other = subprocess.Popen(["sleep", "60"])
+    try:
+        assert _wait_until(lambda: len(_descendants(marked.pid)) == 1, 10) < 10
+        ended = {_identity(marked.pid), *_descendants(marked.pid)}
+        time.sleep(2 * LOOK_S)  # the watchdog has looked
+        start = time.monotonic()
+        reaper.close()
+        print(f"closed in {time.monotonic() - start:.2f} s")
+        assert marked.wait(5) == -signal.SIGKILL
+        assert _wait_until(lambda: not _alive(ended), 5) < 5
+        assert reaper.watchdog is None and other.poll() is None
+    finally:
+        reaper.close()
+        for process in (marked, other):
+            process.kill()
+            process.wait()
 
 
 def test_the_web_viewer_ends_with_a_killed_review(tmp_path):
@@ -105,10 +127,10 @@ def test_the_web_viewer_ends_with_a_killed_review(tmp_path):
     )
     web = recordings.free_port("127.0.0.1")
     printed = tmp_path / "printed.txt"
+    argv = ["review", str(tmp_path), "--web", "--port", str(web)]
     with printed.open("w") as out:
         review = subprocess.Popen(
-            [sys.executable, "-m", "experiments.cli", "review", str(tmp_path), "--web"]
-            + ["--port", str(web)],
+            [sys.executable, "-m", "experiments.cli", *argv],
             cwd=ROOT,
             stdout=out,
             stderr=subprocess.STDOUT,
@@ -160,7 +182,6 @@ _RAY_PARTS = (
 )
 
 
-@pytest.mark.slow
 def test_a_local_ray_ends_with_a_killed_driver(tmp_path):
     pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
     script = tmp_path / "driver.py"
