@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from priamos_mj.sensors import SENSORS
+
 SEED_MAX = 2**32 - 1  # an environment's random state takes seeds 0..2**32 - 1
 TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
 
@@ -54,8 +56,6 @@ def non_negative(text: str) -> float:
 def add_sensor_argument(parser: argparse.ArgumentParser, *, of_skill: bool = False) -> None:
     """`--sensor sonar|laser` (`priamos_mj.sensors`). `of_skill`: the command runs a skill, whose
     file names its sensor, so the default is the skill's own and a different one is refused."""
-    from priamos_mj.sensors import SENSORS
-
     kinds = ", ".join(f"'{name}': {spec.description}" for name, spec in SENSORS.items())
     default = "the skill's own (its file names it)" if of_skill else "sonar"
     parser.add_argument(

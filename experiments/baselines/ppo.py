@@ -21,7 +21,9 @@ import gymnasium
 import numpy as np
 from shimmy import DmControlCompatibilityV0
 
+from learning.skill import sensor_of
 from priamos_mj import suite
+from priamos_mj.sensors import sensor_spec
 
 MISSING = (
     "ppo skipped: stable-baselines3 is not installed "
@@ -68,18 +70,22 @@ def make_env(
     episode_seed: Callable[[int], int],
     max_steps: int,
 ) -> Any:
-    """The Gymnasium environment PPO trains in (see the module docstring)."""
+    """The Gymnasium environment PPO trains in (see the module docstring), observing the
+    skill's sensor."""
+    sensor = sensor_of(skill)
 
     class EvaluationEnv(gymnasium.Env):
         metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
 
         def __init__(self) -> None:
-            self.view = DmControlCompatibilityV0(
-                suite.load(task, {"random": episode_seed(0), "end_at_goal": False})
-            )
+            kwargs = {"random": episode_seed(0), "end_at_goal": False}
+            if sensor != "sonar":
+                kwargs["sensor"] = sensor
+            self.view = DmControlCompatibilityV0(suite.load(task, kwargs))
             self.dm_env = self.view._env
             n_x = len(skill.sensors) * (skill.p + 1)
-            self.observation_space = gymnasium.spaces.Box(0.0, 5.0, (n_x,), np.float32)
+            lost = sensor_spec(sensor).lost
+            self.observation_space = gymnasium.spaces.Box(0.0, lost, (n_x,), np.float32)
             self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (len(skill.actions),), np.float32)
             lo, hi = skill.action_lo[skill.actions], skill.action_hi[skill.actions]
             self._mid, self._half = (lo + hi) / 2, (hi - lo) / 2
@@ -94,7 +100,7 @@ def make_env(
         def reset(self, *, seed: int | None = None, options: dict | None = None):
             super().reset(seed=seed)
             obs, _ = self.view.reset(seed=episode_seed(self.runs))
-            self._history = [np.asarray(obs["sonar"], dtype=np.float64)]
+            self._history = [np.asarray(obs[sensor], dtype=np.float64)]
             self.user.begin(self.dm_env)
             self._steps = 0
             return self._obs(), {}
@@ -116,7 +122,7 @@ def make_env(
                 return self._end()
             obs, _, terminated, truncated, _ = self.view.step(u)
             self._steps += 1
-            self._history.append(np.asarray(obs["sonar"], dtype=np.float64))
+            self._history.append(np.asarray(obs[sensor], dtype=np.float64))
             if skill.at_goal(self._history[-1]) or terminated or truncated:
                 return self._end()
             if self._steps >= max_steps:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from experiments.arguments import add_sensor_argument
 from experiments.backends import Backend
 from experiments.backends import add_arguments as add_backend_arguments
 from experiments.backends import from_args as backend_from_args
@@ -61,6 +62,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         default=100,
         help="PPO's budget of training runs (default 100; 2000 takes hours on 2 cores)",
     )
+    add_sensor_argument(p)
     add_backend_arguments(p)
     p.add_argument(
         "--overwrite",
@@ -94,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         starts=args.starts,
         trials=args.trials,
         ppo_runs=args.ppo_runs,
+        sensor=args.sensor,
     )
     out = check_folder(args.out)
     seeds = list(range(args.seeds))

@@ -9,6 +9,7 @@ from experiments.baselines import ppo as ppo_baseline
 from experiments.baselines.bc_mlp import MLPConfig
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
+from priamos_mj.sensors import DEFAULT_SENSOR, SENSORS
 
 METHODS = ("rbf", "rbf+refine", "bc-mlp", "bc-mlp+dagger", "ppo")
 TASKS = ("corner_t", "corner_l", "docking")
@@ -31,8 +32,12 @@ class CompareConfig:
     refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
     mlp: MLPConfig = dataclasses.field(default_factory=MLPConfig)
     ppo: ppo_baseline.PPOConfig = dataclasses.field(default_factory=ppo_baseline.PPOConfig)
+    # The range sensor every method learns from and acts on (`priamos_mj.sensors`).
+    sensor: str = DEFAULT_SENSOR
 
     def __post_init__(self) -> None:
+        if self.sensor not in SENSORS:
+            raise ValueError(f"--sensor: expected one of {sorted(SENSORS)}, got {self.sensor!r}")
         bad = [t for t in self.tasks if t not in LEARNED_IN]
         if bad or not self.tasks:
             raise ValueError(f"--tasks: expected some of {list(TASKS)}, got {list(self.tasks)}")

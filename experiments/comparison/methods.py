@@ -23,12 +23,17 @@ from experiments.baselines.dagger import DAgger
 from experiments.comparison.config import LEARNED_IN, PPO_OFFSET, START_OFFSET, CompareConfig
 from experiments.refinement import refine_in_suite, trial_seed
 from experiments.replication import DEMONSTRATIONS
-from experiments.skills import allowed_sensors, learn_from_files
+from experiments.skills import (
+    allowed_sensors,
+    learn_from_files,
+    sensor_task_kwargs,
+    with_sensor_bounds,
+)
 from learning.anatomy import known_distance, skill_side
 from learning.apply import apply_skill
 from learning.pipeline import LearnConfig, TrainingSet, training_set
 from learning.preprocess import action_norm
-from learning.skill import Skill
+from learning.skill import Skill, sensor_of
 from priamos_mj import demos, recording, suite
 from priamos_mj.run_end import end_facts, succeeded
 from priamos_mj.teacher import TEACHERS, ScriptedTeacher
@@ -39,7 +44,7 @@ from priamos_mj.users.simulated import WATCHING_HORIZON
 # Demonstrations, skill and training set
 
 
-def demonstrations(task: str, seed: int, folder: Path, config: LearnConfig):
+def demonstrations(task: str, seed: int, folder: Path, config: LearnConfig, sensor: str = "sonar"):
     """Record the skill's demonstrations, learn the skill and the training set from them.
 
     Returns (skill, training set, number of demonstrations); the training set is exactly what
@@ -48,12 +53,14 @@ def demonstrations(task: str, seed: int, folder: Path, config: LearnConfig):
     learned_in = LEARNED_IN[task]
     path = folder / f"{learned_in}.hdf5"
     if not path.exists():
-        list(recording.record(learned_in, DEMONSTRATIONS[learned_in], seed, path))
-    skill, _, _, _ = learn_from_files([path], "auto", config)
+        kwargs = {"sensor": sensor} if sensor != "sonar" else None
+        count = DEMONSTRATIONS[learned_in]
+        list(recording.record(learned_in, count, seed, path, task_kwargs=kwargs))
+    skill, _, _, _ = learn_from_files([path], "auto", config, sensor=sensor)
     demo_set = demos.load(path)
-    A, _ = allowed_sensors([demo_set], "auto")
-    pairs = [(e.sonar, e.actions) for e in demo_set.episodes]
-    data = training_set(pairs, A, config)
+    A, _ = allowed_sensors([demo_set], "auto", sensor)
+    pairs = [(e.readings(sensor), e.actions) for e in demo_set.episodes]
+    data = training_set(pairs, A, with_sensor_bounds(config, sensor))
     if data.sensors != skill.sensors or data.actions != skill.actions:
         raise RuntimeError("the training set and the skill disagree on sensors or actions")
     return skill, data, len(demo_set.episodes)
@@ -63,8 +70,10 @@ def demonstrations(task: str, seed: int, folder: Path, config: LearnConfig):
 # Running a method from the starts
 
 
-def _env(task: str, env_seed: int):
-    return suite.load(task, {"random": int(env_seed), "end_at_goal": False})
+def _env(task: str, env_seed: int, skill: Skill):
+    """The task from `env_seed`'s start, observing the skill's sensor."""
+    kwargs = {**sensor_task_kwargs(skill, None), "random": int(env_seed), "end_at_goal": False}
+    return suite.load(task, kwargs)
 
 
 def _outcome_row(
@@ -118,7 +127,8 @@ def run_policy(
     """A policy on x(t) = skill.state(history), stopped by the skill's t_S (or the episode)."""
     lo, hi = env.action_spec().minimum, env.action_spec().maximum
     ts = env.reset()
-    history = [np.asarray(ts.observation["sonar"], dtype=np.float64)]
+    key = sensor_of(skill)
+    history = [np.asarray(ts.observation[key], dtype=np.float64)]
     seen = False
     steps = 0
     states = []
@@ -137,18 +147,24 @@ def run_policy(
         states.append(skill.state(history))
         ts = env.step(np.clip(act(states[-1]), lo, hi))
         steps += 1
-        history.append(np.asarray(ts.observation["sonar"], dtype=np.float64))
+        history.append(np.asarray(ts.observation[key], dtype=np.float64))
     return _outcome_row(env, outcome, steps, seen, _policy_side(skill, states))
 
 
-def evaluate(task: str, seed: int, config: CompareConfig, run: Callable) -> list[dict]:
-    """`run(env)` from each of the seed's evaluation starts."""
-    return [run(_env(task, trial_seed(seed, START_OFFSET + j))) for j in range(config.starts)]
+def evaluate(
+    task: str, seed: int, config: CompareConfig, run: Callable, skill: Skill
+) -> list[dict]:
+    """`run(env)` from each of the seed's evaluation starts (observing the skill's sensor)."""
+    return [
+        run(_env(task, trial_seed(seed, START_OFFSET + j), skill)) for j in range(config.starts)
+    ]
 
 
 def evaluate_policy(task: str, seed: int, config: CompareConfig, act: Callable, skill: Skill):
     """`run_policy` with `act` (stopped by the skill's t_S) from each evaluation start."""
-    return evaluate(task, seed, config, lambda env: run_policy(act, skill, env, config.max_steps))
+    return evaluate(
+        task, seed, config, lambda env: run_policy(act, skill, env, config.max_steps), skill
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -184,7 +200,7 @@ def _mlp_config(config: CompareConfig, seed: int) -> MLPConfig:
 
 
 def method_rbf(skill, data, task, seed, config, n_demos) -> dict:
-    runs = evaluate(task, seed, config, lambda env: run_skill(skill, env, config.max_steps))
+    runs = evaluate(task, seed, config, lambda env: run_skill(skill, env, config.max_steps), skill)
     return {"runs": runs, "demonstrations": n_demos, "teacher_labels": 0, "user_evaluations": 0}
 
 
@@ -203,7 +219,9 @@ def method_rbf_refine(skill, data, task, seed, config, n_demos) -> dict:
         SimulatedUser(UserConfig(horizon=WATCHING_HORIZON)),
         rcfg,
     )
-    runs = evaluate(task, seed, config, lambda env: run_skill(refined, env, config.max_steps))
+    runs = evaluate(
+        task, seed, config, lambda env: run_skill(refined, env, config.max_steps), refined
+    )
     return {
         "runs": runs,
         "demonstrations": n_demos,
@@ -239,12 +257,13 @@ def method_dagger(skill, data, task, seed, config, n_demos) -> dict:
     label = expert(task)
     for k in range(config.trials):  # the refinement trials' starts
         learner.rollout(
-            _env(task, trial_seed(seed, k)),
+            _env(task, trial_seed(seed, k), skill),
             skill.state,
             label,
             skill.at_goal,
             config.max_steps,
             keep,
+            sensor_of(skill),
         )
         learner.train()
     runs = evaluate_policy(task, seed, config, learner.act, skill)
@@ -309,7 +328,7 @@ def compare_task(seed: int, task: str, config: CompareConfig) -> dict[str, Any]:
     torch.set_num_threads(1)  # small tensors; one thread keeps sums in one order everywhere
     out: dict[str, Any] = {"seed": int(seed), "task": task, "methods": {}}
     with tempfile.TemporaryDirectory(prefix="priamos-compare-") as tmp:
-        skill, data, n_demos = demonstrations(task, seed, Path(tmp), config.learn)
+        skill, data, n_demos = demonstrations(task, seed, Path(tmp), config.learn, config.sensor)
     out["training_set"] = {
         "samples": data.n_samples,
         "sensors": data.sensors,

@@ -183,3 +183,21 @@ def test_a_folder_holds_one_comparison_and_other_settings_are_refused(tmp_path, 
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "starts=1" in line and "starts=2" in line and "--overwrite" in line
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_a_laser_comparison_learns_and_runs_every_method_on_the_laser(tmp_path):
+    config = comparison.CompareConfig(
+        tasks=("docking",),
+        methods=("rbf", "bc-mlp+dagger"),
+        starts=1,
+        trials=1,
+        sensor="laser",
+    )
+    comparison.compare(tmp_path, [0], config, 1)
+    on_disk = json.loads((tmp_path / "compare.json").read_text())
+    assert on_disk["config"]["sensor"] == "laser"
+    (run,) = on_disk["runs"]
+    for method in ("rbf", "bc-mlp+dagger"):
+        assert len(run["methods"][method]["runs"]) == 1
+    with pytest.raises(ValueError, match="--sensor: expected one of"):
+        comparison.CompareConfig(sensor="sonar ")
