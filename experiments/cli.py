@@ -38,7 +38,7 @@ def command_module(name: str) -> ModuleType:
     """The module of subcommand `name` (one of SUMMARIES), loaded on first use."""
     if name not in SUMMARIES:
         raise ValueError(f"unknown command {name!r}: expected one of {list(SUMMARIES)}")
-    return importlib.import_module(f"experiments.commands.{name}")
+    return importlib.import_module(f"experiments.commands.{name.replace('-', '_')}")
 
 
 def named_command(argv: Sequence[str]) -> str | None:

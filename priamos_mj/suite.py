@@ -63,10 +63,38 @@ def _make(
     time_limit: float,
 ) -> control.Environment:
     physics = Physics.from_xml_string(*get_model_and_assets(scene))
-    task = task_cls(**(task_kwargs or {}))
+    task_kwargs = dict(task_kwargs or {})
+    step = task_kwargs.pop("physics_step", None)
+    task = task_cls(**task_kwargs)
+    if step is not None:
+        physics.model.opt.timestep = physics_step(step, task.sample_period)
     environment_kwargs = dict(environment_kwargs or {})
     environment_kwargs.setdefault("time_limit", time_limit)
     return Environment(physics, task, control_timestep=task.sample_period, **environment_kwargs)
+
+
+# The physics step (s) of models/priamos.xml: the fine step the coarser ones are measured
+# against (models/README.md, "The physics step").
+FINE_PHYSICS_STEP = 0.005
+
+
+def physics_step(step: Any, sample_period: float) -> float:
+    """A physics step (s) for a task: `task_kwargs={"physics_step": 0.01}` runs the model at
+    it instead of its own (FINE_PHYSICS_STEP); it must split the sample period into whole
+    sub-steps, so that every period ends on a sample."""
+    ok = isinstance(step, int | float) and not isinstance(step, bool) and np.isfinite(step)
+    if not ok or step <= 0 or step > sample_period:
+        raise ValueError(
+            f"physics_step: expected seconds in (0, {sample_period}] (the sample period), "
+            f"got {step!r}"
+        )
+    n = round(sample_period / step)
+    if abs(n * step - sample_period) > 1e-9 * sample_period:
+        raise ValueError(
+            f"physics_step: {step} s does not split the {sample_period} s sample period into "
+            f"whole sub-steps; expected e.g. {sample_period / max(1, n):g}"
+        )
+    return float(step)
 
 
 class Environment(control.Environment):

@@ -19,4 +19,5 @@ SUMMARIES = {
     "sweep": "the replication over a grid of settings and seeds, locally or on a Ray cluster",
     "diagnose": "how a skill's runs end, and why (the failure anatomy), with a top view",
     "bench": "cost of a control step, the sonar and learning, as ratios to the physics",
+    "physics-step": "how coarse the physics step may be: the pose at each step against 5 ms",
 }
