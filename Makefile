@@ -19,7 +19,7 @@ install: $(STAMP)
 # The optional extras: Ray (priamos sweep --backend ray), stable-baselines3 (compare's ppo) and
 # rosbags (priamos demo import / export).
 install-extras: $(STAMP)
-	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,ray,rl,ros]'
+	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,minari,ray,rl,ros]'
 
 run: $(STAMP)
 	$(BIN)/priamos replicate --out outputs/replication

@@ -21,7 +21,9 @@ PACKAGES = ("priamos_mj", "learning", "experiments")
 COMMANDS, CLI = "experiments.commands", "experiments.cli"
 
 # Optional extras: imported where they are used, so that the package works without them.
-OPTIONAL_EXTRAS = frozenset({"ray", "rosbags", "stable_baselines3", "mujoco.viewer", "pyarrow"})
+OPTIONAL_EXTRAS = frozenset(
+    {"ray", "rosbags", "stable_baselines3", "mujoco.viewer", "pyarrow", "minari"}
+)
 # (module, function) pairs allowed to load a module by name (`importlib.import_module`), which
 # `ast` sees as a call, not an import: each a deliberate first-use load, with its reason.
 ALLOWED_DYNAMIC_IMPORTS = {

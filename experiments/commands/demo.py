@@ -3,7 +3,8 @@
 `record` has the scripted human-like teacher drive (`priamos_mj.recording`), `teleop` a person
 at the keyboard (`priamos_mj.window.teleop`), `show` summarises a file (`priamos_mj.demos`), and
 `import` / `export` turn a robot's ROS bags into our files and back (`priamos_mj.rosbag`, the
-[ros] extra).
+[ros] extra), or with `--format minari` Minari datasets (`priamos_mj.minari_io`, the [minari]
+extra).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from experiments import interrupts
 from experiments.arguments import TASK_HELP, at_least, seed_type
 from experiments.commands import SUMMARIES
 from experiments.files import check_distinct_inputs, check_output, episodes_kept
-from priamos_mj import demos, rosbag, scene_geometry, suite
+from priamos_mj import demos, minari_io, rosbag, scene_geometry, suite
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.readings import NUM_SENSORS
 from priamos_mj.recording import record
@@ -33,7 +34,21 @@ _IMPORT_EPILOG = """topics expected (defaults), one bag per demonstration:
 example:
   priamos demo import run1.bag run2.bag --out demos/dock.hdf5
   priamos learn demos/dock.hdf5 --out skills/dock.safetensors
+a Minari dataset instead (--format minari), by local ID or folder, collected on
+PRIAMOS/CornerT-v0, PRIAMOS/CornerL-v0 or PRIAMOS/Docking-v0 with a 'sonar' observation:
+  priamos demo import priamos/corner_t/teacher-v0 --format minari --out demos/corner_t.hdf5
 """
+# `demo import` options that only bags take: (option, attribute, default).
+_BAG_ONLY = (
+    ("--period", "period", 1.0),
+    ("--range-topics", "range_topics", rosbag.DEFAULT_RANGE_TOPICS),
+    ("--scan-topic", "scan_topic", None),
+    ("--odom-topic", "odom_topic", rosbag.DEFAULT_ODOM_TOPIC),
+    ("--cmd-topic", "cmd_topic", None),
+    ("--allowed", "allowed", tuple(range(NUM_SENSORS))),
+    ("--layout", "layout", None),
+)
+EXPORT_FORMATS = (*rosbag.FORMATS, "minari")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -96,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         print(demos.summarize(demos.load(args.path)))
         return 0
     if args.demo_command in ("import", "export"):
+        if args.format == "minari":
+            return _run_minari(args)
         return _run_bags(args)
     if args.demo_command == "record":
         check_output(args.out, "demonstration", args.overwrite, "--out")
@@ -191,15 +208,29 @@ def _add_bag_parsers(demo_commands: argparse._SubParsersAction) -> None:
     """Add `import` and `export` to `priamos demo`."""
     imp = demo_commands.add_parser(
         "import",
-        help="turn ROS 1 / ROS 2 bags (one demonstration each) into a demonstration file",
+        help="turn ROS 1 / ROS 2 bags (one demonstration each) or a Minari dataset into a "
+        "demonstration file",
         description="Read each bag's range (or laser) readings, odometry and optionally\n"
         "velocity commands by header stamp, sample them every --period seconds, and write\n"
         "the demonstrations to an HDF5 file that `priamos demo show` and `priamos learn`\n"
-        "read. Needs the [ros] extra (the rosbags library).",
+        "read. Needs the [ros] extra (the rosbags library). With --format minari, read a\n"
+        "Minari dataset of our Gymnasium environments instead (the [minari] extra).",
         epilog=_IMPORT_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    imp.add_argument("bags", nargs="+", help="ROS 1 .bag files, ROS 2 bag folders or .mcap files")
+    imp.add_argument(
+        "bags",
+        nargs="+",
+        metavar="INPUT",
+        help="ROS 1 .bag files, ROS 2 bag folders or .mcap files; with --format minari one "
+        "dataset ID (local, under MINARI_DATASETS_PATH) or dataset folder",
+    )
+    imp.add_argument(
+        "--format",
+        choices=("bag", "minari"),
+        default="bag",
+        help="bag (default: any ROS 1 or ROS 2 bag) or minari (a Minari dataset)",
+    )
     imp.add_argument("--out", required=True, help="HDF5 demonstration file to write")
     imp.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     imp.add_argument(
@@ -221,7 +252,10 @@ def _add_bag_parsers(demo_commands: argparse._SubParsersAction) -> None:
         help="Twist or TwistStamped topic: actions from the commands, not the odometry",
     )
     imp.add_argument(
-        "--task", default="imported", help="the skill's name in the file (default: imported)"
+        "--task",
+        default=None,
+        help="the skill's name in the file (default: imported; a Minari dataset's is its "
+        "environment's task)",
     )
     imp.add_argument(
         "--allowed",
@@ -239,19 +273,46 @@ def _add_bag_parsers(demo_commands: argparse._SubParsersAction) -> None:
 
     exp = demo_commands.add_parser(
         "export",
-        help="write a demonstration file's episodes as ROS bags (one per episode)",
+        help="write a demonstration file's episodes as ROS bags (one per episode) or as a "
+        "Minari dataset",
         description="Write each demonstration as a bag with /sonar/<i> (Range), /odom "
         "(Odometry) and /cmd_vel (TwistStamped that integrate to its actions). Needs the "
-        "[ros] extra.",
+        "[ros] extra. With --format minari, write one local Minari dataset (--dataset-id) "
+        "whose environment is the file's task's Gymnasium ID; needs the [minari] extra.",
     )
     exp.add_argument("path", help="HDF5 demonstration file")
-    exp.add_argument("--out", required=True, help="folder for the bags")
+    exp.add_argument(
+        "--out",
+        default=None,
+        help="folder for the bags (required for bags); with --format minari the datasets' "
+        "folder (default: MINARI_DATASETS_PATH, else ~/.minari/datasets)",
+    )
     exp.add_argument(
         "--format",
-        choices=rosbag.FORMATS,
+        choices=EXPORT_FORMATS,
         default="rosbag2",
-        help="rosbag2 (sqlite3 folder, default), mcap (ROS 2 folder with MCAP storage) or "
-        "rosbag1 (.bag)",
+        help="rosbag2 (sqlite3 folder, default), mcap (ROS 2 folder with MCAP storage), "
+        "rosbag1 (.bag) or minari (a Minari dataset)",
+    )
+    exp.add_argument(
+        "--dataset-id",
+        default=None,
+        help="with --format minari: the dataset's ID, NAMESPACE/NAME-vN, e.g. "
+        "priamos/corner_t/teacher-v0",
+    )
+    exp.add_argument(
+        "--author",
+        default=None,
+        help="with --format minari: the dataset's author (default: the login name)",
+    )
+    exp.add_argument(
+        "--author-email", default=None, help="with --format minari: the author's e-mail"
+    )
+    exp.add_argument(
+        "--code-permalink",
+        default=None,
+        help="with --format minari: a link to the code that made the demonstrations "
+        "(default: this priamos version and commit)",
     )
     exp.add_argument(
         "--task",
@@ -265,6 +326,7 @@ def _run_bags(args: argparse.Namespace) -> int:
     """Run `priamos demo import` or `priamos demo export`."""
     rosbag.require_rosbags()
     if args.demo_command == "import":
+        args.task = "imported" if args.task is None else args.task
         check_output(args.out, "demonstration", args.overwrite, "--out")
         check_distinct_inputs(args.bags, "bags")
         config = rosbag.ImportConfig(
@@ -294,6 +356,12 @@ def _run_bags(args: argparse.Namespace) -> int:
         print(f"wrote {len(imported)} demonstrations ({total} samples) to {args.out}")
         return 0
     if args.demo_command == "export":
+        if args.out is None:
+            raise ValueError("--out: expected the folder for the bags")
+        for option in ("dataset_id", "author", "author_email", "code_permalink"):
+            if getattr(args, option) is not None:
+                name = "--" + option.replace("_", "-")
+                raise ValueError(f"{name}: applies to --format minari, not to bags")
         demo_set = demos.load(args.path)
         walls = None
         if args.task is not None:
@@ -306,5 +374,63 @@ def _run_bags(args: argparse.Namespace) -> int:
         paths = rosbag.export_bags(demo_set, args.out, args.format, walls=walls)
         for p in paths:
             print(f"wrote {p}")
+        return 0
+    raise AssertionError(args.demo_command)
+
+
+def _run_minari(args: argparse.Namespace) -> int:
+    """Run `priamos demo import --format minari` or `priamos demo export --format minari`."""
+    minari_io.require_minari()
+    if args.demo_command == "import":
+        given = [opt for opt, name, default in _BAG_ONLY if getattr(args, name) != default]
+        if given:
+            raise ValueError(f"{given[0]}: applies to bags, not to --format minari")
+        if len(args.bags) != 1:
+            raise ValueError(
+                f"--format minari: expected one dataset ID or folder, got {len(args.bags)}"
+            )
+        check_output(args.out, "demonstration", args.overwrite, "--out")
+        imported = minari_io.read_dataset(args.bags[0])
+        if args.task is not None and args.task != imported.task:
+            raise ValueError(
+                f"--task: {args.bags[0]} is a dataset of {imported.env_id}, whose task is "
+                f"{imported.task!r}, not {args.task!r}"
+            )
+        if Path(args.out).exists():
+            interrupts.keep(f"{args.out} unchanged; the new import was discarded")
+        else:
+            interrupts.keep(lambda: _written(args.out, len(imported.episodes)))
+        minari_io.write_imported(imported, args.out, overwrite=args.overwrite)
+        episodes = _count(len(imported.episodes), "demonstration")
+        total = sum(e.num_samples for e in imported.episodes)
+        print(f"{imported.dataset_id}: {imported.env_id}, poses {imported.extra_attrs['poses']}")
+        print(f"wrote {episodes} ({total} samples) to {args.out}")
+        return 0
+    if args.demo_command == "export":
+        if args.dataset_id is None:
+            raise ValueError(
+                "--dataset-id: --format minari needs the dataset's ID, e.g. "
+                "priamos/corner_t/teacher-v0"
+            )
+        if args.task is not None:
+            raise ValueError("--task: applies to bags, not to --format minari")
+        demo_set = demos.load(args.path)
+        interrupts.keep("no Minari dataset written (a partial one is removed)")
+        exported = minari_io.export_dataset(
+            demo_set,
+            args.dataset_id,
+            root=args.out,
+            author=args.author or minari_io.login_name(),
+            author_email=args.author_email,
+            code_permalink=args.code_permalink or minari_io.code_link(),
+        )
+        print(
+            f"wrote Minari dataset {exported.dataset_id} ({_count(exported.episodes, 'episode')}, "
+            f"{_count(exported.steps, 'step')}) to {exported.path}"
+        )
+        print(
+            f"load it with MINARI_DATASETS_PATH={exported.root} and "
+            f"minari.load_dataset({exported.dataset_id!r})"
+        )
         return 0
     raise AssertionError(args.demo_command)

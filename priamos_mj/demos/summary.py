@@ -19,9 +19,12 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
         f"   format version: {demo_set.format_version}",
     ]
     n = len(eps)
-    # Bags carry neither a success judgement nor the operator's true position.
-    extra = demo_set.extra_attrs
-    imported = isinstance(extra, dict) and extra.get("source") == "rosbag"
+    # Bags carry neither a success judgement nor the operator's true position; a Minari
+    # dataset collected by someone else carries no operator's position.
+    extra = demo_set.extra_attrs if isinstance(demo_set.extra_attrs, dict) else {}
+    imported = extra.get("source") == "rosbag"
+    no_truth = imported or extra.get("operator_ground_truth") == "none"
+    origin = {"rosbag": "bags", "minari": "a Minari dataset"}.get(extra.get("source"), "elsewhere")
     if imported:
         lines.append(f"episodes: {n}   successful: not recorded (imported from bags)")
     else:
@@ -45,8 +48,8 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
     truth = sorted({s for e in eps for s in e.operator_sensors})
     varies = len({tuple(e.operator_sensors) for e in eps}) > 1
     lines.append("operator-impaired sensors:")
-    if imported:
-        lines.append("  recorded (ground truth): none (imported from bags)")
+    if no_truth:
+        lines.append(f"  recorded (ground truth): none (imported from {origin})")
     else:
         lines.append(
             f"  recorded (ground truth): {truth}"
@@ -58,7 +61,7 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
         except ValueError as exc:
             lines.append(f"  detected from readings:  not available ({exc})")
         else:
-            if imported:
+            if no_truth:
                 lines.append(f"  detected from readings:  {found}")
                 return "\n".join(lines)
             a = impairment.agreement(found, truth)
