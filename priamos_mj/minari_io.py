@@ -248,7 +248,7 @@ def export_dataset(
             f"{demo_set.path}: task {demo_set.task!r} has no Gymnasium environment; a Minari "
             f"export names one of {', '.join(IDS)} (import bags with --task to name it)"
         )
-    folder = datasets_root(root)
+    folder = datasets_root(root).absolute()  # minari mis-joins relative paths
     if folder.exists() and not folder.is_dir():
         raise MinariError(f"--out: {folder} exists and is not a folder")
     target = folder / dataset_id
@@ -348,17 +348,22 @@ def _data_folder(source: str) -> Path:
 
 def _open(minari: Any, source: str) -> Any:
     data = _data_folder(source)
+    where = f"{data.name}/{METADATA_FILE}"
     try:
         json.loads((data / METADATA_FILE).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MinariError(
-            f"{source}: cannot read {data / METADATA_FILE} ({_one_line(exc)}); expected "
-            "a Minari dataset's JSON metadata"
+            f"{source}: cannot read {where} ({_one_line(exc)}); expected a Minari dataset's "
+            "JSON metadata"
         ) from None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return minari.MinariDataset(data)
+    except KeyError as exc:
+        raise MinariError(
+            f"{source}: its {where} lacks {exc}; expected a Minari dataset's metadata"
+        ) from None
     except Exception as exc:  # minari's errors include bare asserts
         raise MinariError(
             f"{source}: cannot read it as a Minari dataset ({_one_line(exc)})"
@@ -507,7 +512,10 @@ def read_dataset(source: str) -> Imported:
         metas = list(dataset.storage.get_episode_metadata(indices))
         episodes_data = list(dataset.iterate_episodes())
     except Exception as exc:  # h5py's and minari's, on a damaged file
-        raise MinariError(f"{source}: cannot read its episodes ({_one_line(exc)})") from None
+        raise MinariError(
+            f"{source}: cannot read its episodes in {DATA_FOLDER}/main_data.hdf5 "
+            f"({_one_line(exc)}); the dataset is damaged or incomplete"
+        ) from None
     episodes, seeds, true = [], [], []
     for index, ep, meta in zip(indices, episodes_data, metas, strict=True):
         episode, true_poses = _to_episode(f"{source}, episode {index}", ep, meta, period)

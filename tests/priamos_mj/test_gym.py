@@ -115,3 +115,22 @@ def test_actions_must_be_numbers(action) -> None:
     env.reset()
     with pytest.raises(ValueError, match=r"action \(Dx, Dy, Dalpha\): expected 3 numbers"):
         env.step(action)
+
+
+def test_a_seed_of_64_bits_seeds_the_task_and_repeats() -> None:
+    """minari's DataCollector draws 64-bit seeds; dm_control's RandomState takes 32-bit ones."""
+    env = gymnasium.make("PRIAMOS/CornerT-v0")
+    big = 2**63 + 12345
+    first, _ = env.reset(seed=big)
+    again, _ = env.reset(seed=big)
+    other, _ = env.reset(seed=big + 1)
+    np.testing.assert_array_equal(first["sonar"], again["sonar"])
+    assert not np.array_equal(first["sonar"], other["sonar"])
+    # A 32-bit seed starts where suite.load does with it, as before.
+    small, _ = env.reset(seed=5)
+    np.testing.assert_array_equal(
+        small["sonar"], suite.load("corner_t", {"random": 5}).reset().observation["sonar"]
+    )
+    with pytest.raises(gymnasium.error.Error, match="greater or equal to zero"):
+        env.reset(seed=-1)
+    env.close()
