@@ -14,8 +14,8 @@ A demonstration of T samples is a Minari episode of T - 1 steps:
   (``final_action``, ``final_reward``) so that an import gives the file back;
 - ``terminations`` / ``truncations``: the last step terminates where the demonstration
   succeeded (the robot in the goal region: the task's end) and is truncated otherwise;
-- ``infos``: ``pose`` (T, 3), the true pose (privileged, so not an observation), and
-  ``timestamp`` (T,), seconds;
+- ``infos``: ``pose`` (T, 3), the file's poses (a recording's true ones: privileged, so not an
+  observation), and ``timestamp`` (T,), seconds;
 - episode metadata: ``seed``, Minari's name for the seed `reset(seed=...)` takes (our
   environment seed: the same start), ``success`` and ``operator_sensors``.
 
@@ -30,8 +30,10 @@ such), the sample period and sensor layout come from the environment, the succes
 last reward (1 exactly in the goal region), and a seed that `suite.load` cannot take (2**32
 or more: `DataCollector` draws 64-bit ones) is kept in the file's attributes only.
 
-numpy and `minari` (the [minari] extra: its HDF5 back end, and jax for `DataCollector`),
-imported where used, so that the rest of the project works without them.
+`minari` (the [minari] extra: Minari with its HDF5 back end, and jax for `DataCollector`) is
+imported where it is used, so that the rest of the project works without it. Unlike
+`priamos_mj.demos` this module loads MuJoCo: a foreign dataset's sensor layout and sample
+period are read from the environment it names.
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ DATA_FOLDER = "data"  # a dataset's folder holds data/metadata.json and data/mai
 METADATA_FILE = "metadata.json"
 TASKS = {env_id: task for task, env_id in IDS.items()}
 _SEED_LIMIT = 2**32  # suite.load's random seeds (dm_control's RandomState)
+_LAYOUT = (NUM_SENSORS, 3)
 
 
 class MinariError(ValueError):
@@ -186,12 +189,9 @@ def episode_buffer(index: int, episode: demos.Episode) -> Any:
     """One demonstration as Minari's EpisodeBuffer (see the module's docstring)."""
     from minari.data_collector import EpisodeBuffer
 
-    T = episode.num_samples
-    if T < 2:
-        raise MinariError(
-            f"episode {index}: has {T} sample and so no step; a Minari episode holds at least one"
-        )
-    steps = T - 1
+    steps = episode.num_samples - 1
+    if steps < 1:
+        raise MinariError(f"episode {index}: one sample, no step; a Minari episode needs one")
     last_terminates = episode.success
     return EpisodeBuffer(
         id=index,
@@ -257,6 +257,12 @@ def export_dataset(
             f"{target} exists: Minari dataset {dataset_id} is there already; remove it "
             "(minari delete) or choose another --dataset-id"
         )
+    for i, episode in enumerate(demo_set.episodes):
+        if episode.num_samples < 2:
+            raise MinariError(
+                f"{demo_set.path}: episode {i} has one sample and so no step; a Minari "
+                "episode holds at least one"
+            )
     buffers = [episode_buffer(i, e) for i, e in enumerate(demo_set.episodes)]
     spec = _env_spec(demo_set.task, demo_set.env_kwargs)
     digest = _file_digest(Path(demo_set.path))
@@ -500,9 +506,20 @@ def read_dataset(source: str) -> Imported:
     metadata = dataset.storage.metadata
     ours = metadata.get("priamos") if isinstance(metadata.get("priamos"), dict) else None
     if ours is not None and "sample_period" in metadata:
-        period = float(metadata["sample_period"])
-        positions = np.asarray(ours["sensor_positions"], dtype=np.float64)
-        directions = np.asarray(ours["sensor_directions"], dtype=np.float64)
+        try:
+            period = float(metadata["sample_period"])
+            layout = ours["sensor_positions"], ours["sensor_directions"]
+            positions = _rows(source, "metadata's sensor_positions", layout[0], _LAYOUT)
+            directions = _rows(source, "metadata's sensor_directions", layout[1], _LAYOUT)
+            ours = {**ours, "seed": int(ours["seed"]), "env_kwargs": dict(ours["env_kwargs"])}
+            ours["extra_attrs"] = dict(ours.get("extra_attrs", {}))
+        except MinariError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise MinariError(
+                f"{source}: its metadata 'priamos' (written by priamos demo export) is "
+                f"damaged ({_one_line(exc)})"
+            ) from None
     else:
         period, positions, directions = _environment_facts(env_id, spec_kwargs)
     if len(dataset) == 0:
@@ -522,15 +539,17 @@ def read_dataset(source: str) -> Imported:
         episodes.append(episode)
         seeds.append(None if meta.get("seed") is None else int(meta["seed"]))
         true.append(true_poses)
-    extra = dict(ours.get("extra_attrs", {})) if ours is not None else {}
+    # Our export carries the file's attributes: what it says of its source and its poses (a
+    # bag's are odometry) stands; the passage through Minari is added.
+    extra = ours["extra_attrs"] if ours is not None else {}
+    extra.setdefault("source", "minari")
+    if not all(true):
+        extra["poses"] = "dead-reckoned from odometry (not ground truth)"
+    extra.setdefault("poses", "true (episode infos)")
     extra.update(
         {
-            "source": "minari",
             "minari_dataset": {"id": dataset.id, "path": str(source)},
             "minari_seeds": seeds,
-            "poses": "true (episode infos)"
-            if all(true)
-            else "dead-reckoned from odometry (not ground truth)",
             "num_sensors": NUM_SENSORS,
         }
     )
@@ -544,8 +563,8 @@ def read_dataset(source: str) -> Imported:
         sample_period=period,
         sensor_positions=positions,
         sensor_directions=directions,
-        env_kwargs=dict(ours["env_kwargs"]) if ours is not None else spec_kwargs,
-        seed=int(ours["seed"]) if ours is not None else 0,
+        env_kwargs=ours["env_kwargs"] if ours is not None else spec_kwargs,
+        seed=ours["seed"] if ours is not None else 0,
         episodes=episodes,
         extra_attrs=extra,
     )

@@ -336,6 +336,14 @@ def _metadata_without_storage(root: Path) -> str:
     return str(folder)
 
 
+def _damaged_priamos_metadata(root: Path) -> str:
+    folder = _exported(root)
+    meta = json.loads((folder / "data" / "metadata.json").read_text())
+    meta["priamos"]["sensor_positions"] = [[0.0, 0.0, 0.0]]
+    (folder / "data" / "metadata.json").write_text(json.dumps(meta))
+    return str(folder)
+
+
 BAD_INPUTS = {
     "unknown id": (lambda root: "priamos/nothing/here-v0", "no local Minari dataset"),
     "another environment": (_another_env, "collected on CartPole-v1; expected a dataset of"),
@@ -344,6 +352,7 @@ BAD_INPUTS = {
     "garbled metadata": (_garbled_metadata, "cannot read data/metadata.json"),
     "no metadata": (_no_metadata, "not a Minari dataset folder"),
     "metadata without an id": (_metadata_without_storage, "data/metadata.json lacks 'dataset_id'"),
+    "damaged layout": (_damaged_priamos_metadata, "metadata's sensor_positions has shape (1, 3)"),
 }
 
 
@@ -380,6 +389,28 @@ def test_each_bad_export_gives_one_line(recorded, args, expected, capsys):
     assert expected in lines[0]
 
 
+def test_what_a_file_says_of_its_source_and_poses_comes_back(recorded, tmp_path):
+    """A robot's file (poses from odometry) named as a suite task keeps saying so."""
+    demo_set = demos.load(recorded)
+    robot = tmp_path / "robot.hdf5"
+    extra = {"source": "rosbag", "poses": "odometry (not ground truth)"}
+    with demos.DemoWriter(
+        robot,
+        task="corner_t",
+        seed=0,
+        sample_period=1.0,
+        sensor_positions=demo_set.sensor_positions,
+        sensor_directions=demo_set.sensor_directions,
+        extra_attrs=extra,
+    ) as writer:
+        writer.add(demo_set.episodes[0])
+    minari_io.export_dataset(demos.load(robot), TEACHER_ID)
+    back = minari_io.import_dataset(TEACHER_ID, tmp_path / "back.hdf5")
+    assert back.extra_attrs["source"] == "rosbag"
+    assert back.extra_attrs["poses"] == "odometry (not ground truth)"
+    assert back.extra_attrs["minari_dataset"]["id"] == TEACHER_ID
+
+
 def test_a_file_of_no_environment_is_refused_by_name(recorded, tmp_path, capsys):
     demo_set = demos.load(recorded)
     other = tmp_path / "robot.hdf5"
@@ -397,6 +428,36 @@ def test_a_file_of_no_environment_is_refused_by_name(recorded, tmp_path, capsys)
     )
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert f"{other}: task 'imported' has no Gymnasium environment" in err
+
+
+def test_an_episode_of_one_sample_is_refused_by_name(recorded, tmp_path, capsys):
+    demo_set = demos.load(recorded)
+    short = tmp_path / "short.hdf5"
+    first = demo_set.episodes[0]
+    with demos.DemoWriter(
+        short,
+        task="corner_t",
+        seed=0,
+        sample_period=1.0,
+        sensor_positions=demo_set.sensor_positions,
+        sensor_directions=demo_set.sensor_directions,
+    ) as writer:
+        writer.add(
+            demos.Episode(
+                sonar=first.sonar[:1],
+                actions=first.actions[:1],
+                rewards=first.rewards[:1],
+                dones=[True],
+                poses=first.poses[:1],
+                timestamps=first.timestamps[:1],
+            )
+        )
+    code, _, err = run_cli(
+        ["demo", "export", str(short), "--format", "minari", "--dataset-id", TEACHER_ID], capsys
+    )
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert f"{short}: episode 0 has one sample and so no step" in err
+    assert not (minari_io.datasets_root() / TEACHER_ID).exists()
 
 
 def test_bag_options_are_refused_with_minari(capsys):
