@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml setup.py requirements/constraints.txt $(wildcard priamo
 
 install: $(STAMP)
 
-# The optional extras: Ray (priamos sweep --backend ray), stable-baselines3 (compare's ppo) and
-# rosbags (priamos demo import / export).
+# The optional extras: Ray (priamos sweep --backend ray), stable-baselines3 (compare's ppo),
+# rosbags and Minari (priamos demo import / export).
 install-extras: $(STAMP)
 	$(BIN)/python -m pip install -q -c requirements/constraints.txt -e '.[dev,minari,ray,rl,ros]'
 
