@@ -113,6 +113,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     add_user_horizon_argument(p)
     add_sensor_argument(p)
+    p.add_argument(
+        "--physics-step",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="the physics step of every task (default: the suite's; 0.005 is the fine 5 ms "
+        "model; `priamos physics-step` shows what each step changes)",
+    )
     add_backend_arguments(p)
     p.add_argument("--no-rerun", action="store_true", help="write no rerun recordings")
     p.add_argument(
@@ -141,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         docking_bay=args.docking_bay,
         user_horizon=args.user_horizon,
         sensor=args.sensor,
+        physics_step=args.physics_step,
         rerun=not args.no_rerun,
     )
     out = check_folder(args.out)

@@ -11,6 +11,7 @@ from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
 from priamos_mj.sensors import DEFAULT_SENSOR, SENSORS
 from priamos_mj.suite import DOCKING_BAYS
+from priamos_mj.suite import physics_step as check_physics_step
 from priamos_mj.users.simulated import WATCHING_HORIZON
 
 # The paper's numbers (docs/design.md), per trial 1-4.
@@ -75,6 +76,9 @@ class ReplicateConfig:
     # the paper's ring, or "laser", two LMS200-class scanners in the same 24 sectors. The starts,
     # the teacher and the user are the same either way.
     sensor: str = DEFAULT_SENSOR
+    # The physics step (s) of every task; None: the suite's default (models/README.md, "The
+    # physics step"); 0.005 the fine 5 ms model.
+    physics_step: float | None = None
     rerun: bool = True
 
     def __post_init__(self) -> None:
@@ -89,6 +93,8 @@ class ReplicateConfig:
             )
         if self.sensor not in SENSORS:
             raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {self.sensor!r}")
+        if self.physics_step is not None:
+            check_physics_step(self.physics_step, 1.0)  # a step that splits the 1 s period
         if self.teacher_stop not in ("aimed", "region"):
             raise ValueError(
                 f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
@@ -108,6 +114,8 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
         kwargs["bay"] = config.docking_bay
     if config.sensor != DEFAULT_SENSOR:
         kwargs["sensor"] = config.sensor
+    if config.physics_step is not None:
+        kwargs["physics_step"] = float(config.physics_step)
     return kwargs
 
 
