@@ -95,7 +95,7 @@ def test_each_command_renders_offscreen_without_a_display(name):
     # first, whatever a command's libraries import (gymnasium and shimmy load dm_control).
     code = (
         "import importlib, sys\n"
-        f"importlib.import_module('experiments.commands.{name}')\n"
+        f"importlib.import_module('experiments.commands.{name.replace('-', '_')}')\n"
         "render = sys.modules.get('dm_control._render')\n"
         "print(render.BACKEND if render else 'not loaded')\n"
     )
