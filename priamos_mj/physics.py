@@ -39,6 +39,9 @@ class Physics(mujoco.Physics):
     # Sub-steps asked of every Physics in this process, for `priamos bench`'s ratio of a whole
     # replication to the bare physics it ran (an integer add per control period).
     sub_steps_taken: int = 0
+    # And the simulated time they spanned (s), whatever the step: the benchmark's fixed
+    # reference is the fine model's bare physics over that time.
+    simulated_seconds: float = 0.0
     # Whether the robot touched anything during the last `step` (a contact mid-period that is
     # gone by its end is still a collision).
     _touched: bool = False
@@ -143,6 +146,7 @@ class Physics(mujoco.Physics):
         (`priamos_mj.stepping.period.step`: the hot loop, its three equivalent paths and the
         roll-back of a diverging period)."""
         Physics.sub_steps_taken += nstep  # all instances: what a benchmark compares against
+        Physics.simulated_seconds += nstep * self.raw_model.opt.timestep
         period.step(self, nstep)
 
     def _ids(self) -> StepLayout:

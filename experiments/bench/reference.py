@@ -45,6 +45,7 @@ class BeforePhysics(Physics):
         sub-step callback, or a model without the contact sensor, they run one by one.
         """
         Physics.sub_steps_taken += nstep  # all instances: what a benchmark compares against
+        Physics.simulated_seconds += nstep * self.model.ptr.opt.timestep
         if self.diverged:
             return
         model, data = self.model.ptr, self.data.ptr

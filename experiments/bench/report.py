@@ -154,6 +154,8 @@ def format_report(result: dict[str, Any]) -> str:
     row("learn_over_physics", "corner_t", learn)
     if "replicate_over_physics" in seconds:
         row("replicate_over_physics", "1 seed", seconds["replicate_over_physics"])
+        if "replicate_over_fine_physics" in seconds:
+            row("replicate_over_fine_physics", "1 seed", seconds["replicate_over_fine_physics"])
         row("parallel_speedup", "2 vs 1", seconds["parallel_speedup"])
         lines.append(
             "  (replicate: one seed, timed once, over the bare mj_step of its "

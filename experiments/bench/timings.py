@@ -23,6 +23,8 @@ states), so that both columns come from one run.
   bare physics of all their control steps.
 - `replicate_over_physics` and `parallel_speedup`: one seed of `priamos replicate` over its bare
   physics, and seeds per second with 2 workers over 1 (`replication_figures`).
+- `replicate_over_fine_physics`: the same seed over a fixed reference, the fine 5 ms model's
+  bare `mj_step` over the seed's simulated time, so that a coarser physics step is a gain.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ from priamos_mj.demos.impairment import detect_impaired_sensors
 from priamos_mj.recording import record
 from priamos_mj.sonar import reference as sonar_reference
 
-REPLICATION_FIGURES = ("replicate_over_physics", "parallel_speedup")
+REPLICATION_FIGURES = ("replicate_over_physics", "replicate_over_fine_physics", "parallel_speedup")
 WARMUP = 3  # untimed repeats before the timed ones
 _BLOCK = 5  # control steps of one implementation timed in a row (env_step_over_physics)
 PROFILE_STEPS = 50
@@ -291,8 +293,10 @@ def replication_figures(seeds: int = 4) -> dict[str, dict[str, float]]:
     median over repeats would cost minutes); both sides in this run."""
     config = ReplicateConfig(rerun=False)
     before = suite.Physics.sub_steps_taken
+    simulated_before = suite.Physics.simulated_seconds
     t_seed = _timed(lambda: replicate_seed(0, config))
     sub_steps = suite.Physics.sub_steps_taken - before
+    simulated = suite.Physics.simulated_seconds - simulated_before
     with bench_reference.everywhere():
         t_old_seed = _timed(lambda: replicate_seed(0, config))
     env = suite.load("corner_t", {"random": 0})
@@ -301,7 +305,25 @@ def replication_figures(seeds: int = 4) -> dict[str, dict[str, float]]:
     scratch = mujoco.MjData(model)
     mujoco.mj_forward(model, scratch)
     t_physics = _timed(lambda: mujoco.mj_step(model, scratch, sub_steps))
+    # The fixed reference: the fine 5 ms model's bare mj_step over the seed's simulated time,
+    # so that a coarser physics step shows as a gain instead of being divided out.
+    fine = suite.load("corner_t", {"random": 0, "physics_step": suite.FINE_PHYSICS_STEP})
+    fine.reset()
+    fine_model = fine.physics.model.ptr
+    fine_scratch = mujoco.MjData(fine_model)
+    mujoco.mj_forward(fine_model, fine_scratch)
+    fine_steps = round(simulated / suite.FINE_PHYSICS_STEP)
+    t_fine = _timed(lambda: mujoco.mj_step(fine_model, fine_scratch, fine_steps))
     return {
+        "replicate_over_fine_physics": {
+            "ratio": t_seed / t_fine,
+            "numerator_s": t_seed,
+            "denominator_s": t_fine,
+            "before_ratio": t_old_seed / t_fine,
+            "before_numerator_s": t_old_seed,
+            "simulated_s": float(simulated),
+            "physics_step_s": float(env.physics.timestep()),
+        },
         "replicate_over_physics": {
             "ratio": t_seed / t_physics,
             "numerator_s": t_seed,

@@ -137,3 +137,9 @@ def test_replication_figures_are_finite_positive_ratios():
         assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
     # A seed records, learns, refines and evaluates: many control periods of 200 sub-steps.
     assert figures["replicate_over_physics"]["sub_steps"] > 200 * 500
+    # The fixed reference spans the seed's simulated time at the fine 5 ms step.
+    fine = figures["replicate_over_fine_physics"]
+    step = fine["physics_step_s"]
+    assert fine["simulated_s"] == pytest.approx(
+        figures["replicate_over_physics"]["sub_steps"] * step
+    )
