@@ -35,6 +35,7 @@ from priamos_mj.sonar import sensor_layout
 
 POSE_TOLERANCE = SONAR.noise_std / 2  # [m] half the sonar's noise
 DEFAULT_STEPS = (0.005, 0.008, 0.01, 0.0125, 0.02, 0.025)
+_FINE = {"physics_step": suite.FINE_PHYSICS_STEP}
 
 
 def _replay(task: str, episode: demos.Episode, env_kwargs: dict, step: float) -> dict[str, Any]:
@@ -93,7 +94,7 @@ def convergence(
     with tempfile.TemporaryDirectory(prefix="priamos-steps-") as tmp:
         for task in tasks:
             path = Path(tmp) / f"{task}.hdf5"
-            list(record(task, episodes, seed, path))
+            list(record(task, episodes, seed, path, task_kwargs=_FINE))
             demo_set = demos.load(path)
             sensors = sensor_layout(suite.load(task).physics)[0][:, :2]
             progress(f"{task}: {episodes} demonstrations recorded at the fine step")

@@ -79,7 +79,7 @@ FINE_PHYSICS_STEP = 0.005
 
 
 def physics_step(step: Any, sample_period: float) -> float:
-    """A physics step (s) for a task: `task_kwargs={"physics_step": 0.01}` runs the model at
+    """A physics step (s) for a task: `task_kwargs={"physics_step": 0.008}` runs the model at
     it instead of its own (FINE_PHYSICS_STEP); it must split the sample period into whole
     sub-steps, so that every period ends on a sample."""
     ok = isinstance(step, int | float) and not isinstance(step, bool) and np.isfinite(step)
