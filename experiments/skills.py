@@ -123,13 +123,15 @@ def learn_from_files(
     config: LearnConfig | None = None,
     progress: Callable[[str], None] | None = None,
     sensor: str = DEFAULT_SENSOR,
+    resolution: float | None = None,
 ) -> tuple[Skill, LearnReport, str, str]:
     """Learn one skill from every episode of the given demonstration files.
 
     Returns the skill, the learning report, the line on the allowed sensors, and the task.
     `progress(stage)` is called as each stage ends: reading, preprocessing, networks.
     `sensor`: whose readings to learn from ("sonar", or "laser" where the files hold it); the
-    skill's info names it, and its validity bounds are the sensor's (`with_sensor_bounds`).
+    skill's info names it, and its validity bounds are the sensor's (`with_sensor_bounds`);
+    `resolution` (m), where given, replaces the sensor's (to measure what it decides).
     """
     sensor = sensor_spec(sensor).name
     if not paths:
@@ -153,6 +155,8 @@ def learn_from_files(
             )
     A, allowed_line = allowed_sensors(demo_sets, allowed, sensor)
     config = with_sensor_bounds(with_task_accuracy(config, next(iter(tasks))), sensor)
+    if resolution is not None:
+        config = dataclasses.replace(config, sensor_resolution=float(resolution))
     pairs = [(e.readings(sensor), e.actions) for s in demo_sets for e in s.episodes]
     names = [f"{Path(s.path).name}#{k}" for s in demo_sets for k in range(len(s.episodes))]
     progress("read the files; preprocessing")

@@ -114,6 +114,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     add_user_horizon_argument(p)
     add_sensor_argument(p)
     p.add_argument(
+        "--sensor-resolution",
+        type=float,
+        default=None,
+        metavar="METRES",
+        help="the learner's sensor resolution (default: the sensor's own, 0.05 m for the sonar "
+        "and 0.01 m for the laser); it widens e_S's known states and t_S's goal",
+    )
+    p.add_argument(
         "--physics-step",
         type=float,
         default=None,
@@ -150,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
         user_horizon=args.user_horizon,
         sensor=args.sensor,
         physics_step=args.physics_step,
+        sensor_resolution=args.sensor_resolution,
         rerun=not args.no_rerun,
     )
     out = check_folder(args.out)

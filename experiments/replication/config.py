@@ -76,6 +76,9 @@ class ReplicateConfig:
     # the paper's ring, or "laser", two LMS200-class scanners in the same 24 sectors. The starts,
     # the teacher and the user are the same either way.
     sensor: str = DEFAULT_SENSOR
+    # The learner's sensor resolution (m); None: the sensor's own (`priamos_mj.sensors`). To
+    # measure what the resolution decides (e_S's and t_S's widths), e.g. the laser at 0.05.
+    sensor_resolution: float | None = None
     # The physics step (s) of every task; None: the suite's default (models/README.md, "The
     # physics step"); 0.005 the fine 5 ms model.
     physics_step: float | None = None
@@ -93,6 +96,9 @@ class ReplicateConfig:
             )
         if self.sensor not in SENSORS:
             raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {self.sensor!r}")
+        r = self.sensor_resolution
+        if r is not None and not (isinstance(r, int | float) and 0 < r < float("inf")):
+            raise ValueError(f"--sensor-resolution: expected metres > 0, got {r!r}")
         if self.physics_step is not None:
             check_physics_step(self.physics_step, 1.0)  # a step that splits the 1 s period
         if self.teacher_stop not in ("aimed", "region"):

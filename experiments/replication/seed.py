@@ -42,13 +42,16 @@ def _learn(
     kwargs: dict,
     teacher_stop: str,
     sensor: str,
+    resolution: float | None = None,
 ) -> tuple[Skill, dict, list, list[int]]:
     path = folder / f"{task}.hdf5"
     teacher = dataclasses.replace(TEACHERS[task], stop=teacher_stop)
     shown = list(
         record(task, DEMONSTRATIONS[task], seed, path, teacher=teacher, task_kwargs=kwargs)
     )
-    skill, report, _, _ = learn_from_files([path], "auto", config, sensor=sensor)
+    skill, report, _, _ = learn_from_files(
+        [path], "auto", config, sensor=sensor, resolution=resolution
+    )
     demo_paths = [e.poses[:, :2] for e in demos.load(path).episodes]
     initial = {
         "demonstrations": len(report.demos),
@@ -186,6 +189,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                     task_kwargs(learned_in, config),
                     config.teacher_stop,
                     config.sensor,
+                    config.sensor_resolution,
                 )
             skill, initial, demo_paths, demo_seeds = skills[learned_in]
             demo_starts = [p[0] for p in demo_paths] if learned_in == task else []
