@@ -8,6 +8,7 @@ directions as the sonar and only the sensing physics differs.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -25,6 +26,16 @@ def beam_sectors(angles: np.ndarray) -> np.ndarray:
     return np.floor(wrapped / SECTOR).astype(int) % NUM_SENSORS
 
 
+@functools.lru_cache(maxsize=64)
+def _sector_index(n: int, angle_min: float, angle_increment: float, mount_yaw: float):
+    """The sector of each of a scan's `n` beams, computed once per scan layout (a scanner
+    sends the same angles every scan)."""
+    angles = mount_yaw + angle_min + angle_increment * np.arange(n)
+    index = beam_sectors(angles)
+    index.flags.writeable = False
+    return index
+
+
 def scan_sectors(
     ranges: Sequence[float] | np.ndarray,
     angle_min: float,
@@ -39,8 +50,8 @@ def scan_sectors(
     as a sonar's lost echo reads MAX_RANGE). `mount_yaw` (rad): the scanner's heading on the
     robot, added to every beam angle (pi for a scanner facing backwards)."""
     r = np.asarray(ranges, dtype=np.float64)
-    angles = mount_yaw + angle_min + angle_increment * np.arange(r.size)
-    sector = beam_sectors(angles)
+    layout = (r.size, float(angle_min), float(angle_increment), float(mount_yaw))
+    sector = _sector_index(*layout)
     ok = np.isfinite(r) & (r >= range_min) & (r <= range_max) & (r < lost)
     out = np.full(NUM_SENSORS, float(lost))
     np.minimum.at(out, sector[ok], r[ok])

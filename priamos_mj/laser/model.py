@@ -93,6 +93,7 @@ class _Layout:
             mujoco.mju_quat2Mat(mat, model.site_quat[sid])
             self.mount_yaw[name] = math.atan2(mat[3], mat[0])  # the site's x axis in the body
         self._beams: dict[tuple[int, float], np.ndarray] = {}
+        self.geoms = np.empty(0, dtype=np.int32)  # mj_multiRay's output, reused
 
     def beams(self, config: LaserConfig) -> np.ndarray:
         """(beams, 3) unit directions in the scanner's frame, counter-clockwise."""
@@ -134,7 +135,10 @@ def scan(
     n = config.beams
     readings = np.full(NUM_SENSORS, float(config.max_range))
     ranges: dict[str, np.ndarray] = {}
-    geoms = np.empty(n, dtype=np.int32)
+    if layout.geoms.size != n:
+        layout.geoms = np.empty(n, dtype=np.int32)
+    geoms = layout.geoms
+    step = math.radians(config.step_deg)
     for name in config.scanners:
         sid = layout.sites[name]
         directions = local @ data.site_xmat[sid].reshape(3, 3).T  # scanner frame -> world
@@ -162,7 +166,7 @@ def scan(
         sectors = scan_sectors(
             r,
             config.angle_min,
-            math.radians(config.step_deg),
+            step,
             0.0,
             config.max_range,
             lost=config.max_range,
