@@ -148,9 +148,14 @@ def learn_from_files(
     if len(tasks) != 1:
         raise ValueError(f"demonstration files of one skill must share a task, got {sorted(tasks)}")
     for s in demo_sets:
-        if sensor != DEFAULT_SENSOR and any(e.laser is None for e in s.episodes):
+        recorded = s.env_kwargs.get("sensor", DEFAULT_SENSOR)
+        missing = any(e.laser is None for e in s.episodes)
+        if sensor != DEFAULT_SENSOR and (missing or recorded != sensor):
+            held = (
+                "no laser readings" if missing else f"the {recorded}'s readings, not the {sensor}'s"
+            )
             raise ValueError(
-                f"{s.path}: holds no {sensor} readings; record it with --sensor {sensor}, "
+                f"{s.path}: holds {held}; record it with --sensor {sensor}, "
                 f"or learn from the sonar (--sensor sonar)"
             )
     A, allowed_line = allowed_sensors(demo_sets, allowed, sensor)

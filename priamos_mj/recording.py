@@ -11,6 +11,7 @@ import numpy as np
 
 from priamos_mj import demos, suite
 from priamos_mj.operator import OperatorConfig
+from priamos_mj.sensors import LASERS
 from priamos_mj.sonar import NUM_SENSORS, sensor_layout
 from priamos_mj.teacher import TEACHERS, ScriptedTeacher, TeacherConfig
 
@@ -50,8 +51,9 @@ class EpisodeBuffer:
     def _observe(self, timestep: Any) -> None:
         privileged = suite.privileged(self.env)
         self.sonar.append(timestep.observation["sonar"])
-        if "laser" in timestep.observation:
-            self.laser.append(timestep.observation["laser"])
+        for key in LASERS:  # the task's laser sensor, if it carries one (one at most)
+            if key in timestep.observation:
+                self.laser.append(timestep.observation[key])
         self.poses.append(privileged["pose"])
         self.hits.append(privileged["operator_sensors"])
         self.times.append(float(self.env.physics.data.time))

@@ -3,8 +3,9 @@ lost return reads, the learner's validity bounds and its resolution (docs/design
 scanner").
 
 `sonar` is the ring of 24 ultrasonic sensors (`priamos_mj.sonar`); `laser` two 2D laser
-scanners back to back (`priamos_mj.laser`), reduced to the ring's 24 sectors. Both reach the
-learner as 24 readings per sample; only these numbers differ.
+scanners back to back (`priamos_mj.laser`), reduced to the ring's 24 sectors; `laser_front`
+the front one alone, 180 degrees ahead, its rear sectors lost. All reach the learner as 24
+readings per sample; only these numbers differ.
 """
 
 from __future__ import annotations
@@ -47,7 +48,17 @@ SENSORS: dict[str, SensorSpec] = {
         resolution=0.01,
         description="two SICK LMS200-class laser scanners back to back, in 24 sectors",
     ),
+    "laser_front": SensorSpec(
+        "laser_front",
+        lost=8.0,
+        valid_lo=0.0,
+        valid_hi=8.0,
+        resolution=0.01,
+        description="one such scanner, 180 degrees in front (the rear sectors read lost)",
+    ),
 }
+# The sensors `priamos_mj.laser` simulates, each observed under its own name.
+LASERS = ("laser", "laser_front")
 
 
 def sensor_spec(name: str) -> SensorSpec:

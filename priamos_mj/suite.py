@@ -23,7 +23,7 @@ from priamos_mj.models import MODELS_DIR, SCENES
 from priamos_mj.operator import OperatorConfig, follow, is_parked
 from priamos_mj.physics import Physics, cos_sin
 from priamos_mj.pose import set_pose
-from priamos_mj.sensors import DEFAULT_SENSOR, sensor_spec
+from priamos_mj.sensors import DEFAULT_SENSOR, LASERS, sensor_spec
 
 _DEFAULT_SAMPLE_PERIOD = 1.0  # s: the paper's 1 Hz sonar scans
 _CORNER_TIME_LIMIT = 120.0  # s: about twice a demonstration
@@ -198,9 +198,10 @@ class Navigate(base.Task):
     Action: the body-frame offset (Dx [m], Dy [m], Dalpha [rad]) for one sample period,
     bounded by the base's speed limits; executed smoothly within the period.
     Observation: `sonar` (24 readings, m) and `odometry` (the body-frame offset actually
-    executed during the last period); with `sensor="laser"` also `laser`, the laser scanners'
-    24 sectors (`priamos_mj.laser`), whose noise has its own stream, so that the start pose and
-    the sonar's readings are those of the sonar run. The true pose is not observed;
+    executed during the last period); with `sensor="laser"` (or "laser_front") also an
+    observation of that name, the laser scanners' 24 sectors (`priamos_mj.laser`), whose noise
+    has its own stream, so that the start pose and the sonar's readings are those of the sonar
+    run. The true pose is not observed;
     `privileged(physics)` gives it to teachers and evaluators.
     Reward: in [0, 1], 1 inside the goal region (with heading), decaying with distance.
     Termination: reaching the goal (discount 0), a collision (discount 0), a diverging
@@ -225,7 +226,10 @@ class Navigate(base.Task):
         laser_config: laser_model.LaserConfig | None = None,
     ) -> None:
         self.sensor = sensor_spec(sensor).name
-        self.laser_config = laser_config or laser_model.DEFAULT_CONFIG
+        self._has_laser = self.sensor in LASERS
+        self.laser_config = laser_config or laser_model.SENSOR_CONFIGS.get(
+            self.sensor, laser_model.DEFAULT_CONFIG
+        )
         self._laser_noise: np.random.Generator | None = None
         self._laser: np.ndarray | None = None
         if not isinstance(end_at_goal, bool):
@@ -276,7 +280,7 @@ class Navigate(base.Task):
         # base.Task.initialize_episode calls after_step: odometry from this pose (zero), one scan.
         self._pose_before = physics.planar_floats()
         self._heading_before = cos_sin(self._pose_before[2])
-        if self.sensor == "laser":
+        if self._has_laser:
             self._laser_noise = laser_model.episode_noise(self.random)
         super().initialize_episode(physics)
 
@@ -303,7 +307,7 @@ class Navigate(base.Task):
         c, s = self._heading_before  # the frame at the period's start
         self._odometry = np.array([c * dx + s * dy, -s * dx + c * dy, dalpha])
         self._scan = sonar_model.scan(physics, self.random, self.sonar_config)
-        if self.sensor == "laser":
+        if self._has_laser:
             self._laser = laser_model.read(physics, self._laser_noise, self.laser_config)
 
     # -- specs ----------------------------------------------------------------------------
@@ -335,13 +339,13 @@ class Navigate(base.Task):
             ),
             odometry=specs.Array((3,), np.float64, name="odometry"),
         )
-        if self.sensor == "laser":
-            spec["laser"] = specs.BoundedArray(
+        if self._has_laser:
+            spec[self.sensor] = specs.BoundedArray(
                 (sonar_model.NUM_SENSORS,),
                 np.float64,
                 0.0,
                 self.laser_config.max_range,
-                name="laser",
+                name=self.sensor,
             )
         return spec
 
@@ -351,8 +355,8 @@ class Navigate(base.Task):
         obs = collections.OrderedDict(
             sonar=self._scan.readings.copy(), odometry=self._odometry.copy()
         )
-        if self.sensor == "laser":
-            obs["laser"] = self._laser.copy()
+        if self._has_laser:
+            obs[self.sensor] = self._laser.copy()
         return obs
 
     # -- outcome --------------------------------------------------------------------------

@@ -181,18 +181,18 @@ class Episode:
             self.env_seed = int(self.env_seed)
 
     def readings(self, sensor: str = "sonar") -> np.ndarray:
-        """The (T, 24) readings of `sensor` ("sonar" or "laser"); a file recorded without the
-        laser is refused with what to do."""
+        """The (T, 24) readings of `sensor` ("sonar", or a laser: the file's `laser` holds the
+        one it was recorded with); a file recorded without a laser is refused with what to do."""
         if sensor == "sonar":
             return self.sonar
-        if sensor == "laser":
+        if sensor in ("laser", "laser_front"):
             if self.laser is None:
                 raise ValueError(
                     "laser: this demonstration holds no laser readings; record it with "
                     "--sensor laser (or learn with --sensor sonar)"
                 )
             return self.laser
-        raise ValueError(f"sensor: expected 'sonar' or 'laser', got {sensor!r}")
+        raise ValueError(f"sensor: expected 'sonar', 'laser' or 'laser_front', got {sensor!r}")
 
     @property
     def num_samples(self) -> int:

@@ -4,6 +4,7 @@ LMS200-class scanners back to back, reduced to the sonar ring's 24 sectors."""
 from priamos_mj.laser.model import (
     DEFAULT_CONFIG,
     SCANNER_SITES,
+    SENSOR_CONFIGS,
     LaserConfig,
     LaserScan,
     episode_noise,
@@ -15,6 +16,7 @@ from priamos_mj.laser.model import (
 __all__ = [
     "DEFAULT_CONFIG",
     "SCANNER_SITES",
+    "SENSOR_CONFIGS",
     "LaserConfig",
     "LaserScan",
     "episode_noise",

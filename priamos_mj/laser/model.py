@@ -69,6 +69,8 @@ class LaserConfig:
 
 
 DEFAULT_CONFIG = LaserConfig()
+# The scanners of each laser sensor of `priamos_mj.sensors`.
+SENSOR_CONFIGS = {"laser": DEFAULT_CONFIG, "laser_front": LaserConfig(scanners=("laser_front",))}
 
 
 @dataclasses.dataclass(frozen=True)

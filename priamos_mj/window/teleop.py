@@ -329,7 +329,7 @@ def run_viewer(
                 if time.monotonic() >= next_tick and session.due():
                     next_tick = time.monotonic() + period
                     session.tick()
-                shown = session.buffer.laser if session.sensor == "laser" else session.buffer.sonar
+                shown = session.buffer.sonar if session.sensor == "sonar" else session.buffer.laser
                 viewer.set_readings(shown[-1], session.sensor)
                 viewer.set_overlay(session.overlay(viewer.view))
                 viewer.sync()

@@ -184,3 +184,15 @@ def test_a_laser_skill_names_its_sensor_and_runs_only_on_it(laser_demos, tmp_pat
     with pytest.raises(SystemExit) as ok:
         cli.main([*base, "--out", str(out)])
     assert ok.value.code == 0 and '"sensor": "laser"' in out.read_text()
+
+
+def test_the_front_scanner_alone_sees_ahead_and_loses_the_rear(laser_demos):
+    env = suite.load("docking", {"random": 0, "sensor": "laser_front"})
+    obs = env.reset().observation
+    assert "laser" not in obs
+    front = obs["laser_front"]
+    assert np.all(front[7:18] == LOST)  # no beam of a front scanner reaches them
+    assert np.all(front[[0, 1, 2, 3, 4, 5, 6, 18, 19, 20, 21, 22, 23]] < LOST)
+    # Both-scanner recordings are not the front scanner's: refused, naming both.
+    with pytest.raises(ValueError, match="the laser's readings, not the laser_front's"):
+        learn_from_files([laser_demos], sensor="laser_front")
