@@ -92,7 +92,9 @@ def test_a_bad_laser_config_is_refused_by_name():
 
 
 def test_an_unknown_sensor_is_refused_naming_the_known_ones():
-    with pytest.raises(ValueError, match=r"sensor: expected one of \['laser', 'sonar'\]"):
+    with pytest.raises(
+        ValueError, match=r"sensor: expected one of \['laser', 'laser_front', 'sonar'\]"
+    ):
         suite.load("corner_t", {"sensor": "radar"})
     with pytest.raises(ValueError, match="sensor"):
         sensor_spec("lidar")
