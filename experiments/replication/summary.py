@@ -63,6 +63,11 @@ def _starts_summary(evaluations: Sequence[dict]) -> dict[str, Any]:
     out = wilson(sum(e["success"] for e in evaluations), starts)
     out["starts"] = starts
     out["per_seed"] = [e["success"] for e in evaluations]
+    # Wilson's interval treats every start as independent; the starts of one seed share its
+    # demonstrations and skill. Over the seeds' own rates, Student's t gives what another draw
+    # of seeds would move the rate by (measured: more than Wilson's interval says).
+    over = mean_interval([e["success"] / e["starts"] for e in evaluations])
+    out["over_seeds"] = {**over, "lo": max(0.0, over["lo"]), "hi": min(1.0, over["hi"])}
     if all("runs" in e for e in evaluations):
         out["ends"] = count_columns(r["end"] for e in evaluations for r in e["runs"])
         hits = [sum(r["end"]["kind"] == "collision" for r in e["runs"]) for e in evaluations]

@@ -188,3 +188,18 @@ def test_too_little_evidence_for_the_operator_names_the_file_and_the_way_out(tmp
     message = str(refused.value)
     assert message.startswith(f"--allowed auto: cannot find the operator's sensors in {path}")
     assert "--allowed all" in message and "readings_list" not in message
+
+
+def test_fresh_starts_get_an_interval_over_the_seeds_rates_as_well():
+    runs = [
+        {"tables": {"3": _row(won, 4, _shown([True, False]))}}
+        for won in (4, 4, 0, 0)  # two seeds whose skill always docks, two that never do
+    ]
+    before = summarize(runs, "3", 1)["before"]
+    assert before["rate"] == pytest.approx(0.5)
+    # Wilson's over the 16 starts as if independent, Student's t over the 4 seeds' rates: the
+    # seeds disagree completely, so the second is far wider (and clipped to [0, 1]).
+    over = before["over_seeds"]
+    assert over["mean"] == pytest.approx(0.5)
+    assert over["lo"] == 0.0 and over["hi"] == 1.0
+    assert before["hi"] - before["lo"] < over["hi"] - over["lo"]
