@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from priamos_mj import rerun_log, set_pose, sonar, suite
+from priamos_mj import laser, rerun_log, set_pose, sonar, suite
 
 RERUN = Path(sys.executable).with_name("rerun")
 T = 16
@@ -195,3 +195,20 @@ def test_insertions_are_told_apart():
     assert rerun_log.is_insertion({"step": 0, "kind": "abort", "label": "goal"})
     assert not rerun_log.is_insertion({"step": 0, "kind": "abort", "label": None})
     assert not rerun_log.is_insertion({"step": 0, "kind": "goal_fired", "correct": True})
+
+
+def test_a_laser_trial_is_drawn_under_its_own_entity(tmp_path, trial):
+    poses, _ = trial
+    physics = suite.load("corner_t").physics
+    readings = []
+    for x, y, yaw in poses:
+        set_pose(physics, x, y, yaw)
+        readings.append(laser.read(physics))
+    path = rerun_log.log_trial(
+        tmp_path / "laser.rrd", "corner_t", poses, np.asarray(readings), sensor="laser"
+    )
+    rows = entity_rows(path)
+    assert rows["/world/robot/laser"] == T + 1 and "/world/robot/sonar" not in rows
+    assert "/world/robot/laser/echoes" in rows
+    with pytest.raises(ValueError, match="sensor"):
+        rerun_log.log_trial(tmp_path / "x.rrd", "corner_t", poses, readings, sensor="radar")
