@@ -7,6 +7,7 @@ import numpy as np
 import priamos_mj.demos.impairment as impairment
 from priamos_mj.demos.file_format import DemoSet
 from priamos_mj.readings import MAX_RANGE, MIN_VALID, NUM_SENSORS, valid
+from priamos_mj.sensors import SENSORS
 
 
 def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
@@ -45,6 +46,19 @@ def summarize(demo_set: DemoSet, *, detect: bool = True) -> str:
         lines.append(
             "  " + "  ".join(f"s{j:02d} {valid_counts[j]:5d}" for j in range(row, row + 6))
         )
+    if all(e.laser is not None for e in eps):
+        name = demo_set.env_kwargs.get("sensor", "laser") if demo_set.env_kwargs else "laser"
+        spec = SENSORS.get(name, SENSORS["laser"])
+        laser = np.concatenate([e.laser for e in eps])
+        laser_counts = valid(laser, spec.valid_lo, spec.valid_hi).sum(axis=0)
+        lines.append(
+            f"also recorded: {name} (learn with --sensor {name}); valid sectors "
+            f"({spec.valid_lo:g} <= y < {spec.valid_hi:g} m):"
+        )
+        for row in range(0, NUM_SENSORS, 6):
+            lines.append(
+                "  " + "  ".join(f"s{j:02d} {laser_counts[j]:5d}" for j in range(row, row + 6))
+            )
     truth = sorted({s for e in eps for s in e.operator_sensors})
     varies = len({tuple(e.operator_sensors) for e in eps}) > 1
     lines.append("operator-impaired sensors:")

@@ -152,6 +152,7 @@ def laser_demos(tmp_path_factory):
 def test_a_laser_recording_keeps_both_sensors_and_names_the_laser(laser_demos):
     loaded = demos.load(laser_demos)
     assert loaded.env_kwargs["sensor"] == "laser"
+    assert "also recorded: laser (learn with --sensor laser)" in demos.summarize(loaded)
     for e in loaded.episodes:
         assert e.laser.shape == e.sonar.shape
         assert np.array_equal(e.readings("laser"), e.laser)
