@@ -69,8 +69,12 @@ def _rate(s: dict) -> str:
 
 
 def _with_collisions(s: dict) -> str:
-    """Success, and beside it the collisions per run where the runs were kept."""
-    text = f"success {_rate(s)} (per seed: {s['per_seed']})"
+    """Success (Wilson's interval over the starts, then Student's over the seeds' own rates,
+    which is wider where the seeds' skills differ), and beside it the collisions per run where
+    the runs were kept."""
+    over = s.get("over_seeds")
+    spread = "" if over is None else f", over the seeds [{over['lo']:.2f}, {over['hi']:.2f}]"
+    text = f"success {_rate(s)}{spread} (per seed: {s['per_seed']})"
     c = s.get("collisions")
     if c is not None:
         text += f"; collisions {c['count']} of {s['starts']}, {_rate(c)} per run"

@@ -203,3 +203,7 @@ def test_fresh_starts_get_an_interval_over_the_seeds_rates_as_well():
     assert over["mean"] == pytest.approx(0.5)
     assert over["lo"] == 0.0 and over["hi"] == 1.0
     assert before["hi"] - before["lo"] < over["hi"] - over["lo"]
+    assert "0.50 [" in table_markdown("3", summarize(runs, "3", 1), 1)
+    assert ", over the seeds [0.00, 1.00] (per seed: [4, 4, 0, 0])" in table_markdown(
+        "3", summarize(runs, "3", 1), 1
+    )
