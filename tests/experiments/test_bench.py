@@ -7,6 +7,7 @@ import pytest
 
 from experiments import bench, cli
 from experiments.bench import report as bench_report
+from priamos_mj import suite
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +71,8 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
     figures += [seconds["rbf_forward_batch_over_loop"]]
     for figure in figures:
         assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
-    assert seconds["env_step_over_physics"]["corner_t"]["sub_steps"] == 200
+    period_steps = round(1.0 / suite.load("corner_t").physics.timestep())  # 200 at 5 ms
+    assert seconds["env_step_over_physics"]["corner_t"]["sub_steps"] == period_steps
     assert seconds["learn_over_physics"]["demonstrations"] == 2
     assert result["profile_corner_t_control_step"]
     for entry in result["profile_corner_t_control_step"]:

@@ -80,15 +80,16 @@ def test_one_second_of_random_commands_gives_no_warnings(path) -> None:
     set_pose(physics, *site_pose(physics, "start_region"))
     rng = np.random.default_rng(20240601)
     start = np.array(get_pose(physics))
-    # Half a second of raw servo set-points drawn around the current pose, within what the
+    # 0.4 s of raw servo set-points drawn around the current pose, within what the
     # base can reach in half a sample period.
     reach = base.offset_bounds(0.5)
-    while data.time < 0.5 - 1e-9:
+    burst = max(1, round(0.04 / model.opt.timestep))  # 40 ms per set-point, whatever the step
+    while data.time < 0.4 - 1e-9:
         data.ctrl[:] = np.array(get_pose(physics)) + rng.uniform(-reach, reach)
-        for _ in range(10):
+        for _ in range(burst):
             mujoco.mj_step(model, data)
-    # Half a second of body-frame offsets over their whole range, through the base planner.
-    period = 0.125
+    # 0.6 s of body-frame offsets over their whole range, through the base planner.
+    period = 0.2
     bounds = base.offset_bounds(period)
     while data.time < 1.0 - 1e-9:
         base.execute_offset(physics, rng.uniform(-bounds, bounds), period)

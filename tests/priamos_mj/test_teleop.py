@@ -165,7 +165,8 @@ def test_substep_callback_sees_the_motion_within_a_period(session):
     session.handle_key(teleop.KEY_UP)
     session.tick()
     physics.substep_callback = None
-    assert len(seen) == 10  # 200 sub-steps, every 20th
+    sub_steps = round(session.env.control_timestep() / physics.timestep())
+    assert len(seen) == -(-sub_steps // 20)  # every 20th of the period's sub-steps (10 of 200)
     progress = np.linalg.norm(np.array(seen) - seen[0], axis=1)
     assert np.all(np.diff(progress) > 0), "the robot moves on between the frames"
     assert 0.05 < progress[-1] < 0.1  # most of the 0.1 m step, shown before its end
