@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from priamos_mj.sensors import SENSORS
+from priamos_mj.sensors import DEFAULT_SENSOR, SENSORS
 
 SEED_MAX = 2**32 - 1  # an environment's random state takes seeds 0..2**32 - 1
 TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
@@ -57,10 +57,10 @@ def add_sensor_argument(parser: argparse.ArgumentParser, *, of_skill: bool = Fal
     """`--sensor sonar|laser` (`priamos_mj.sensors`). `of_skill`: the command runs a skill, whose
     file names its sensor, so the default is the skill's own and a different one is refused."""
     kinds = ", ".join(f"'{name}': {spec.description}" for name, spec in SENSORS.items())
-    default = "the skill's own (its file names it)" if of_skill else "sonar"
+    default = "the skill's own (its file names it)" if of_skill else DEFAULT_SENSOR
     parser.add_argument(
         "--sensor",
         choices=sorted(SENSORS),
-        default=None if of_skill else "sonar",
+        default=None if of_skill else DEFAULT_SENSOR,
         help=f"the range sensor the skill reads; {kinds} (default: {default})",
     )

@@ -19,7 +19,7 @@ from learning.skill import Skill, sensor_of
 from priamos_mj import demos, env_pool, suite
 from priamos_mj.demos.impairment import agreement, detect_impaired_sensors
 from priamos_mj.run_end import end_facts, succeeded
-from priamos_mj.sensors import DEFAULT_SENSOR, sensor_spec
+from priamos_mj.sensors import DEFAULT_SENSOR, sensor_setting, sensor_spec
 from priamos_mj.sonar import NUM_SENSORS
 
 
@@ -95,9 +95,9 @@ def sensor_task_kwargs(skill: Skill, task_kwargs: dict | None) -> dict:
     (nothing is added for the sonar, which every task carries)."""
     kwargs = dict(task_kwargs or {})
     sensor = sensor_of(skill)
-    if sensor != DEFAULT_SENSOR:
-        given = kwargs.setdefault("sensor", sensor)
-        if given != sensor:
+    for key, value in sensor_setting(sensor).items():
+        given = kwargs.setdefault(key, value)
+        if given != value:
             raise ValueError(
                 f"sensor: the skill was learned from the {sensor}, but the task is set to {given}"
             )

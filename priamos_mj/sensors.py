@@ -29,6 +29,10 @@ class SensorSpec:
     description: str
 
 
+# SICK LMS200 (models/README.md): 8 m in its mm mode, 10 mm resolution; a return is valid from
+# the scanner's front glass on (no blind zone is specified). One scanner or two, the same.
+_LMS200 = {"lost": 8.0, "valid_lo": 0.0, "valid_hi": 8.0, "resolution": 0.01}
+
 SENSORS: dict[str, SensorSpec] = {
     "sonar": SensorSpec(
         "sonar",
@@ -38,22 +42,14 @@ SENSORS: dict[str, SensorSpec] = {
         resolution=0.05,
         description="24 Polaroid-type ultrasonic sensors (the paper's)",
     ),
-    # SICK LMS200 (models/README.md): 8 m in its mm mode, 10 mm resolution; a return is valid
-    # from the scanner's front glass on (no blind zone is specified).
     "laser": SensorSpec(
         "laser",
-        lost=8.0,
-        valid_lo=0.0,
-        valid_hi=8.0,
-        resolution=0.01,
+        **_LMS200,
         description="two SICK LMS200-class laser scanners back to back, in 24 sectors",
     ),
     "laser_front": SensorSpec(
         "laser_front",
-        lost=8.0,
-        valid_lo=0.0,
-        valid_hi=8.0,
-        resolution=0.01,
+        **_LMS200,
         description="one such scanner, 180 degrees in front (the rear sectors read lost)",
     ),
 }
@@ -66,3 +62,10 @@ def sensor_spec(name: str) -> SensorSpec:
     if not isinstance(name, str) or name not in SENSORS:
         raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {name!r}")
     return SENSORS[name]
+
+
+def sensor_setting(sensor: str) -> dict[str, str]:
+    """The task setting that makes a suite task observe `sensor`: none for the sonar, which
+    every task carries (so that a sonar task's settings stay as they were)."""
+    name = sensor_spec(sensor).name
+    return {} if name == DEFAULT_SENSOR else {"sensor": name}

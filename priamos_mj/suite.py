@@ -201,8 +201,8 @@ class Navigate(base.Task):
     executed during the last period); with `sensor="laser"` (or "laser_front") also an
     observation of that name, the laser scanners' 24 sectors (`priamos_mj.laser`), whose noise
     has its own stream, so that the start pose and the sonar's readings are those of the sonar
-    run. The true pose is not observed;
-    `privileged(physics)` gives it to teachers and evaluators.
+    run. The true pose is not observed; `privileged(physics)` gives it to teachers and
+    evaluators.
     Reward: in [0, 1], 1 inside the goal region (with heading), decaying with distance.
     Termination: reaching the goal (discount 0), a collision (discount 0), a diverging
     simulation (discount 0); the time limit ends with discount 1. With `end_at_goal=False`

@@ -23,7 +23,7 @@ from shimmy import DmControlCompatibilityV0
 
 from learning.skill import sensor_of
 from priamos_mj import suite
-from priamos_mj.sensors import sensor_spec
+from priamos_mj.sensors import sensor_setting, sensor_spec
 
 MISSING = (
     "ppo skipped: stable-baselines3 is not installed "
@@ -78,9 +78,7 @@ def make_env(
         metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
 
         def __init__(self) -> None:
-            kwargs = {"random": episode_seed(0), "end_at_goal": False}
-            if sensor != "sonar":
-                kwargs["sensor"] = sensor
+            kwargs = {"random": episode_seed(0), "end_at_goal": False, **sensor_setting(sensor)}
             self.view = DmControlCompatibilityV0(suite.load(task, kwargs))
             self.dm_env = self.view._env
             n_x = len(skill.sensors) * (skill.p + 1)

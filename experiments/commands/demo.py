@@ -23,6 +23,7 @@ from priamos_mj import demos, minari_io, rosbag, scene_geometry, suite
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.readings import NUM_SENSORS
 from priamos_mj.recording import record
+from priamos_mj.sensors import sensor_setting
 from priamos_mj.window.display import has_display
 from priamos_mj.window.teleop import run_viewer
 
@@ -127,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
             args.out,
             overwrite=args.overwrite,
             operator=operator,
-            task_kwargs={"sensor": args.sensor} if args.sensor != "sonar" else None,
+            task_kwargs=sensor_setting(args.sensor),
         )
         samples = []
         progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")

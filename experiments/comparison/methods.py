@@ -36,6 +36,7 @@ from learning.preprocess import action_norm
 from learning.skill import Skill, sensor_of
 from priamos_mj import demos, recording, suite
 from priamos_mj.run_end import end_facts, succeeded
+from priamos_mj.sensors import sensor_setting
 from priamos_mj.teacher import TEACHERS, ScriptedTeacher
 from priamos_mj.users import SimulatedUser, UserConfig
 from priamos_mj.users.simulated import WATCHING_HORIZON
@@ -53,8 +54,7 @@ def demonstrations(task: str, seed: int, folder: Path, config: LearnConfig, sens
     learned_in = LEARNED_IN[task]
     path = folder / f"{learned_in}.hdf5"
     if not path.exists():
-        kwargs = {"sensor": sensor} if sensor != "sonar" else None
-        count = DEMONSTRATIONS[learned_in]
+        count, kwargs = DEMONSTRATIONS[learned_in], sensor_setting(sensor)
         list(recording.record(learned_in, count, seed, path, task_kwargs=kwargs))
     skill, _, _, _ = learn_from_files([path], "auto", config, sensor=sensor)
     demo_set = demos.load(path)

@@ -9,7 +9,7 @@ from typing import Any
 
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
-from priamos_mj.sensors import DEFAULT_SENSOR, SENSORS
+from priamos_mj.sensors import DEFAULT_SENSOR, sensor_setting, sensor_spec
 from priamos_mj.suite import DOCKING_BAYS
 from priamos_mj.suite import physics_step as check_physics_step
 from priamos_mj.users.simulated import WATCHING_HORIZON
@@ -94,8 +94,7 @@ class ReplicateConfig:
             raise ValueError(
                 f"docking_bay: expected one of {list(DOCKING_BAYS)}, got {self.docking_bay!r}"
             )
-        if self.sensor not in SENSORS:
-            raise ValueError(f"sensor: expected one of {sorted(SENSORS)}, got {self.sensor!r}")
+        sensor_spec(self.sensor)  # refuses an unknown one, naming the known ones
         r = self.sensor_resolution
         if r is not None and not (isinstance(r, int | float) and 0 < r < float("inf")):
             raise ValueError(f"--sensor-resolution: expected metres > 0, got {r!r}")
@@ -118,8 +117,7 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
         kwargs["start_scale"] = float(config.start_scale)
     if task == "docking" and config.docking_bay != "sensed":
         kwargs["bay"] = config.docking_bay
-    if config.sensor != DEFAULT_SENSOR:
-        kwargs["sensor"] = config.sensor
+    kwargs.update(sensor_setting(config.sensor))
     if config.physics_step is not None:
         kwargs["physics_step"] = float(config.physics_step)
     return kwargs

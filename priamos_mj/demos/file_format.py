@@ -52,6 +52,7 @@ import numpy as np
 
 from priamos_mj.readings import NUM_SENSORS
 from priamos_mj.registration import IDS
+from priamos_mj.sensors import DEFAULT_SENSOR, sensor_spec
 
 FORMAT_VERSION = 1
 
@@ -183,16 +184,15 @@ class Episode:
     def readings(self, sensor: str = "sonar") -> np.ndarray:
         """The (T, 24) readings of `sensor` ("sonar", or a laser: the file's `laser` holds the
         one it was recorded with); a file recorded without a laser is refused with what to do."""
-        if sensor == "sonar":
+        name = sensor_spec(sensor).name
+        if name == DEFAULT_SENSOR:
             return self.sonar
-        if sensor in ("laser", "laser_front"):
-            if self.laser is None:
-                raise ValueError(
-                    "laser: this demonstration holds no laser readings; record it with "
-                    "--sensor laser (or learn with --sensor sonar)"
-                )
-            return self.laser
-        raise ValueError(f"sensor: expected 'sonar', 'laser' or 'laser_front', got {sensor!r}")
+        if self.laser is None:
+            raise ValueError(
+                f"{name}: this demonstration holds no laser readings; record it with "
+                f"--sensor {name} (or learn with --sensor {DEFAULT_SENSOR})"
+            )
+        return self.laser
 
     @property
     def num_samples(self) -> int:

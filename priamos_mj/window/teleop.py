@@ -33,7 +33,7 @@ import numpy as np
 from priamos_mj import demos
 from priamos_mj.operator import OperatorConfig
 from priamos_mj.recording import EpisodeBuffer, demonstration_env
-from priamos_mj.sensors import sensor_spec
+from priamos_mj.sensors import sensor_setting, sensor_spec
 from priamos_mj.sonar import sensor_layout
 from priamos_mj.window.viewer import OverlayText, open_viewer
 
@@ -158,7 +158,7 @@ class TeleopSession:
         self.message = ""
         self._pending: tuple[int, int, int] | None = None
         self._end: str | None = None
-        sensor_kwargs = {"sensor": self.sensor} if self.sensor != "sonar" else {}
+        sensor_kwargs = sensor_setting(self.sensor)
         self.env = demonstration_env(task, seed, self.operator, sensor_kwargs)
         positions, directions = sensor_layout(self.env.physics)
         self.writer = demos.DemoWriter(
