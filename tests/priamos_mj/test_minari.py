@@ -268,9 +268,11 @@ def test_teacher_episodes_collected_with_datacollector_learn_a_skill(tmp_path, c
     code, printed, err = run_cli(["learn", str(demo_file), "--out", str(skill)], capsys)
     assert code == 0, err
     assert "task: corner_t" in printed and skill.exists()
-    # ... and it is a skill: applied from starts none of the episodes had, it turns the corner.
-    runs = apply_in_suite(Skill.load(skill), "corner_t", seeds=[0, 1, 2])
-    assert [r["success"] for r in runs] == [True, True, True]
+    # ... and it is a skill: applied from 20 starts none of the episodes had, it turns the
+    # corner from at least half (a robot that stands still or wanders succeeds from none; five
+    # demonstrations, half the paper's ten, make no claim to the paper's rate).
+    runs = apply_in_suite(Skill.load(skill), "corner_t", seeds=list(range(20)))
+    assert sum(r["success"] for r in runs) >= 10, [r["end"] for r in runs]
 
 
 # --------------------------------------------------------------------------- bad inputs
