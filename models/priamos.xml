@@ -8,7 +8,7 @@
   -->
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.005" integrator="implicitfast"/>
+  <option timestep="0.008" integrator="implicitfast"/>
 
   <default>
     <default class="priamos">

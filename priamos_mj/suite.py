@@ -73,14 +73,15 @@ def _make(
     return Environment(physics, task, control_timestep=task.sample_period, **environment_kwargs)
 
 
-# The physics step (s) of models/priamos.xml: the fine step the coarser ones are measured
-# against (models/README.md, "The physics step").
+# The fine physics step (s) the model's own (models/priamos.xml, 8 ms) was chosen against, and
+# that every coarser step is measured against (models/README.md, "The physics step"); the
+# replication before that choice ran at it (`task_kwargs={"physics_step": FINE_PHYSICS_STEP}`).
 FINE_PHYSICS_STEP = 0.005
 
 
 def physics_step(step: Any, sample_period: float) -> float:
-    """A physics step (s) for a task: `task_kwargs={"physics_step": 0.008}` runs the model at
-    it instead of its own (FINE_PHYSICS_STEP); it must split the sample period into whole
+    """A physics step (s) for a task: `task_kwargs={"physics_step": 0.005}` runs the model at
+    it instead of its own (8 ms); it must split the sample period into whole
     sub-steps, so that every period ends on a sample."""
     ok = isinstance(step, int | float) and not isinstance(step, bool) and np.isfinite(step)
     if not ok or step <= 0 or step > sample_period:

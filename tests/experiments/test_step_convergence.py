@@ -23,7 +23,10 @@ from priamos_mj import suite
 def test_a_task_runs_at_the_step_it_is_given_and_refuses_one_that_does_not_split_the_period():
     env = suite.load("corner_t", {"physics_step": 0.01})
     assert env.physics.timestep() == 0.01
-    assert suite.load("corner_t").physics.timestep() == suite.FINE_PHYSICS_STEP  # the model's
+    # The model's own step, the one the principle chose (models/README.md), and the fine one.
+    assert suite.load("corner_t").physics.timestep() == 0.008
+    fine = suite.load("corner_t", {"physics_step": suite.FINE_PHYSICS_STEP})
+    assert fine.physics.timestep() == 0.005
     for bad in (0.003, 0.0, -0.01, 2.0, float("nan"), "0.01", True):
         with pytest.raises(ValueError, match="physics_step"):
             suite.load("corner_t", {"physics_step": bad})
