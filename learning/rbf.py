@@ -174,6 +174,40 @@ class RBFNetwork(nn.Module):
         """Output for x (batch, inputs) or (inputs,), clipped to [out_lo, out_hi]: (batch, m)."""
         return torch.clamp(self.raw_forward(x), self.out_lo, self.out_hi)
 
+    # --- one state, in numpy: what a skill asks every control step. A torch call costs a few
+    # microseconds whatever its size, and a forward is a dozen of them on a few hundred units;
+    # numpy's calls cost less than a fifth of that. The arithmetic is the same, in float64,
+    # but the sums may add in another order than torch's: the last bit can differ.
+    def _one_state(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.n_inputs,):
+            raise ValueError(f"x: expected one state of shape ({self.n_inputs},), got {x.shape}")
+        if not all(map(math.isfinite, x.tolist())):
+            raise ValueError("x: expected finite inputs")
+        if self.n_units == 0:
+            raise ValueError("RBFNetwork has no units; insert one or build it from data")
+        return x
+
+    def log_activations_one(self, x: np.ndarray) -> np.ndarray:
+        """`log_activations` of one state (n,), as numpy: shape (units,)."""
+        x = self._one_state(x)
+        d = x - self.centers.detach().numpy()
+        w = self.widths.detach().numpy()
+        return -np.einsum("ij,ij->i", d, d) / (w * w)
+
+    def activations_one(self, x: np.ndarray) -> np.ndarray:
+        """`activations` of one state (n,), as numpy: shape (units,)."""
+        return np.exp(self.log_activations_one(x))
+
+    def forward_one(self, x: np.ndarray) -> np.ndarray:
+        """`forward` of one state (n,), as numpy: shape (outputs,), clipped to the bounds."""
+        a = self.log_activations_one(x)
+        g = np.exp(a - a.max())  # softmax, as torch forms it: shifted by the maximum
+        g /= g.sum()
+        out = g @ self.weights.detach().numpy()
+        # minimum(maximum()) is np.clip's result at a third of its cost on three values
+        return np.minimum(np.maximum(out, self.out_lo.numpy()), self.out_hi.numpy())
+
     def is_novel(self, x: ArrayLike, r_min: float) -> torch.Tensor:
         """True where every activation is below r_min (Section 6), shape (batch,)."""
         a = self.activations(x)

@@ -44,7 +44,6 @@ from typing import Any
 
 import dm_env
 import numpy as np
-import torch
 
 from learning import anatomy
 from learning.adaptation import (
@@ -138,8 +137,7 @@ def _run(
             return EPISODE_END, resumes
         if len(rec.actions) >= config.max_steps:
             return STEP_LIMIT, resumes
-        with torch.no_grad():
-            novel = bool(skill.control.is_novel(x, config.r_min)[0])
+        novel = bool((skill.activations(x) < config.r_min).all())  # Section 6's novelty
         if config.extend:  # toward new situations, C_S and r_S each by its own activations
             asked = corrective
             if asked is None and config.ask_user_action:
@@ -164,8 +162,7 @@ def _run(
             follow(len(rec.actions), u, expected)
         if user.abort(len(rec.actions), u):
             return ABORTED, resumes
-        with torch.no_grad():
-            act_max = float(skill.control.activations(x).max())
+        act_max = float(skill.activations(x).max())
         rec.states.append(x)
         rec.actions.append(u)
         rec.greedy.append(greedy)

@@ -172,21 +172,18 @@ class Skill:
 
     def act(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
         """C_S(x) as a full-size action: irrelevant components zero, clipped to the bounds."""
-        with torch.no_grad():
-            out = self.control(np.asarray(x, dtype=np.float64))[0].numpy()
+        out = self.control.forward_one(x)
         u = np.zeros(self.n_actions)
         u[self.actions] = out
         return np.clip(u, self.action_lo, self.action_hi)
 
     def evaluate(self, x: Sequence[float] | np.ndarray) -> float:
         """r_S(x), the critic's evaluation of state x."""
-        with torch.no_grad():
-            return float(self.critic(np.asarray(x, dtype=np.float64))[0, 0])
+        return float(self.critic.forward_one(x)[0])
 
     def activations(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
         """C_S's unit activations at x, shape (units,)."""
-        with torch.no_grad():
-            return self.control.activations(np.asarray(x, dtype=np.float64))[0].numpy()
+        return self.control.activations_one(x)
 
     def at_goal(self, readings: Sequence[float] | np.ndarray) -> bool:
         """t_S: does the latest reading lie in a goal region?"""
