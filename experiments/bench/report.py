@@ -150,6 +150,8 @@ def format_report(result: dict[str, Any]) -> str:
         row("laser_over_physics", "corner_t", seconds["laser_over_physics"])
     rbf = seconds["rbf_forward_batch_over_loop"]
     row("rbf_forward_batch_over_loop", "corner_t", rbf)
+    if "skill_step_over_physics" in seconds:
+        row("skill_step_over_physics", "corner_t", seconds["skill_step_over_physics"])
     learn = seconds["learn_over_physics"]
     row("learn_over_physics", "corner_t", learn)
     if "replicate_over_physics" in seconds:

@@ -19,6 +19,10 @@ step of its own and each step over its own bare physics; the scans repeat by rep
 states), so that both columns come from one run.
 - `rbf_forward_batch_over_loop`: the corner skill's C_S on a batch of states, over one forward
   per state.
+- `skill_step_over_physics`: what the corner skill computes at one control step (action, C_S's
+  activations, r_S's evaluation; `Skill.act`, `.activations`, `.evaluate`) over the bare physics
+  of one control period; "before" is the same through torch (`experiments.bench.
+  skill_reference`), timed on the same states in the same run.
 - `learn_over_physics`: `learning.pipeline.learn_skill` on the corner_t demonstrations over the
   bare physics of all their control steps.
 - `replicate_over_physics` and `parallel_speedup`: one seed of `priamos replicate` over its bare
@@ -44,6 +48,7 @@ import torch
 
 from experiments.backends import timed_call
 from experiments.bench import reference as bench_reference
+from experiments.bench.skill_reference import skill_step_numpy, skill_step_torch
 from experiments.pool import WorkerPool
 from experiments.replication import ReplicateConfig, replicate_seed
 from learning.pipeline import learn_skill
@@ -203,7 +208,8 @@ def _record_corner_demos(count: int) -> list:
 
 
 def learn_and_rbf(repeats: int, demonstrations: int = 10) -> dict[str, dict[str, float]]:
-    """`learn_over_physics` and `rbf_forward_batch_over_loop`, from corner_t demonstrations."""
+    """`learn_over_physics`, `rbf_forward_batch_over_loop` and `skill_step_over_physics`, from
+    corner_t demonstrations."""
     episodes = _record_corner_demos(demonstrations)
     pairs = [(e.sonar, e.actions) for e in episodes]
     impaired = detect_impaired_sensors([e.sonar for e in episodes])
@@ -244,6 +250,25 @@ def learn_and_rbf(repeats: int, demonstrations: int = 10) -> dict[str, dict[str,
             if k >= WARMUP:
                 batch.append(t_batch)
                 loop.append(t_loop)
+    # One control step's network calls on each state, now (numpy) and before (torch), each
+    # over the bare physics of as many control periods, timed right after it.
+    states = [row[0].numpy() for row in rows]
+
+    def periods() -> None:
+        mujoco.mj_copyData(s.scratch, s.model, start)
+        s.bare_physics(len(states))
+
+    step_now, step_before, physics_now, physics_before = [], [], [], []
+    for k in range(WARMUP + repeats):
+        t_now = _timed(lambda: [skill_step_numpy(skill, x) for x in states])
+        p_now = _timed(periods)
+        t_before = _timed(lambda: [skill_step_torch(skill, x) for x in states])
+        p_before = _timed(periods)
+        if k >= WARMUP:
+            step_now.append(t_now)
+            physics_now.append(p_now)
+            step_before.append(t_before)
+            physics_before.append(p_before)
     return {
         "learn_over_physics": {
             **_figure(learned, physics_times),
@@ -255,6 +280,10 @@ def learn_and_rbf(repeats: int, demonstrations: int = 10) -> dict[str, dict[str,
             "units": net.n_units,
             "inputs": net.n_inputs,
             "batch": kept,
+        },
+        "skill_step_over_physics": {
+            **_figure(step_now, physics_now, step_before, physics_before),
+            "states": len(states),
         },
     }
 

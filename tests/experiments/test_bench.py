@@ -25,6 +25,7 @@ def test_every_ratio_is_a_finite_positive_number(result):
         "sonar_over_physics",
         "laser_over_physics",
         "rbf_forward_batch_over_loop",
+        "skill_step_over_physics",
         "learn_over_physics",
     }
     assert set(ratios["env_step_over_physics"]) == {"corner_t"}
@@ -36,7 +37,7 @@ def test_every_ratio_is_a_finite_positive_number(result):
 
 def test_the_step_and_the_sonar_are_also_timed_as_before(result):
     before = result["before_ratios"]
-    assert set(before) == {"env_step_over_physics", "sonar_over_physics"}
+    assert set(before) == {"env_step_over_physics", "sonar_over_physics", "skill_step_over_physics"}
     assert set(before["env_step_over_physics"]) == {"corner_t"}
     seconds = result["seconds_this_machine"]
     for value, figure in [
@@ -68,7 +69,7 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
     figures = [seconds["env_step_over_physics"]["corner_t"]]
     figures += [seconds[k] for k in ("sonar_over_physics", "laser_over_physics")]
     figures += [seconds["learn_over_physics"]]
-    figures += [seconds["rbf_forward_batch_over_loop"]]
+    figures += [seconds["rbf_forward_batch_over_loop"], seconds["skill_step_over_physics"]]
     for figure in figures:
         assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
     period_steps = round(1.0 / suite.load("corner_t").physics.timestep())  # 200 at 5 ms

@@ -58,6 +58,34 @@ def test_bad_inputs():
         RBFNetwork([[0.0]], [0.0], [[1.0]])
 
 
+def test_one_state_in_numpy_agrees_with_the_batched_torch_forward_to_rounding():
+    """What a skill asks every step (`forward_one`, `activations_one`) is the batched forward's
+    arithmetic; only the order of the sums may differ, so the two agree to a few ulps."""
+    rng = np.random.default_rng(0)
+    centers = rng.normal(0.0, 1.0, (200, 13))
+    net = RBFNetwork(
+        centers, rng.uniform(0.2, 1.0, 200), rng.normal(0.0, 1.0, (200, 3)), [-1.0] * 3, [1.0] * 3
+    )
+    with torch.no_grad():
+        for x in centers[:50] + rng.normal(0.0, 0.3, (50, 13)):
+            np.testing.assert_allclose(
+                net.forward_one(x), net(x)[0].numpy(), rtol=1e-12, atol=1e-15
+            )
+            np.testing.assert_allclose(
+                net.activations_one(x), net.activations(x)[0].numpy(), rtol=1e-12, atol=1e-300
+            )
+        far = net.forward_one(np.full(13, 1e6))  # every phi_i underflows: still finite, bounded
+        assert np.isfinite(far).all() and (np.abs(far) <= 1.0).all()
+    x = centers[0]
+    with pytest.raises(ValueError, match=r"one state of shape \(13,\)"):
+        net.forward_one(np.zeros(12))
+    with pytest.raises(ValueError, match="finite"):
+        net.activations_one(np.where(np.arange(13) == 3, np.nan, x))
+    empty = RBFNetwork(np.zeros((0, 13)), np.zeros(0), np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="no units"):
+        empty.forward_one(x)
+
+
 @settings(max_examples=50, deadline=None)
 @given(
     hnp.arrays(np.float64, (4, 3), elements=st.floats(-3, 3)),
