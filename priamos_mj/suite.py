@@ -7,7 +7,9 @@ In dm_control's suite shape: the factories, one `Navigate` task for the three na
 from __future__ import annotations
 
 import collections
+import functools
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 from dm_control.rl import control
@@ -77,6 +79,14 @@ def _make(
 # that every coarser step is measured against (models/README.md, "The physics step"); the
 # replication before that choice ran at it (`task_kwargs={"physics_step": FINE_PHYSICS_STEP}`).
 FINE_PHYSICS_STEP = 0.005
+
+
+@functools.cache
+def model_physics_step() -> float:
+    """The model's own physics step (s), as models/priamos.xml states it: what a task runs at
+    without `physics_step`, and what results made without one were made at."""
+    option = ElementTree.parse(MODELS_DIR / "priamos.xml").getroot().find("option")
+    return float(option.get("timestep"))
 
 
 def physics_step(step: Any, sample_period: float) -> float:

@@ -25,6 +25,7 @@ from experiments.commands import SUMMARIES
 from experiments.comparison import METHODS, TASKS, CompareConfig, compare
 from experiments.outfolder import check_folder, claim
 from experiments.refinement import MAX_SEED
+from priamos_mj import suite
 
 
 def _list(text: str) -> tuple[str, ...]:
@@ -100,7 +101,12 @@ def run(args: argparse.Namespace) -> int:
     )
     out = check_folder(args.out)
     seeds = list(range(args.seeds))
-    settings = {**json.loads(json.dumps(dataclasses.asdict(config))), "seeds": seeds}
+    # The step the tasks run at, so that a folder begun at another model step is not resumed.
+    settings = {
+        **json.loads(json.dumps(dataclasses.asdict(config))),
+        "seeds": seeds,
+        "physics_step": suite.model_physics_step(),
+    }
     found = _found_settings(out) if out.is_dir() else None
     with claim(out, "compare", settings, args.overwrite, OUTPUTS, found):
         return _compare(out, seeds, config, backend)

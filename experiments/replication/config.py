@@ -10,7 +10,7 @@ from typing import Any
 from learning.pipeline import LearnConfig
 from learning.refine import RefineConfig
 from priamos_mj.sensors import DEFAULT_SENSOR, sensor_setting, sensor_spec
-from priamos_mj.suite import DOCKING_BAYS
+from priamos_mj.suite import DOCKING_BAYS, model_physics_step
 from priamos_mj.suite import physics_step as check_physics_step
 from priamos_mj.users.simulated import WATCHING_HORIZON
 
@@ -125,7 +125,12 @@ def task_kwargs(task: str, config: ReplicateConfig) -> dict:
 
 def fingerprint(config: ReplicateConfig) -> dict:
     """The settings that decide a seed's numbers, as JSON (the recordings are not among them):
-    what a resumed folder must match."""
+    what a resumed folder must match, and two runs with equal fingerprints compute the same.
+
+    The physics step is the one the tasks run at, the model's where none is given: a folder
+    begun at the model's earlier 5 ms default is not resumed at its 8 ms one."""
     d = dataclasses.asdict(config)
     d.pop("rerun")
+    if d["physics_step"] is None:
+        d["physics_step"] = model_physics_step()
     return json.loads(json.dumps(d))

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.refinement import MAX_SEED
-from experiments.replication import ReplicateConfig
+from experiments.replication import ReplicateConfig, fingerprint
 
 # Set per seed by the replication itself (the seed, and `user_actions`): not sweepable.
 FIXED = {
@@ -307,13 +307,6 @@ def load_spec(path: str | Path) -> Spec:
             "expected a TOML sweep spec"
         ) from None
     return parse_spec(text, str(path))
-
-
-def fingerprint(config: ReplicateConfig) -> dict:
-    """Every setting of a point but rerun: two tasks with equal fingerprints compute the same."""
-    d = dataclasses.asdict(config)
-    d.pop("rerun")
-    return json.loads(json.dumps(d))
 
 
 def task_key(config: ReplicateConfig, seed: int) -> str:

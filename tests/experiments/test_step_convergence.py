@@ -78,3 +78,15 @@ def test_the_command_writes_the_table_and_refuses_bad_steps(tmp_path, capsys):
         cli.main(["physics-step", "--steps", "fast"])
     assert refused.value.code == 2
     assert "expected physics steps in seconds" in capsys.readouterr().err
+
+
+def test_results_name_the_step_they_ran_at_so_another_default_is_not_resumed():
+    from experiments.replication import fingerprint
+
+    assert suite.model_physics_step() == suite.load("docking").physics.timestep() == 0.008
+    default, same = fingerprint(ReplicateConfig()), fingerprint(ReplicateConfig(physics_step=0.008))
+    assert default == same and default["physics_step"] == 0.008
+    # A folder begun before the model's step became 8 ms holds `physics_step: None` (5 ms then):
+    # its settings differ from today's default, so a resume into it is refused.
+    assert fingerprint(ReplicateConfig(physics_step=0.005)) != default
+    assert {**default, "physics_step": None} != default
