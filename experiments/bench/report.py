@@ -145,6 +145,17 @@ def format_report(result: dict[str, Any]) -> str:
 
     for task, figure in seconds["env_step_over_physics"].items():
         row("env_step_over_physics", task, figure)
+    fixed = [
+        f"{task} {f['over_fine_physics']:.3f}"
+        for task, f in seconds["env_step_over_physics"].items()
+        if "over_fine_physics" in f
+    ]
+    if fixed:
+        some = next(iter(seconds["env_step_over_physics"].values()))
+        lines.append(
+            f"  (the control step over the fine 5 ms model's bare period, "
+            f"{_ms(some['fine_physics_s']).strip()}, a fixed reference: {', '.join(fixed)})"
+        )
     row("sonar_over_physics", "corner_t", seconds["sonar_over_physics"])
     if "laser_over_physics" in seconds:
         row("laser_over_physics", "corner_t", seconds["laser_over_physics"])

@@ -6,7 +6,10 @@ Absolute times are kept too, labelled as this machine's: they say nothing about 
 
 - `env_step_over_physics` (per task): one control step (set-points, physics, operator, sonar,
   reward, termination) over the bare `mj_step` calls of one control period, run on a copy of the
-  same state of the same model. Target: at most 1.25.
+  same state of the same model. Target: at most 1.25. Beside it, `over_fine_physics`: the same
+  step over a fixed reference, the fine 5 ms model's bare period from that state (the target
+  was set when the model ran at 5 ms; a coarser step makes the step cheaper and this ratio
+  smaller, the ratio over its own physics larger).
 - `sonar_over_physics`: one `priamos_mj.sonar.scan` over those bare physics. Target: at most 0.15.
 - `laser_over_physics`: one scan of both laser scanners (`priamos_mj.laser.scan`, with noise,
   reduced to 24 sectors) over those bare physics. Target: at most 0.3.
@@ -33,6 +36,7 @@ states), so that both columns come from one run.
 
 from __future__ import annotations
 
+import copy
 import cProfile
 import dataclasses
 import pstats
@@ -108,6 +112,12 @@ class _Stepper:
         self.model, self.data = physics.model.ptr, physics.data.ptr
         self.scratch = mujoco.MjData(self.model)
         self.n_sub = round(self.env.control_timestep() / physics.timestep())
+        # The fine 5 ms model, a fixed reference: a copy whose only change is the step, so that
+        # a coarser physics step shows as a cheaper control step, not as a larger ratio.
+        self.fine_model = copy.copy(self.model)
+        self.fine_model.opt.timestep = suite.FINE_PHYSICS_STEP
+        self.fine_scratch = mujoco.MjData(self.fine_model)
+        self.n_fine = round(self.env.control_timestep() / suite.FINE_PHYSICS_STEP)
         self.timestep = self.env.reset()
 
     def action(self) -> np.ndarray:
@@ -125,15 +135,26 @@ class _Stepper:
         """The bare `mj_step` calls of `n_periods` control periods, on the scratch copy."""
         mujoco.mj_step(self.model, self.scratch, self.n_sub * n_periods)
 
+    def bare_fine_physics(self) -> None:
+        """The fine 5 ms model's bare `mj_step` calls of one control period, on its copy."""
+        mujoco.mj_step(self.fine_model, self.fine_scratch, self.n_fine)
 
-def _timed_step(stepper: _Stepper) -> tuple[float, float]:
-    """One control step of `stepper` and the bare physics of its period from the same state."""
+
+def _timed_step(stepper: _Stepper, fine: list[float] | None = None) -> tuple[float, float]:
+    """One control step of `stepper` and the bare physics of its period from the same state;
+    with `fine`, the fine model's bare period from that state too, appended to it."""
     action = stepper.action()
     stepper.copy_state()
+    if fine is not None:
+        mujoco.mj_copyData(stepper.fine_scratch, stepper.fine_model, stepper.data)
     t_step = _timed(lambda: stepper.step(action))
     # The period's last set-point drives the bare physics, so the robot moves there too.
     stepper.scratch.ctrl[:] = stepper.data.ctrl
-    return t_step, _timed(stepper.bare_physics)
+    t_physics = _timed(stepper.bare_physics)
+    if fine is not None:
+        stepper.fine_scratch.ctrl[:] = stepper.data.ctrl
+        fine.append(_timed(stepper.bare_fine_physics))
+    return t_step, t_physics
 
 
 def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
@@ -150,6 +171,7 @@ def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
     of the run, so that a machine busy for a while slows both alike."""
     steppers = (_Stepper(task), _Stepper(task, before=True))
     times: tuple[list[float], ...] = ([], [], [], [])  # step, physics; old step, old physics
+    fine: list[float] = []  # the fine model's bare period after each current step
     for stepper in steppers:
         for _ in range(WARMUP):
             _timed_step(stepper)
@@ -159,11 +181,17 @@ def env_step_over_physics(task: str, repeats: int) -> dict[str, float]:
         for which in (0, 1) if block % 2 == 0 else (1, 0):
             _timed_step(steppers[which])  # back in the caches after the other's block
             for _ in range(_BLOCK):
-                t_step, t_physics = _timed_step(steppers[which])
+                t_step, t_physics = _timed_step(steppers[which], fine if which == 0 else None)
                 times[2 * which].append(t_step)
                 times[2 * which + 1].append(t_physics)
     steps, physics, old_steps, old_physics = (t[:repeats] for t in times)
-    return {**_figure(steps, physics, old_steps, old_physics), "sub_steps": steppers[0].n_sub}
+    over_fine = _figure(steps, fine[:repeats])
+    return {
+        **_figure(steps, physics, old_steps, old_physics),
+        "sub_steps": steppers[0].n_sub,
+        "over_fine_physics": over_fine["ratio"],
+        "fine_physics_s": over_fine["denominator_s"],
+    }
 
 
 def sonar_over_physics(repeats: int, task: str = "corner_t") -> dict[str, float]:

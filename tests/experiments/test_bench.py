@@ -72,8 +72,17 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
     figures += [seconds["rbf_forward_batch_over_loop"], seconds["skill_step_over_physics"]]
     for figure in figures:
         assert figure["numerator_s"] > 0 and figure["denominator_s"] > 0
-    period_steps = round(1.0 / suite.load("corner_t").physics.timestep())  # 200 at 5 ms
-    assert seconds["env_step_over_physics"]["corner_t"]["sub_steps"] == period_steps
+    period_steps = round(1.0 / suite.load("corner_t").physics.timestep())  # 125 at 8 ms
+    step = seconds["env_step_over_physics"]["corner_t"]
+    assert step["sub_steps"] == period_steps
+    # Over the fixed 5 ms reference too: the same step's time over the fine model's period.
+    assert step["fine_physics_s"] > 0
+    assert step["over_fine_physics"] == pytest.approx(
+        step["numerator_s"] / step["fine_physics_s"], rel=0.5
+    )
+    assert f"a fixed reference: corner_t {step['over_fine_physics']:.3f}" in bench.format_report(
+        result
+    )
     assert seconds["learn_over_physics"]["demonstrations"] == 2
     assert result["profile_corner_t_control_step"]
     for entry in result["profile_corner_t_control_step"]:
