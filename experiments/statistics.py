@@ -1,4 +1,5 @@
-"""Statistics over seeds: a mean with its Student-t interval, a rate with its Wilson interval.
+"""Statistics over seeds: a mean with its Student-t interval, a rate with its Wilson interval,
+the difference of two means with Welch's interval.
 
 The replication, the comparison and the sweeps report every figure with one of these."""
 
@@ -29,3 +30,21 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> dict[str, float]:
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return {"rate": p, "lo": max(0.0, centre - half), "hi": min(1.0, centre + half)}
+
+
+def difference_interval(
+    a: Sequence[float], b: Sequence[float], level: float = 0.95
+) -> dict[str, float]:
+    """mean(b) - mean(a) with Welch's interval (unequal variances): do two draws of seeds,
+    e.g. two settings, differ by more than their seeds' spread? The difference itself where
+    neither varies."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.size < 2 or y.size < 2:
+        raise ValueError(f"expected at least 2 values on each side, got {x.size} and {y.size}")
+    d = float(y.mean() - x.mean())
+    vx, vy = float(x.var(ddof=1)) / x.size, float(y.var(ddof=1)) / y.size
+    if vx + vy == 0.0:
+        return {"difference": d, "lo": d, "hi": d}
+    df = (vx + vy) ** 2 / (vx**2 / (x.size - 1) + vy**2 / (y.size - 1))
+    half = float(stats.t.ppf(0.5 + level / 2, df) * math.sqrt(vx + vy))
+    return {"difference": d, "lo": d - half, "hi": d + half}
