@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from experiments.commands import SUMMARIES
+from experiments.replication.rates import load_results, rates_against, rates_markdown
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -27,8 +28,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `priamos rates`."""
-    from experiments.replication.rates import load_results, rates_against, rates_markdown
-
     if len(args.folders) < 2:
         print(
             "priamos rates: expected at least two folders to set against each other",
