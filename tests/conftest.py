@@ -14,6 +14,7 @@ from collections.abc import Callable
 import mujoco
 import pytest
 
+from experiments import cli
 from priamos_mj.models import MODELS_DIR, ROBOT_XML
 
 OPERATOR_XML = MODELS_DIR / "operator.xml"
@@ -43,3 +44,16 @@ def build_scene(worldbody: str = "", operator: bool = False) -> RawPhysics:
 def make_scene() -> Callable[..., RawPhysics]:
     """A factory: make_scene(worldbody_xml, operator=False) -> RawPhysics at the origin."""
     return build_scene
+
+
+@pytest.fixture
+def priamos_cli(capsys) -> Callable[..., tuple[int, str, str]]:
+    """`priamos ARG...` run in this process: its exit status, standard output and error."""
+
+    def run(*argv: str) -> tuple[int, str, str]:
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(list(argv))
+        captured = capsys.readouterr()
+        return exit_info.value.code, captured.out, captured.err
+
+    return run

@@ -16,13 +16,6 @@ from experiments.statistics import difference_interval
 TINY = ["--tables", "3", "--trials", "1", "--after-starts", "2", "--no-rerun", "--workers", "1"]
 
 
-def priamos(capsys, *argv: str) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main(list(argv))
-    captured = capsys.readouterr()
-    return exit_info.value.code, captured.out, captured.err
-
-
 @pytest.fixture(scope="module")
 def two_steps(tmp_path_factory) -> tuple[Path, Path]:
     """Docking over seeds 0-2 at the model's step and at the fine 5 ms one."""
@@ -48,7 +41,7 @@ def test_welch_interval_is_scipys():
         difference_interval([0.5], [0.5, 0.6])
 
 
-def test_rates_sets_each_arm_of_one_replication_against_another(two_steps, capsys):
+def test_rates_sets_each_arm_of_one_replication_against_another(two_steps, priamos_cli):
     a, b = (load_results(f) for f in two_steps)
     rows = rates_against([a, b])
     arms = {
@@ -76,7 +69,7 @@ def test_rates_sets_each_arm_of_one_replication_against_another(two_steps, capsy
             assert second["difference"] == pytest.approx(y.mean() - x.mean())
             assert second["lo"] <= second["difference"] <= second["hi"]
         assert second["differs"] == (not second["lo"] <= 0 <= second["hi"])
-    code, out, err = priamos(capsys, "rates", *map(str, two_steps))
+    code, out, err = priamos_cli("rates", *map(str, two_steps))
     assert code == 0, err
     assert out.splitlines()[0] == f"| table | arm | {two_steps[0]} | {two_steps[1]} |"
     assert "| 3 | refined | " in out
@@ -85,15 +78,15 @@ def test_rates_sets_each_arm_of_one_replication_against_another(two_steps, capsy
     assert all(r["runs"][1]["difference"] == 0.0 for r in same)
 
 
-def test_bad_folders_are_named(two_steps, tmp_path, capsys):
-    code, _, err = priamos(capsys, "rates", str(two_steps[0]))
+def test_bad_folders_are_named(two_steps, tmp_path, priamos_cli):
+    code, _, err = priamos_cli("rates", str(two_steps[0]))
     assert code == 2 and "at least two folders" in err
-    code, _, err = priamos(capsys, "rates", str(two_steps[0]), str(tmp_path))
+    code, _, err = priamos_cli("rates", str(two_steps[0]), str(tmp_path))
     assert code == 2 and f"{tmp_path}: no results.json" in err
     broken = tmp_path / "results.json"
     broken.write_text("{not json")
-    code, _, err = priamos(capsys, "rates", str(two_steps[0]), str(broken))
+    code, _, err = priamos_cli("rates", str(two_steps[0]), str(broken))
     assert code == 2 and "not a readable results.json" in err
     broken.write_text(json.dumps({"config": {}}))
-    code, _, err = priamos(capsys, "rates", str(two_steps[0]), str(broken))
+    code, _, err = priamos_cli("rates", str(two_steps[0]), str(broken))
     assert code == 2 and "expected a replication's results" in err

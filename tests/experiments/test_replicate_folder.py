@@ -11,17 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from experiments import cli
-
 PRIAMOS = [sys.executable, "-c", "from experiments.cli import main; main()"]
 TINY = ["--tables", "3", "--trials", "1", "--after-starts", "1", "--no-rerun", "--workers", "1"]
-
-
-def priamos(capsys, *argv: str) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main(list(argv))
-    captured = capsys.readouterr()
-    return exit_info.value.code, captured.out, captured.err
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -44,24 +35,24 @@ def folder(finished, tmp_path) -> Path:
     return copy
 
 
-def test_other_settings_are_refused_and_nothing_changes_on_disk(folder, capsys):
+def test_other_settings_are_refused_and_nothing_changes_on_disk(folder, priamos_cli):
     before = snapshot(folder)
     argv = ["replicate", "--out", str(folder), "--seed-list", "0,1", *TINY]
     argv[argv.index("--trials") + 1] = "2"
-    status, _, err = priamos(capsys, *argv)
+    status, _, err = priamos_cli(*argv)
     assert status == 1 and "Traceback" not in err
     (line,) = err.strip().splitlines()
     assert "trials=1" in line and "trials=2" in line and "--overwrite" in line
     assert snapshot(folder) == before
 
 
-def test_overwrite_clears_the_old_results_first(folder, capsys):
+def test_overwrite_clears_the_old_results_first(folder, priamos_cli):
     (folder / "rerun" / "3" / "1").mkdir(parents=True)
     (folder / "rerun" / "3" / "1" / "trial_4.rrd").write_bytes(b"stale")
     (folder / "notes.txt").write_text("mine")
     argv = ["replicate", "--out", str(folder), "--seed-list", "0", *TINY, "--overwrite"]
     argv[argv.index("--trials") + 1] = "2"
-    status, _, _ = priamos(capsys, *argv)
+    status, _, _ = priamos_cli(*argv)
     assert status == 0
     assert sorted(p.name for p in (folder / "runs").iterdir()) == ["seed_0.json"]
     assert not (folder / "rerun").exists() and (folder / "notes.txt").read_text() == "mine"
@@ -69,12 +60,10 @@ def test_overwrite_clears_the_old_results_first(folder, capsys):
     assert len(run["trials"]) == 2
 
 
-def test_a_swapped_seed_file_is_redone_and_named(folder, finished, capsys):
+def test_a_swapped_seed_file_is_redone_and_named(folder, finished, priamos_cli):
     runs = folder / "runs"
     shutil.copy(runs / "seed_1.json", runs / "seed_0.json")
-    status, out, err = priamos(
-        capsys, "replicate", "--out", str(folder), "--seed-list", "0,1", *TINY
-    )
+    status, out, err = priamos_cli("replicate", "--out", str(folder), "--seed-list", "0,1", *TINY)
     assert status == 0
     assert f"{runs / 'seed_0.json'} redone: it holds seed 1, not 0" in err
     assert "resumed: seeds [1]" in out
@@ -94,13 +83,13 @@ def test_a_swapped_seed_file_is_redone_and_named(folder, finished, capsys):
     ],
 )
 def test_a_damaged_seed_file_is_redone_and_named_without_a_traceback(
-    folder, finished, capsys, damage, why
+    folder, finished, priamos_cli, damage, why
 ):
     path = folder / "runs" / "seed_1.json"
     data = json.loads(path.read_text())
     changed = damage(data)
     path.write_text(json.dumps(data if changed is None else changed))
-    status, _, err = priamos(capsys, "replicate", "--out", str(folder), "--seed-list", "0,1", *TINY)
+    status, _, err = priamos_cli("replicate", "--out", str(folder), "--seed-list", "0,1", *TINY)
     assert status == 0 and "Traceback" not in err
     assert f"{path} redone: " in err and why in err
     results = json.loads((folder / "results.json").read_text())
@@ -146,9 +135,9 @@ def test_a_second_run_into_the_folder_is_refused_at_once_naming_the_first(tmp_pa
         (["--tables", "1,1"], "--tables: table 1 given twice in '1,1'"),
     ],
 )
-def test_bad_seeds_and_tables_are_one_line_before_any_work(tmp_path, capsys, argv, expected):
+def test_bad_seeds_and_tables_are_one_line_before_any_work(tmp_path, priamos_cli, argv, expected):
     out = tmp_path / "R"
-    status, _, err = priamos(capsys, "replicate", "--out", str(out), *argv)
+    status, _, err = priamos_cli("replicate", "--out", str(out), *argv)
     assert status == 1 and "Traceback" not in err
     (line,) = err.strip().splitlines()
     assert expected in line
@@ -156,18 +145,18 @@ def test_bad_seeds_and_tables_are_one_line_before_any_work(tmp_path, capsys, arg
 
 
 def test_an_empty_out_is_refused_and_nothing_in_the_current_folder_is_touched(
-    tmp_path, capsys, monkeypatch
+    tmp_path, priamos_cli, monkeypatch
 ):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "runs").mkdir()
     (tmp_path / "runs" / "other.txt").write_text("someone else's")
-    status, _, err = priamos(capsys, "replicate", "--out", "", "--overwrite", *TINY)
+    status, _, err = priamos_cli("replicate", "--out", "", "--overwrite", *TINY)
     assert status == 1 and "--out: expected a folder name, got ''" in err
     assert (tmp_path / "runs" / "other.txt").read_text() == "someone else's"
 
 
-def test_an_out_that_cannot_be_created_is_named(capsys):
-    status, _, err = priamos(capsys, "replicate", "--out", "/proc/priamos-nope", *TINY)
+def test_an_out_that_cannot_be_created_is_named(priamos_cli):
+    status, _, err = priamos_cli("replicate", "--out", "/proc/priamos-nope", *TINY)
     assert status == 1
     assert "--out: cannot create the folder /proc/priamos-nope: No such file or directory" in err
 

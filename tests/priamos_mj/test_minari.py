@@ -18,7 +18,6 @@ pytest.importorskip("jax", reason="minari.DataCollector needs jax: pip install -
 import minari
 from minari import DataCollector, StepDataCallback
 
-from experiments import cli
 from experiments.skills import apply_in_suite
 from learning.skill import Skill
 from priamos_mj import demos, minari_io, suite
@@ -27,13 +26,6 @@ from priamos_mj.registration import IDS
 from priamos_mj.teacher import TEACHERS
 
 TEACHER_ID = "priamos/corner_t/teacher-v0"
-
-
-def run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as done:
-        cli.main(argv)
-    out = capsys.readouterr()
-    return done.value.code, out.out, out.err
 
 
 @pytest.fixture(autouse=True)
@@ -100,12 +92,11 @@ TEACHER_SEEDS = [100, 101, 102, 103, 104]
 # --------------------------------------------------------------------------- export
 
 
-def test_export_then_load_dataset_gives_the_same_episodes(recorded, tmp_path, capsys):
+def test_export_then_load_dataset_gives_the_same_episodes(recorded, tmp_path, priamos_cli):
     root = tmp_path / "exported"
-    code, out, err = run_cli(
-        ["demo", "export", str(recorded), "--format", "minari", "--dataset-id", TEACHER_ID,
-         "--out", str(root), "--author", "A. Person", "--code-permalink", "https://x/y"],
-        capsys,
+    code, out, err = priamos_cli(
+        "demo", "export", str(recorded), "--format", "minari", "--dataset-id", TEACHER_ID,
+        "--out", str(root), "--author", "A. Person", "--code-permalink", "https://x/y",
     )  # fmt: skip
     assert code == 0, err
     assert f"MINARI_DATASETS_PATH={root}" in out and TEACHER_ID in out
@@ -175,18 +166,17 @@ def test_recover_environment_steps_and_replays_the_demonstration(recorded, datas
 
 
 @pytest.mark.parametrize("by", ["id", "folder"])
-def test_export_then_import_gives_the_file_back(recorded, tmp_path, monkeypatch, by, capsys):
+def test_export_then_import_gives_the_file_back(recorded, tmp_path, monkeypatch, by, priamos_cli):
     monkeypatch.chdir(tmp_path)  # relative folders, as typed
     out = [] if by == "id" else ["--out", "here"]
-    code, _, err = run_cli(
-        ["demo", "export", str(recorded), "--format", "minari", "--dataset-id", TEACHER_ID, *out],
-        capsys,
+    code, _, err = priamos_cli(
+        "demo", "export", str(recorded), "--format", "minari", "--dataset-id", TEACHER_ID, *out
     )
     assert code == 0, err
     back = tmp_path / "back.hdf5"
     source = TEACHER_ID if by == "id" else f"here/{TEACHER_ID}"
-    code, out, err = run_cli(
-        ["demo", "import", source, "--format", "minari", "--out", "back.hdf5"], capsys
+    code, out, err = priamos_cli(
+        "demo", "import", source, "--format", "minari", "--out", "back.hdf5"
     )
     assert code == 0, err
     assert "wrote 3 demonstrations" in out and "poses true" in out
@@ -208,7 +198,7 @@ def test_export_then_import_gives_the_file_back(recorded, tmp_path, monkeypatch,
 # --------------------------------------------------------------------------- collected by others
 
 
-def test_random_episodes_collected_with_datacollector_import_and_show(tmp_path, capsys):
+def test_random_episodes_collected_with_datacollector_import_and_show(tmp_path, priamos_cli):
     folder = collect(
         "someone/corner_t/random-v0", gymnasium.make("PRIAMOS/CornerT-v0"), [None] * 2,
         random_policy,
@@ -217,15 +207,14 @@ def test_random_episodes_collected_with_datacollector_import_and_show(tmp_path, 
     seeds = [m["seed"] for m in dataset.storage.get_episode_metadata([0, 1])]
     assert all(s >= 2**32 for s in seeds)  # Minari's autoseeds, which our env takes
     out = tmp_path / "random.hdf5"
-    code, printed, err = run_cli(
-        ["demo", "import", "someone/corner_t/random-v0", "--format", "minari", "--out", str(out)],
-        capsys,
+    code, printed, err = priamos_cli(
+        "demo", "import", "someone/corner_t/random-v0", "--format", "minari", "--out", str(out)
     )
     assert code == 0, err
     # Six random steps an episode, fewer where the robot hit a wall (that terminates it).
     samples = dataset.total_steps + 2
     assert f"wrote 2 demonstrations ({samples} samples)" in printed
-    code, shown, err = run_cli(["demo", "show", str(out)], capsys)
+    code, shown, err = priamos_cli("demo", "show", str(out))
     assert code == 0, err
     assert "task: corner_t" in shown and "episodes: 2" in shown
     assert "recorded (ground truth): none (imported from a Minari dataset)" in shown
@@ -248,7 +237,7 @@ def test_random_episodes_collected_with_datacollector_import_and_show(tmp_path, 
     )
 
 
-def test_teacher_episodes_collected_with_datacollector_learn_a_skill(tmp_path, capsys):
+def test_teacher_episodes_collected_with_datacollector_learn_a_skill(tmp_path, priamos_cli):
     collect(
         "someone/corner_t/teacher-v0",
         gymnasium.make("PRIAMOS/CornerT-v0", end_at_goal=False),
@@ -256,16 +245,15 @@ def test_teacher_episodes_collected_with_datacollector_learn_a_skill(tmp_path, c
         Teacher(),
     )
     demo_file, skill = tmp_path / "teacher.hdf5", tmp_path / "teacher.safetensors"
-    code, _, err = run_cli(
-        ["demo", "import", "someone/corner_t/teacher-v0", "--format", "minari",
-         "--out", str(demo_file)],
-        capsys,
+    code, _, err = priamos_cli(
+        "demo", "import", "someone/corner_t/teacher-v0", "--format", "minari",
+        "--out", str(demo_file),
     )  # fmt: skip
     assert code == 0, err
     demo_set = demos.load(demo_file)
     assert all(e.success for e in demo_set.episodes)  # from the last reward, 1 in the goal
     assert [e.env_seed for e in demo_set.episodes] == TEACHER_SEEDS
-    code, printed, err = run_cli(["learn", str(demo_file), "--out", str(skill)], capsys)
+    code, printed, err = priamos_cli("learn", str(demo_file), "--out", str(skill))
     assert code == 0, err
     assert "task: corner_t" in printed and skill.exists()
     # ... and it is a skill: applied from 20 starts none of the episodes had, it turns the
@@ -359,13 +347,11 @@ BAD_INPUTS = {
 
 
 @pytest.mark.parametrize("case", list(BAD_INPUTS))
-def test_each_bad_dataset_gives_one_line(case, datasets_path, tmp_path, capsys):
+def test_each_bad_dataset_gives_one_line(case, datasets_path, tmp_path, priamos_cli):
     make, expected = BAD_INPUTS[case]
     source = make(datasets_path)
     out = tmp_path / "out.hdf5"
-    code, _, err = run_cli(
-        ["demo", "import", source, "--format", "minari", "--out", str(out)], capsys
-    )
+    code, _, err = priamos_cli("demo", "import", source, "--format", "minari", "--out", str(out))
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1, err
     assert lines[0].startswith(f"priamos: error: {source}: ") and expected in lines[0]
@@ -381,11 +367,11 @@ def test_each_bad_dataset_gives_one_line(case, datasets_path, tmp_path, capsys):
         (["--dataset-id", TEACHER_ID, "--again"], "exists: Minari dataset"),
     ],
 )
-def test_each_bad_export_gives_one_line(recorded, args, expected, capsys):
+def test_each_bad_export_gives_one_line(recorded, args, expected, priamos_cli):
     if "--again" in args:
         args = [a for a in args if a != "--again"]
         minari_io.export_dataset(demos.load(recorded), TEACHER_ID)
-    code, _, err = run_cli(["demo", "export", str(recorded), "--format", "minari", *args], capsys)
+    code, _, err = priamos_cli("demo", "export", str(recorded), "--format", "minari", *args)
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1, err
     assert expected in lines[0]
@@ -413,7 +399,7 @@ def test_what_a_file_says_of_its_source_and_poses_comes_back(recorded, tmp_path)
     assert back.extra_attrs["minari_dataset"]["id"] == TEACHER_ID
 
 
-def test_a_file_of_no_environment_is_refused_by_name(recorded, tmp_path, capsys):
+def test_a_file_of_no_environment_is_refused_by_name(recorded, tmp_path, priamos_cli):
     demo_set = demos.load(recorded)
     other = tmp_path / "robot.hdf5"
     with demos.DemoWriter(
@@ -425,14 +411,14 @@ def test_a_file_of_no_environment_is_refused_by_name(recorded, tmp_path, capsys)
         sensor_directions=demo_set.sensor_directions,
     ) as writer:
         writer.add(demo_set.episodes[0])
-    code, _, err = run_cli(
-        ["demo", "export", str(other), "--format", "minari", "--dataset-id", TEACHER_ID], capsys
+    code, _, err = priamos_cli(
+        "demo", "export", str(other), "--format", "minari", "--dataset-id", TEACHER_ID
     )
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert f"{other}: task 'imported' has no Gymnasium environment" in err
 
 
-def test_an_episode_of_one_sample_is_refused_by_name(recorded, tmp_path, capsys):
+def test_an_episode_of_one_sample_is_refused_by_name(recorded, tmp_path, priamos_cli):
     demo_set = demos.load(recorded)
     short = tmp_path / "short.hdf5"
     first = demo_set.episodes[0]
@@ -454,18 +440,17 @@ def test_an_episode_of_one_sample_is_refused_by_name(recorded, tmp_path, capsys)
                 timestamps=first.timestamps[:1],
             )
         )
-    code, _, err = run_cli(
-        ["demo", "export", str(short), "--format", "minari", "--dataset-id", TEACHER_ID], capsys
+    code, _, err = priamos_cli(
+        "demo", "export", str(short), "--format", "minari", "--dataset-id", TEACHER_ID
     )
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert f"{short}: episode 0 has one sample and so no step" in err
     assert not (minari_io.datasets_root() / TEACHER_ID).exists()
 
 
-def test_bag_options_are_refused_with_minari(capsys):
-    code, _, err = run_cli(
-        ["demo", "import", TEACHER_ID, "--format", "minari", "--out", "x.hdf5",
-         "--scan-topic", "/scan"],
-        capsys,
+def test_bag_options_are_refused_with_minari(priamos_cli):
+    code, _, err = priamos_cli(
+        "demo", "import", TEACHER_ID, "--format", "minari", "--out", "x.hdf5",
+        "--scan-topic", "/scan",
     )  # fmt: skip
     assert code == 1 and "--scan-topic: applies to bags, not to --format minari" in err

@@ -19,7 +19,6 @@ from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from experiments import cli
 from experiments.skills import learn_from_files
 from priamos_mj import demos, rosbag
 from priamos_mj.recording import record
@@ -122,13 +121,6 @@ def synthetic_bag(
     return path
 
 
-def run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as done:
-        cli.main(argv)
-    out = capsys.readouterr()
-    return done.value.code, out.out, out.err
-
-
 # --------------------------------------------------------------------------- round trips
 
 
@@ -140,10 +132,9 @@ def recorded(tmp_path_factory) -> Path:
 
 
 @pytest.mark.parametrize("fmt", rosbag.FORMATS)
-def test_round_trip_gives_the_same_readings_and_actions(recorded, tmp_path, fmt, capsys):
-    code, out, err = run_cli(
-        ["demo", "export", str(recorded), "--out", str(tmp_path / "bags"), "--format", fmt],
-        capsys,
+def test_round_trip_gives_the_same_readings_and_actions(recorded, tmp_path, fmt, priamos_cli):
+    code, out, err = priamos_cli(
+        "demo", "export", str(recorded), "--out", str(tmp_path / "bags"), "--format", fmt
     )
     assert code == 0, err
     bags = sorted((tmp_path / "bags").iterdir())
@@ -151,12 +142,11 @@ def test_round_trip_gives_the_same_readings_and_actions(recorded, tmp_path, fmt,
     original = demos.load(recorded)
 
     by_cmd, by_odom = tmp_path / "cmd.hdf5", tmp_path / "odom.hdf5"
-    code, _, err = run_cli(
-        ["demo", "import", *map(str, bags), "--out", str(by_cmd), "--cmd-topic", "/cmd_vel"],
-        capsys,
+    code, _, err = priamos_cli(
+        "demo", "import", *map(str, bags), "--out", str(by_cmd), "--cmd-topic", "/cmd_vel"
     )
     assert code == 0, err
-    code, _, err = run_cli(["demo", "import", *map(str, bags), "--out", str(by_odom)], capsys)
+    code, _, err = priamos_cli("demo", "import", *map(str, bags), "--out", str(by_odom))
     assert code == 0, err
 
     for path, from_commands in ((by_cmd, True), (by_odom, False)):
@@ -215,25 +205,25 @@ def test_a_skill_learned_from_the_imported_file_equals_the_original(recorded, tm
             np.testing.assert_allclose(arr_b[key], arr_a[key], rtol=1e-5, atol=1e-6)
 
 
-def test_show_and_learn_take_the_imported_file(recorded, tmp_path, capsys):
+def test_show_and_learn_take_the_imported_file(recorded, tmp_path, priamos_cli):
     bags = rosbag.export_bags(demos.load(recorded), tmp_path / "bags", "rosbag1")
     out = tmp_path / "robot.hdf5"
-    assert run_cli(["demo", "import", *map(str, bags), "--out", str(out)], capsys)[0] == 0
-    code, shown, err = run_cli(["demo", "show", str(out)], capsys)
+    assert priamos_cli("demo", "import", *map(str, bags), "--out", str(out))[0] == 0
+    code, shown, err = priamos_cli("demo", "show", str(out))
     assert code == 0, err
     assert "episodes: 3" in shown and "imported from bags" in shown
     assert "recorded (ground truth): none" in shown
     skill = tmp_path / "robot.safetensors"
-    code, printed, err = run_cli(["learn", str(out), "--out", str(skill)], capsys)
+    code, printed, err = priamos_cli("learn", str(out), "--out", str(skill))
     assert code == 0, err
     assert "task: imported" in printed and skill.exists()
 
 
-def test_export_with_a_task_adds_the_scene_walls(recorded, tmp_path, capsys):
+def test_export_with_a_task_adds_the_scene_walls(recorded, tmp_path, priamos_cli):
     from rosbags.highlevel import AnyReader
 
-    code, _, err = run_cli(
-        ["demo", "export", str(recorded), "--out", str(tmp_path), "--task", "corner_t"], capsys
+    code, _, err = priamos_cli(
+        "demo", "export", str(recorded), "--out", str(tmp_path), "--task", "corner_t"
     )
     assert code == 0, err
     with AnyReader([tmp_path / "corner_t_demo_0"]) as reader:
@@ -395,12 +385,11 @@ def test_plain_twists_are_timed_by_when_the_bag_received_them(tmp_path):
     np.testing.assert_allclose(ep.actions[:, 0], [0.0, 0.1, 0.2, 0.3, 0.4, 0.0], atol=1e-12)
 
 
-def test_fewer_sensors_when_asked_the_rest_read_lost(tmp_path, capsys):
+def test_fewer_sensors_when_asked_the_rest_read_lost(tmp_path, priamos_cli):
     bag = synthetic_bag(tmp_path / "b20", sensors=range(20))
     out = tmp_path / "twenty.hdf5"
-    code, _, err = run_cli(
-        ["demo", "import", str(bag), "--out", str(out), "--allowed", ",".join(map(str, range(20)))],
-        capsys,
+    code, _, err = priamos_cli(
+        "demo", "import", str(bag), "--out", str(out), "--allowed", ",".join(map(str, range(20)))
     )
     assert code == 0, err
     loaded = demos.load(out)
@@ -526,60 +515,60 @@ BAD_BAGS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_BAGS))
-def test_bad_bags_get_one_line_naming_bag_and_topic(tmp_path, capsys, case):
+def test_bad_bags_get_one_line_naming_bag_and_topic(tmp_path, priamos_cli, case):
     make, options, message = BAD_BAGS[case]
     bag = make(tmp_path / "b")
     out = tmp_path / "out.hdf5"
-    code, _, err = run_cli(["demo", "import", str(bag), "--out", str(out), *options], capsys)
+    code, _, err = priamos_cli("demo", "import", str(bag), "--out", str(out), *options)
     assert code == 1
     assert err.count("\n") == 1 and err.startswith("priamos: error: "), err
     assert __import__("re").search(message, err), err
     assert not out.exists()
 
 
-def test_a_bad_second_bag_leaves_the_existing_file_whole(tmp_path, capsys):
+def test_a_bad_second_bag_leaves_the_existing_file_whole(tmp_path, priamos_cli):
     good = synthetic_bag(tmp_path / "good")
     bad = synthetic_bag(tmp_path / "bad", odom=False)
     out = tmp_path / "kept.hdf5"
     rosbag.import_bags([good], out)
     before = out.read_bytes()
-    code, _, err = run_cli(
-        ["demo", "import", str(good), str(bad), "--out", str(out), "--overwrite"], capsys
+    code, _, err = priamos_cli(
+        "demo", "import", str(good), str(bad), "--out", str(out), "--overwrite"
     )
     assert code == 1 and "bad: no topic /odom" in err
     assert out.read_bytes() == before
 
 
-def test_not_a_bag_and_no_bag(tmp_path, capsys):
+def test_not_a_bag_and_no_bag(tmp_path, priamos_cli):
     text = tmp_path / "notes.txt"
     text.write_text("hello")
-    code, _, err = run_cli(["demo", "import", str(text), "--out", str(tmp_path / "o.h5")], capsys)
+    code, _, err = priamos_cli("demo", "import", str(text), "--out", str(tmp_path / "o.h5"))
     assert code == 1 and "notes.txt: expected a ROS 1 bag (.bag), a ROS 2 bag folder" in err
     broken = tmp_path / "broken.bag"
     broken.write_bytes(b"#ROSBAG V2.0\nnot really")
-    code, _, err = run_cli(["demo", "import", str(broken), "--out", str(tmp_path / "o.h5")], capsys)
+    code, _, err = priamos_cli("demo", "import", str(broken), "--out", str(tmp_path / "o.h5"))
     assert code == 1 and "broken.bag: cannot read it as a bag" in err
     folder = tmp_path / "bagdir"
     folder.mkdir()
-    code, _, err = run_cli(["demo", "import", str(folder), "--out", str(tmp_path / "o.h5")], capsys)
+    code, _, err = priamos_cli("demo", "import", str(folder), "--out", str(tmp_path / "o.h5"))
     assert code == 1 and "bagdir/metadata.yaml: missing; a ROS 2 bag folder" in err
     (folder / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: [5\n")
-    code, _, err = run_cli(["demo", "import", str(folder), "--out", str(tmp_path / "o.h5")], capsys)
+    code, _, err = priamos_cli("demo", "import", str(folder), "--out", str(tmp_path / "o.h5"))
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert "bagdir: cannot read it as a bag (" in err and "metadata.yaml" in err
-    code, _, err = run_cli(
-        ["demo", "import", str(tmp_path / "gone"), "--out", str(tmp_path / "o.h5")], capsys
+    code, _, err = priamos_cli(
+        "demo", "import", str(tmp_path / "gone"), "--out", str(tmp_path / "o.h5")
     )
     assert code == 1 and "gone: no such bag" in err
-    code, _, err = run_cli(
-        ["demo", "import", str(text), "--out", str(tmp_path / "o.h5"), "--period", "0"], capsys
+    code, _, err = priamos_cli(
+        "demo", "import", str(text), "--out", str(tmp_path / "o.h5"), "--period", "0"
     )
     assert code == 2 and "expected a positive number of seconds" in err
 
 
-def test_export_refuses_to_replace_a_bag(recorded, tmp_path, capsys):
+def test_export_refuses_to_replace_a_bag(recorded, tmp_path, priamos_cli):
     rosbag.export_bags(demos.load(recorded), tmp_path)
-    code, _, err = run_cli(["demo", "export", str(recorded), "--out", str(tmp_path)], capsys)
+    code, _, err = priamos_cli("demo", "export", str(recorded), "--out", str(tmp_path))
     assert code == 1 and "corner_t_demo_0 exists; remove it or choose another --out" in err
 
 
