@@ -175,9 +175,11 @@ class RBFNetwork(nn.Module):
         return torch.clamp(self.raw_forward(x), self.out_lo, self.out_hi)
 
     # --- one state, in numpy: what a skill asks every control step. A torch call costs a few
-    # microseconds whatever its size, and a forward is a dozen of them on a few hundred units;
-    # numpy's calls cost less than a fifth of that. The arithmetic is the same, in float64,
-    # but the sums may add in another order than torch's: the last bit can differ.
+    # microseconds whatever its size, and a forward is a dozen of them on a few hundred units:
+    # a skill's action, activations and evaluation of one state cost 87 us in numpy against
+    # 139 us through torch (`priamos bench`, skill_step_over_physics). The arithmetic is the
+    # same, in float64, but the sums may add in another order than torch's: the last bit can
+    # differ.
     def _one_state(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
         if x.shape != (self.n_inputs,):
