@@ -68,7 +68,9 @@ def extend_if_novel(
     Its output is `output` if given, else the nearest unit's (cloning); its width gives the
     nearest centre the activation delta.
     """
-    if not bool(net.is_novel(x, r_min)[0]):
+    # The same one-state activations the skill's step reads (`Skill.activations`), so that a
+    # state refinement records as novel is the state that gets the unit.
+    if not bool((net.activations_one(x) < r_min).all()):
         return False
     out = _nearest_output(net, x) if output is None else np.asarray(output, dtype=np.float64)
     out = np.clip(out, net.out_lo.numpy(), net.out_hi.numpy())

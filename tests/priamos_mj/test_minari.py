@@ -36,13 +36,6 @@ def datasets_path(tmp_path, monkeypatch) -> Path:
     return root
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("rec") / "corner_t.hdf5"
-    list(record("corner_t", 3, 0, path))
-    return path
-
-
 def collect(dataset_id: str, env: gymnasium.Env, seeds, policy, **collector) -> Path:
     """One episode per seed (None: Minari draws one) collected with minari.DataCollector on
     `env`; `policy(env, obs, step)` acts, and ends an episode early by returning None. Returns

@@ -21,7 +21,6 @@ from rosbags.typesys import Stores, get_typestore
 
 from experiments.skills import learn_from_files
 from priamos_mj import demos, rosbag
-from priamos_mj.recording import record
 from priamos_mj.sonar import MAX_RANGE
 
 REPO = Path(__file__).resolve().parents[2]
@@ -122,13 +121,6 @@ def synthetic_bag(
 
 
 # --------------------------------------------------------------------------- round trips
-
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("rec") / "corner_t.hdf5"
-    list(record("corner_t", 3, 0, path))
-    return path
 
 
 @pytest.mark.parametrize("fmt", rosbag.FORMATS)
