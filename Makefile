@@ -7,7 +7,7 @@ export MUJOCO_GL ?= egl
 
 .PHONY: install install-extras run scenes test test-slow lint same-results clean
 
-$(STAMP): pyproject.toml setup.py requirements/constraints.txt $(wildcard priamos_mj/*/*.c)
+$(STAMP): pyproject.toml setup.py requirements/constraints.txt $(wildcard priamos/sim/*/*.c)
 	@echo "installing into $(VENV), about a minute"
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip

@@ -1,5 +1,5 @@
-"""The compiled parts of the package: the sonar scan (priamos_mj/sonar/kernel.py) and a
-period's sub-steps (priamos_mj/stepping/kernel.py).
+"""The compiled parts of the package: the sonar scan (priamos/sim/sonar/kernel.py) and a
+period's sub-steps (priamos/sim/stepping/kernel.py).
 
 Everything else is in pyproject.toml. Both are optional at build time: without a C compiler
 the package installs, the sonar takes its numpy path and the suite MuJoCo's rollout, which
@@ -16,8 +16,8 @@ _STRICT_MATH = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "
 
 def _kernel(package: str) -> Extension:
     return Extension(
-        f"priamos_mj.{package}._kernel",
-        sources=[f"priamos_mj/{package}/_kernel.c"],
+        f"priamos.sim.{package}._kernel",
+        sources=[f"priamos/sim/{package}/_kernel.c"],
         extra_compile_args=_STRICT_MATH,
         libraries=[] if sys.platform == "win32" else ["m"],
         optional=True,

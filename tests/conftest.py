@@ -10,26 +10,29 @@ if not os.environ.get("DISPLAY"):
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 
 import mujoco
 import pytest
 
-from experiments import cli
-from priamos_mj.models import MODELS_DIR, ROBOT_XML
+from priamos.cli import main as cli
+from priamos.sim.demo_recording import record
+from priamos.sim.mjcf import MODELS_DIR, ROBOT_XML
 
 OPERATOR_XML = MODELS_DIR / "operator.xml"
 
 
 @dataclasses.dataclass
 class RawPhysics:
-    """The smallest thing priamos_mj accepts as a physics: an MjModel and its MjData."""
+    """The smallest thing priamos accepts as a physics: an MjModel and its MjData."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
 
 
 def build_scene(worldbody: str = "", operator: bool = False) -> RawPhysics:
-    """Compile a scene that includes the real models/priamos.xml plus `worldbody` elements."""
+    """Compile a scene that includes the real priamos/models/priamos.xml plus `worldbody`
+    elements."""
     include = f'<include file="{ROBOT_XML}"/>'
     if operator:
         include += f'<include file="{OPERATOR_XML}"/>'
@@ -57,3 +60,12 @@ def priamos_cli(capsys) -> Callable[..., tuple[int, str, str]]:
         return exit_info.value.code, captured.out, captured.err
 
     return run
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    """Three corner_t demonstrations by the teacher (seed 0), recorded once per module: the
+    file-format tests' (bags, Minari) and the recording's."""
+    path = tmp_path_factory.mktemp("rec") / "corner_t.hdf5"
+    list(record("corner_t", 3, 0, path))
+    return path

@@ -1,5 +1,6 @@
-"""The shape of the code, read from the source: no import circle, one-way layers, no hidden
-imports inside functions, and the packages that should load without MuJoCo do."""
+"""The shape of the code, read from the source: one package, no import circle, one-way layers,
+no hidden imports inside functions, one meaning per module name, and the packages that should
+load without MuJoCo do (docs/design.md, "Layout")."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import importlib.machinery
 import json
 import subprocess
 import sys
+import tomllib
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -17,8 +19,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("priamos_mj", "learning", "experiments")
-COMMANDS, CLI = "experiments.commands", "experiments.cli"
+PACKAGES = ("priamos",)
+COMMANDS, CLI, MAIN = "priamos.cli.commands", "priamos.cli.main", "priamos.__main__"
+# The layers under `priamos`, each with the layers it may import (besides itself and the
+# package's root modules): cli -> experiments -> sim / data / learning, and data at the bottom.
+LAYERS = {
+    "data": (),
+    "learning": ("data",),
+    "sim": ("data",),
+    "experiments": ("sim", "data", "learning"),
+    "cli": ("experiments", "sim", "data", "learning"),
+}
+RUNS = "priamos.experiments.runs"  # the experiments' run plumbing, below the experiments
 
 # Optional extras: imported where they are used, so that the package works without them.
 OPTIONAL_EXTRAS = frozenset(
@@ -27,9 +39,9 @@ OPTIONAL_EXTRAS = frozenset(
 # (module, function) pairs allowed to load a module by name (`importlib.import_module`), which
 # `ast` sees as a call, not an import: each a deliberate first-use load, with its reason.
 ALLOWED_DYNAMIC_IMPORTS = {
-    ("priamos_mj", "__getattr__"): "PEP 562 lazy package names so that `import priamos_mj` "
+    ("priamos", "__getattr__"): "PEP 562 lazy package names so that `import priamos` "
     "loads no MuJoCo",
-    ("experiments.cli", "command_module"): "only the command named on the command line, so "
+    ("priamos.cli.main", "command_module"): "only the command named on the command line, so "
     "that `priamos --help` loads neither torch nor MuJoCo",
 }
 
@@ -48,7 +60,7 @@ class Statement:
 
 
 def module_name(path: Path) -> str:
-    """`priamos_mj/sonar/__init__.py` -> `priamos_mj.sonar`; `.../_kernel.c` -> `..._kernel`."""
+    """`priamos/sim/sonar/__init__.py` -> `priamos.sim.sonar`; `.../_kernel.c` -> `..._kernel`."""
     parts = [*path.relative_to(ROOT).parent.parts, path.name.split(".")[0]]
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
@@ -130,11 +142,23 @@ def statements() -> tuple[Statement, ...]:
     return tuple(found)
 
 
+def _packages_run(source: str, target: str) -> list[str]:
+    """The packages whose `__init__` importing `target` runs from `source`: its ancestors that
+    are not `source`'s own (those are already running or done when `source` runs)."""
+    parts = target.split(".")
+    own = {".".join(source.split(".")[:n]) for n in range(1, source.count(".") + 2)}
+    ancestors = (".".join(parts[:n]) for n in range(1, len(parts)))
+    return [a for a in ancestors if a in modules() and a not in own]
+
+
 def graph() -> dict[str, set[str]]:
-    """Module -> the project modules it imports."""
+    """Module -> the project modules it imports, the packages whose `__init__` that runs
+    included (importing `a.b.c` runs `a.b`'s, which may import back)."""
     edges: dict[str, set[str]] = {m: set() for m in modules()}
     for s in statements():
-        edges[s.source].update(t for t in targets(s) if t in modules() and t != s.source)
+        for t in targets(s):
+            if t in modules() and t != s.source:
+                edges[s.source].update([t, *_packages_run(s.source, t)])
     return edges
 
 
@@ -205,12 +229,22 @@ def _under(module: str, package: str) -> bool:
     return module == package or module.startswith(package + ".")
 
 
+def layer(module: str) -> str | None:
+    """The layer a module belongs to (`priamos.sim.suite` -> "sim"); None for the root's own
+    modules (`priamos`, `priamos.registration`), which every layer may import."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in LAYERS else None
+
+
 def _layer_violation(source: str, target: str, init_lists_only: bool) -> str | None:
     """Why `source` must not import `target`, or None if it may."""
-    top = source.partition(".")[0]
-    below = {"learning": ("priamos_mj", "experiments"), "priamos_mj": ("learning", "experiments")}
-    if any(_under(target, pkg) for pkg in below.get(top, ())):
-        return f"{top} must not import {target.partition('.')[0]}"
+    here, there = layer(source), layer(target)
+    if source == MAIN:
+        return None if target == CLI else "`python -m priamos` runs the cli and nothing else"
+    if there is not None and there != here and (here is None or there not in LAYERS[here]):
+        return f"{here or 'the root'} must not import {there}"
+    if _under(source, RUNS) and _under(target, "priamos.experiments") and not _under(target, RUNS):
+        return "the run plumbing sits below the experiments it runs"
     on_top = _under(target, COMMANDS) or target == CLI
     if on_top and not _under(source, COMMANDS) and source != CLI:
         return "the commands and the cli are imported by nobody"
@@ -231,9 +265,9 @@ def test_one_way_layers() -> None:
         for t in targets(s)
         if (why := _layer_violation(s.source, t, init_lists_only))
     ]
-    if not (ROOT / "experiments" / "commands").is_dir():
+    if not (ROOT / "priamos" / "cli" / "commands").is_dir():
         bad.append(
-            "experiments/commands/ does not exist: one thin module per subcommand goes there"
+            "priamos/cli/commands/ does not exist: one thin module per subcommand goes there"
         )
     assert not bad, "imports against the direction of the layers:\n  " + "\n  ".join(bad)
 
@@ -277,7 +311,17 @@ print(json.dumps({"loaded": loaded, "chain": first[0] if first else []}))
 
 
 @pytest.mark.parametrize(
-    "package", ["learning", "priamos_mj", "priamos_mj.demos", "priamos_mj.rosbag"]
+    "package",
+    [
+        "priamos",
+        "priamos.learning",
+        "priamos.data",
+        "priamos.data.demos",
+        "priamos.data.rosbag",
+        "priamos.data.minari_io",
+        "priamos.data.rerun_log",
+        "priamos.sim",
+    ],
 )
 def test_mujoco_free_imports(package: str) -> None:
     done = subprocess.run(
@@ -323,3 +367,58 @@ def test_dynamic_imports_only_where_named() -> None:
     assert not bad, "modules loaded by name outside ALLOWED_DYNAMIC_IMPORTS:\n  " + "\n  ".join(bad)
     stale = sorted(set(ALLOWED_DYNAMIC_IMPORTS) - set(found))
     assert not stale, f"allowed but no longer found (remove the entry): {stale}"
+
+
+# Base names that several modules share on purpose: the same role in sibling packages, each
+# module's docstring naming its own package. Any other shared name is a clash.
+SHARED_NAMES = {
+    "config": "each experiment's settings (comparison, replication)",
+    "runner": "each experiment's seeded tasks on a backend (comparison, replication, sweeps)",
+    "report": "each experiment's tables and files (bench, comparison, replication, sweeps)",
+    "plots": "each experiment's pictures (anatomy, replication)",
+    "model": "each range sensor's physical model (sonar, laser)",
+    "kernel": "each compiled kernel's Python side (the sonar scan, a period's sub-steps)",
+    "_kernel": "the compiled kernels themselves, beside their Python side",
+    "exporting": "each foreign format's writer (rosbag, minari_io)",
+    "importing": "each foreign format's reader (rosbag, minari_io)",
+}
+
+
+def _commands() -> set[str]:
+    """The subcommand modules (`priamos.cli.commands.apply`, ...)."""
+    return {m for m in modules() if m.startswith(COMMANDS + ".")}
+
+
+def test_each_name_means_one_thing() -> None:
+    """No two modules share a base name, except SHARED_NAMES and a command named after the
+    library it runs, whose docstring begins with the subcommand (`priamos apply`: ...)."""
+    names: dict[str, list[str]] = {}
+    for module in [*modules(), *compiled()]:
+        if module.rpartition(".")[2] != "__init__" and module != "priamos":
+            names.setdefault(module.rpartition(".")[2], []).append(module)
+    bad = []
+    for name, holders in sorted(names.items()):
+        commands = [m for m in holders if m in _commands()]
+        others = [m for m in holders if m not in commands]
+        if len(others) > 1 and name not in SHARED_NAMES:
+            bad.append(f"{name}: {', '.join(sorted(others))}")
+        for command in commands if others else ():
+            doc = ast.get_docstring(ast.parse(modules()[command].read_text())) or ""
+            if not doc.startswith(f"`priamos {name.replace('_', '-')}"):
+                bad.append(
+                    f"{command}: shares its name with {others}; its docstring must begin "
+                    f"with `priamos {name.replace('_', '-')}`"
+                )
+    unused = sorted(n for n in SHARED_NAMES if len(names.get(n, ())) < 2)
+    assert not bad, "modules that share a base name:\n  " + "\n  ".join(bad)
+    assert not unused, f"SHARED_NAMES no longer shared (remove them): {unused}"
+
+
+def test_one_top_level_package() -> None:
+    """The wheel installs `priamos` and nothing else at the top level."""
+    found = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert found["packages"]["find"]["include"] == ["priamos*"]
+    strays = sorted(
+        p.name for p in ROOT.iterdir() if (p / "__init__.py").is_file() and p.name != "priamos"
+    )
+    assert not strays, f"top-level packages besides priamos: {strays}"

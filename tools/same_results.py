@@ -28,7 +28,18 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 COMPARED = ("results.json", "tables.md")
-PACKAGES = ("priamos_mj", "learning", "experiments")
+# The package folders of either layout: one `priamos` package, or before it the three
+# top-level packages, so that a base revision from before the move can be compared too.
+PACKAGES = ("priamos", "priamos_mj", "learning", "experiments")
+
+
+def cli_module(tree: Path) -> str:
+    """The module that runs `priamos` in `tree`'s layout."""
+    return (
+        "priamos.cli.main"
+        if (tree / "priamos" / "cli" / "main.py").is_file()
+        else "experiments.cli"
+    )
 
 
 def git(*args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -62,6 +73,7 @@ def build(python: str, tree: Path) -> list[str]:
     return sorted(
         str(p.relative_to(tree))
         for pkg in PACKAGES
+        if (tree / pkg).is_dir()
         for p in (tree / pkg).rglob("*")
         if p.name.endswith(suffixes)
     )
@@ -71,7 +83,7 @@ def replicate(python: str, tree: Path, out: Path, seeds: int, extra: list[str]) 
     """`priamos replicate` with the code of `tree` alone."""
     env = {**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(tree)}
     where = subprocess.run(
-        [python, "-c", "import experiments.cli as m; print(m.__file__)"],
+        [python, "-c", f"import {cli_module(tree)} as m; print(m.__file__)"],
         cwd=tree,
         env=env,
         check=True,
@@ -80,7 +92,7 @@ def replicate(python: str, tree: Path, out: Path, seeds: int, extra: list[str]) 
     ).stdout.strip()
     if not Path(where).resolve().is_relative_to(tree.resolve()):
         raise SystemExit(f"the run for {tree} would import {where}, not its own code")
-    command = [python, "-m", "experiments.cli", "replicate", "--seeds", str(seeds)]
+    command = [python, "-m", cli_module(tree), "replicate", "--seeds", str(seeds)]
     command += ["--out", str(out), *extra]
     print(f"[{tree}] {' '.join(command[1:])}", flush=True)
     subprocess.run(command, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)

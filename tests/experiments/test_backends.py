@@ -6,7 +6,7 @@ from contextlib import closing
 
 import pytest
 
-from experiments.backends import Backend, run_tasks
+from priamos.experiments.runs.backends import Backend, run_tasks
 
 
 def _square(x: int) -> int:

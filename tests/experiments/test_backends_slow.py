@@ -19,7 +19,7 @@ ARGS = ["--seed-list", "0,1", "--trials", "2", "--after-starts", "2", "--tables"
 
 def replicate(out, *extra: str) -> dict:
     done = subprocess.run(
-        [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS, *extra],
+        [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), *ARGS, *extra],
         capture_output=True,
         text=True,
         timeout=1800,
@@ -47,7 +47,7 @@ def test_ray_writes_the_recordings_and_a_resume_on_local_redoes_nothing(tmp_path
         "trial_2.rrd",
     ]
     again = subprocess.run(
-        [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS],
+        [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), *ARGS],
         capture_output=True,
         text=True,
         timeout=600,
@@ -59,7 +59,7 @@ def test_ray_writes_the_recordings_and_a_resume_on_local_redoes_nothing(tmp_path
 
 def test_an_interrupted_ray_run_keeps_finished_seeds_and_resumes(tmp_path):
     out = tmp_path / "R"
-    cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), "--no-rerun"]
+    cmd = [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), "--no-rerun"]
     cmd += ["--seed-list", "0,1,2,3,4,5", "--tables", "3", "--trials", "1", "--after-starts", "1"]
     proc = subprocess.Popen(
         [*cmd, "--backend", "ray", "--workers", "2"],
@@ -91,7 +91,7 @@ def test_compare_gives_the_same_runs_on_ray_as_on_local(tmp_path):
     for name, extra in (("local", ["--workers", "1"]), ("ray", ["--backend", "ray"])):
         out = tmp_path / name
         done = subprocess.run(
-            [sys.executable, "-m", "experiments.cli", *argv, "--out", str(out), *extra],
+            [sys.executable, "-m", "priamos.cli.main", *argv, "--out", str(out), *extra],
             capture_output=True,
             text=True,
             timeout=1800,

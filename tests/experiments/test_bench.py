@@ -5,9 +5,10 @@ import math
 
 import pytest
 
-from experiments import bench, cli
-from experiments.bench import report as bench_report
-from priamos_mj import suite
+from priamos.cli import main as cli
+from priamos.experiments import bench
+from priamos.experiments.bench import report as bench_report
+from priamos.sim import suite
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.bench import reference as bench_reference
-from priamos_mj import suite
-from priamos_mj.operator import OperatorConfig
+from priamos.experiments.bench import step_reference as bench_reference
+from priamos.sim import suite
+from priamos.sim.operator import OperatorConfig
 
 
 def _same(a, b) -> bool:

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from experiments import comparison
-from experiments.baselines import ppo as ppo_baseline
-from experiments.commands import compare as compare_command
+from priamos.cli.commands import compare as compare_command
+from priamos.experiments import comparison
+from priamos.experiments.baselines import ppo as ppo_baseline
 
 
 def test_tiny_comparison_writes_the_files_and_rates_come_from_the_runs(tmp_path):
@@ -167,7 +167,7 @@ def test_a_tiny_ppo_budget_runs():
 
 
 def test_a_folder_holds_one_comparison_and_other_settings_are_refused(tmp_path, capsys):
-    from experiments import cli
+    from priamos.cli import main as cli
 
     out = tmp_path / "C"
     argv = ["compare", "--out", str(out), "--seeds", "1", "--tasks", "docking"]

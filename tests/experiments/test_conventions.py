@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from learning import preprocess
-from priamos_mj import sonar
+from priamos.learning import preprocess
+from priamos.sim import sonar
 
 
 def test_validity_bounds_agree():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from experiments.anatomy import ends as anatomy
+from priamos.experiments.anatomy import ends as anatomy
 
 FACTS = {"inside": False, "distance": 1.5, "heading_error": 4.0, "collision": False}
 SIDE = {"novel_steps": 2, "known_distance": {"median": 0.3, "lost_echo_share": 0.1}}

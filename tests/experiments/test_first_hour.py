@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from experiments import cli
+from priamos.cli import main as cli
 
-PRIAMOS = [sys.executable, "-c", "from experiments.cli import main; main()"]
+PRIAMOS = [sys.executable, "-c", "from priamos.cli.main import main; main()"]
 
 
 def error_of(capsys, *argv: str) -> str:
@@ -137,7 +137,7 @@ def test_teleop_without_a_display_is_one_line(tmp_path):
 
 
 def test_stale_temp_files_of_a_dead_writer_are_removed(tmp_path):
-    from experiments.files import remove_stale_temps
+    from priamos.experiments.runs.paths import remove_stale_temps
 
     out = tmp_path / "x.hdf5"
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -177,7 +177,7 @@ def _record_then_signal(tmp_path: Path, sig: int, overwrite: bool = False):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_recording_keeps_every_finished_episode(tmp_path, sig):
-    from priamos_mj import demos
+    from priamos.data import demos
 
     status, err, out = _record_then_signal(tmp_path, sig)
     # On a failure, what the program said (its last lines, the progress bar's included).
@@ -269,7 +269,7 @@ def dropped(monkeypatch) -> list[type]:
 
 
 def test_a_dropped_interrupt_is_raised_at_the_next_check(dropped):
-    from experiments import interrupts
+    from priamos.experiments.runs import interrupts
 
     with interrupts.handled():
         _DropsAnInterrupt()  # its finalizer runs here, and the KeyboardInterrupt is dropped
@@ -280,7 +280,7 @@ def test_a_dropped_interrupt_is_raised_at_the_next_check(dropped):
 
 
 def test_a_dropped_interrupt_after_the_last_check_still_ends_with_130(monkeypatch, capsys, dropped):
-    from experiments import interrupts
+    from priamos.experiments.runs import interrupts
 
     def finishes_after_a_dropped_interrupt(argv):
         interrupts.keep("30 of 30 episodes kept in x.hdf5")

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import torch
 
-from experiments import cli
-from experiments.skills import allowed_sensors, apply_in_suite, learn_from_files
-from learning.skill import Skill
-from priamos_mj import demos, suite
-from priamos_mj.recording import record
+from priamos.cli import main as cli
+from priamos.data import demos
+from priamos.experiments.suite_skills import allowed_sensors, apply_in_suite, learn_from_files
+from priamos.learning.skill import Skill
+from priamos.sim import suite
+from priamos.sim.demo_recording import record
 
 
 @pytest.fixture(scope="module")
@@ -141,9 +142,9 @@ def test_refine_command_writes_the_refined_skill_and_the_report(corner_skill, tm
 
 
 def test_interactive_user_answers_through_the_same_code_path(corner_skill):
-    from experiments.refinement import refine_in_suite
-    from learning.refine import STEP_LIMIT, RefineConfig
-    from priamos_mj.users import TerminalUser
+    from priamos.experiments.suite_refinement import refine_in_suite
+    from priamos.learning.refine import STEP_LIMIT, RefineConfig
+    from priamos.sim.users import TerminalUser
 
     skill, _ = corner_skill
     answers = iter(["maybe", "n", "two", "0.5"])  # a wrong answer is asked again
@@ -198,8 +199,8 @@ def _kind(text: str) -> str:
 def _window_person(policy: _Policy):
     import contextlib
 
-    from priamos_mj.users.window import WindowConfig, WindowUser
-    from priamos_mj.window import teleop, viewer
+    from priamos.sim.users.window_user import WindowConfig, WindowUser
+    from priamos.sim.window import teleop, viewer
 
     keys = {
         "forward": [teleop.KEY_UP],
@@ -249,7 +250,7 @@ def _window_person(policy: _Policy):
 
 
 def _terminal_person(policy: _Policy):
-    from priamos_mj.users import TerminalUser
+    from priamos.sim.users import TerminalUser
 
     typed = {"forward": "f", "keep": "", "left": "l", "yes": "y", "no": "n", "neither": "n"}
 
@@ -268,7 +269,7 @@ def _terminal_person(policy: _Policy):
 def tight_corner_skill(corner_demos):
     """The corner skill with e_S's earlier fixed margin of 0.1 m: in corner_l its e_S fires
     within a few steps, so that one short trial asks every kind of question."""
-    from learning.pipeline import LearnConfig
+    from priamos.learning.pipeline import LearnConfig
 
     skill, *_ = learn_from_files([corner_demos], "auto", LearnConfig(error_margin=0.1))
     return skill
@@ -277,8 +278,8 @@ def tight_corner_skill(corner_demos):
 def test_window_and_terminal_share_one_protocol(tight_corner_skill):
     """The same answers, given by keys in the window or typed at the terminal, refine the skill
     the same way and are recorded the same way: only where they come from differs."""
-    from experiments.refinement import person_record, refine_in_suite
-    from learning.refine import RefineConfig
+    from priamos.experiments.suite_refinement import person_record, refine_in_suite
+    from priamos.learning.refine import RefineConfig
 
     skill = tight_corner_skill
 
@@ -329,8 +330,8 @@ def test_window_and_terminal_share_one_protocol(tight_corner_skill):
 def test_a_corrective_step_moves_the_control_function_toward_it_at_that_state(corner_skill):
     import copy
 
-    from learning import refine
-    from learning.refine import RefineConfig, TrialRecord
+    from priamos.learning import refine
+    from priamos.learning.refine import RefineConfig, TrialRecord
 
     skill, _ = corner_skill
     skill = copy.deepcopy(skill)
@@ -357,9 +358,9 @@ def test_a_corrective_step_moves_the_control_function_toward_it_at_that_state(co
 
 
 def test_interactive_means_the_window_where_there_is_a_display(monkeypatch):
-    from experiments.commands.refine import _person
-    from priamos_mj.users import TerminalUser
-    from priamos_mj.users.window import WindowUser
+    from priamos.cli.commands.refine import _person
+    from priamos.sim.users import TerminalUser
+    from priamos.sim.users.window_user import WindowUser
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

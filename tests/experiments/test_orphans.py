@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import recordings
-from experiments.child_processes import LOOK_S, ChildReaper
+from priamos.experiments import rerun_files as recordings
+from priamos.experiments.runs.child_processes import LOOK_S, ChildReaper
 
 ROOT = Path(__file__).parents[2]
 GONE_WITHIN_S = 10  # everything the command started is gone this long after its SIGKILL
@@ -119,18 +119,22 @@ def test_closing_the_reaper_ends_the_marked_processes_and_their_children_only():
 
 
 def test_the_web_viewer_ends_with_a_killed_review(tmp_path):
-    from priamos_mj import rerun_log
+    from priamos.data import rerun_log
+    from priamos.sim.scene_geometry import top_view
 
     poses = np.column_stack([np.zeros(3), np.linspace(1.2, 1.6, 3), np.full(3, np.pi / 2)])
     rerun_log.log_trial(
-        tmp_path / "rerun" / "1" / "0" / "trial_1.rrd", "corner_l", poses, np.full((3, 24), 5.0)
+        tmp_path / "rerun" / "1" / "0" / "trial_1.rrd",
+        top_view("corner_l"),
+        poses,
+        np.full((3, 24), 5.0),
     )
     web = recordings.free_port("127.0.0.1")
     printed = tmp_path / "printed.txt"
     argv = ["review", str(tmp_path), "--web", "--port", str(web)]
     with printed.open("w") as out:
         review = subprocess.Popen(
-            [sys.executable, "-m", "experiments.cli", *argv],
+            [sys.executable, "-m", "priamos.cli.main", *argv],
             cwd=ROOT,
             stdout=out,
             stderr=subprocess.STDOUT,
@@ -165,7 +169,7 @@ def test_the_web_viewer_ends_with_a_killed_review(tmp_path):
 
 _RAY_DRIVER = """
 import time
-from experiments.backends import Backend, run_tasks
+from priamos.experiments.runs.backends import Backend, run_tasks
 
 if __name__ == "__main__":
     for outcome in run_tasks(time.sleep, {k: (600,) for k in range(2)}, Backend("ray", 1)):

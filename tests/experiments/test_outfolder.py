@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from experiments.outfolder import FolderBusyError, OtherConfigurationError, claim
-from priamos_mj.files import write_json_atomic, write_text_atomic
+from priamos.data.atomic import write_json_atomic, write_text_atomic
+from priamos.experiments.runs.outfolder import FolderBusyError, OtherConfigurationError, claim
 
 
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
@@ -100,7 +100,7 @@ def test_a_read_only_results_folder_is_found_before_any_work(tmp_path):
 
 _HOLD = """
 import sys, time
-from experiments.outfolder import claim
+from priamos.experiments.runs.outfolder import claim
 with claim(sys.argv[1], "replicate", {"trials": 2}, False, []):
     print("holding", flush=True)
     time.sleep(60)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from experiments import plots
+from priamos.experiments.replication import plots
 
 OURS = {
     "C_S": {"mean": [5.2, 2.1, 1.0, 0.4], "lo": [3.9, 1.2, 0.3, 0.0], "hi": [6.5, 3.0, 1.7, 0.9]},

@@ -11,7 +11,7 @@ from pathlib import Path
 
 _MAIN = """
 import sys, time
-from experiments.pool import run_pool
+from priamos.experiments.runs.pool import run_pool
 
 def main():
     run_pool(time.sleep, {k: (60,) for k in range(2)}, 2, lambda key, future: None)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from experiments import cli
-from experiments.replication.rates import load_results, rates_against, seed_rates
-from experiments.statistics import difference_interval
+from priamos.cli import main as cli
+from priamos.experiments.replication.rates import load_results, rates_against, seed_rates
+from priamos.experiments.statistics import difference_interval
 
 TINY = ["--tables", "3", "--trials", "1", "--after-starts", "2", "--no-rerun", "--workers", "1"]
 

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from experiments import cli
-from experiments.replication import PAPER, ReplicateConfig, replicate_seed
-from experiments.statistics import mean_interval, wilson
+from priamos.cli import main as cli
+from priamos.experiments.replication import PAPER, ReplicateConfig, replicate_seed
+from priamos.experiments.statistics import mean_interval, wilson
 
 
 def test_wilson_and_mean_interval_by_hand():

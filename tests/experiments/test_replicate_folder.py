@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-PRIAMOS = [sys.executable, "-c", "from experiments.cli import main; main()"]
+PRIAMOS = [sys.executable, "-c", "from priamos.cli.main import main; main()"]
 TINY = ["--tables", "3", "--trials", "1", "--after-starts", "1", "--no-rerun", "--workers", "1"]
 
 

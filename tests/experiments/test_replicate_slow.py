@@ -19,7 +19,7 @@ ARGS = ["--trials", "2", "--after-starts", "2", "--no-rerun", "--tables", "1,2"]
 
 def replicate(out, *extra):
     return subprocess.run(
-        [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS, *extra],
+        [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), *ARGS, *extra],
         capture_output=True,
         text=True,
         timeout=900,
@@ -43,7 +43,7 @@ def test_same_seeds_same_bytes_with_one_and_two_workers(tmp_path):
 
 def test_interrupted_run_keeps_finished_seeds_and_resumes(tmp_path):
     out = tmp_path / "rep"
-    cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out), *ARGS]
+    cmd = [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), *ARGS]
     cmd += ["--seed-list", "0,1,2,3", "--workers", "2"]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
@@ -66,7 +66,7 @@ def test_interrupted_run_keeps_finished_seeds_and_resumes(tmp_path):
 
 def test_recordings_verify_and_hold_the_entity_paths(tmp_path):
     out = tmp_path / "rec"
-    cmd = [sys.executable, "-m", "experiments.cli", "replicate", "--out", str(out)]
+    cmd = [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out)]
     cmd += ["--seed-list", "1", "--trials", "1", "--after-starts", "1", "--tables", "2"]
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr

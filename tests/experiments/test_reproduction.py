@@ -6,16 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments import cli
-from experiments.diagnosis import demonstration_starts, diagnose, report_text
-from experiments.replication.config import ReplicateConfig, fingerprint, task_kwargs
-from experiments.replication.report import table_markdown
-from experiments.replication.summary import summarize
-from experiments.reproduction import demonstration_seeds, reproduce
-from experiments.skills import learn_from_files
-from learning.pipeline import LearnConfig
-from priamos_mj import demos, suite
-from priamos_mj.recording import record
+from priamos.cli import main as cli
+from priamos.data import demos
+from priamos.experiments.diagnosis import demonstration_starts, diagnose, report_text
+from priamos.experiments.replication.aggregate import summarize
+from priamos.experiments.replication.config import ReplicateConfig, fingerprint, task_kwargs
+from priamos.experiments.replication.report import table_markdown
+from priamos.experiments.reproduction import demonstration_seeds, reproduce
+from priamos.experiments.suite_skills import learn_from_files
+from priamos.learning.pipeline import LearnConfig
+from priamos.sim import suite
+from priamos.sim.demo_recording import record
 
 
 @pytest.fixture(scope="module")

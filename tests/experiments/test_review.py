@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import recordings
-from experiments.commands import review
-from priamos_mj.window import display
+from priamos.cli.commands import review
+from priamos.experiments import rerun_files as recordings
+from priamos.sim.window import display
 
 # (table, seed, trials) of the tree the selection tests run on.
 TREE = [("1", 0, 4), ("1", 2, 4), ("2", 0, 4), ("3", 1, 4), ("3", 10, 2)]
@@ -176,13 +176,14 @@ def test_launch_waits_for_the_program():
 
 
 def test_real_recordings_reach_the_viewer_readable(tmp_path, monkeypatch, capsys):
-    from priamos_mj import rerun_log
+    from priamos.data import rerun_log
+    from priamos.sim.scene_geometry import top_view
 
     poses = np.column_stack([np.zeros(3), np.linspace(1.2, 1.6, 3), np.full(3, np.pi / 2)])
     readings = np.full((3, 24), 5.0)
     for k in (1, 2):
         rerun_log.log_trial(
-            tmp_path / "rerun" / "2" / "3" / f"trial_{k}.rrd", "corner_l", poses, readings
+            tmp_path / "rerun" / "2" / "3" / f"trial_{k}.rrd", top_view("corner_l"), poses, readings
         )
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -197,7 +198,7 @@ def test_real_recordings_reach_the_viewer_readable(tmp_path, monkeypatch, capsys
 
 
 def test_a_file_in_place_of_the_folder_is_named_as_a_file(tmp_path, capsys):
-    from experiments import cli
+    from priamos.cli import main as cli
 
     readme = tmp_path / "README.md"
     readme.write_text("# notes\n")

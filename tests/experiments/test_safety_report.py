@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from experiments.anatomy.plots import plot_ends
-from experiments.replication.report import fresh_start_lines, safety_verdicts
-from experiments.replication.summary import summarize
+from priamos.experiments.anatomy.plots import plot_ends
+from priamos.experiments.replication.aggregate import summarize
+from priamos.experiments.replication.report import fresh_start_lines, safety_verdicts
 
 
 def _fresh(kinds: list[str]) -> dict:

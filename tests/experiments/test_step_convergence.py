@@ -7,23 +7,24 @@ import json
 import numpy as np
 import pytest
 
-from experiments import cli
-from experiments.replication import ReplicateConfig
-from experiments.replication.config import task_kwargs
-from experiments.step_convergence import (
+from priamos.cli import main as cli
+from priamos.experiments.replication import ReplicateConfig
+from priamos.experiments.replication.config import task_kwargs
+from priamos.experiments.step_convergence import (
     POSE_TOLERANCE,
     coarsest,
     convergence,
     sensor_displacement,
     table_markdown,
 )
-from priamos_mj import suite
+from priamos.sim import suite
 
 
 def test_a_task_runs_at_the_step_it_is_given_and_refuses_one_that_does_not_split_the_period():
     env = suite.load("corner_t", {"physics_step": 0.01})
     assert env.physics.timestep() == 0.01
-    # The model's own step, the one the principle chose (models/README.md), and the fine one.
+    # The model's own step, the one the principle chose (priamos/models/README.md), and the fine
+    # one.
     assert suite.load("corner_t").physics.timestep() == 0.008
     fine = suite.load("corner_t", {"physics_step": suite.FINE_PHYSICS_STEP})
     assert fine.physics.timestep() == 0.005
@@ -81,7 +82,7 @@ def test_the_command_writes_the_table_and_refuses_bad_steps(tmp_path, capsys):
 
 
 def test_results_name_the_step_they_ran_at_so_another_default_is_not_resumed():
-    from experiments.replication import fingerprint
+    from priamos.experiments.replication import fingerprint
 
     assert suite.model_physics_step() == suite.load("docking").physics.timestep() == 0.008
     default, same = fingerprint(ReplicateConfig()), fingerprint(ReplicateConfig(physics_step=0.008))

@@ -8,13 +8,13 @@ import sys
 
 import pytest
 
-from experiments import sweeps
-from experiments.backends import Backend
-from experiments.commands import sweep as sweep_command
-from experiments.replication import ReplicateConfig, replicate_seed
-from experiments.sweeps import runner as sweep_run
-from learning.pipeline import LearnConfig
-from learning.refine import RefineConfig
+from priamos.cli.commands import sweep as sweep_command
+from priamos.experiments import sweeps
+from priamos.experiments.replication import ReplicateConfig, replicate_seed
+from priamos.experiments.runs.backends import Backend
+from priamos.experiments.sweeps import runner as sweep_run
+from priamos.learning.pipeline import LearnConfig
+from priamos.learning.refine import RefineConfig
 
 GOOD = """\
 seeds = [0, 4]
@@ -219,7 +219,7 @@ def test_two_local_workers_give_the_rows_of_one(tmp_path):
 
 
 def test_a_spec_of_another_base_or_axes_is_refused_in_the_same_folder(tmp_path, capsys):
-    from experiments import cli
+    from priamos.cli import main as cli
 
     (tmp_path / "a.toml").write_text(SMALL.replace("trials = 2", "trials = 1"))
     (tmp_path / "b.toml").write_text(SMALL.replace("trials = 2", "trials = 1").replace("0.3, ", ""))
@@ -243,7 +243,7 @@ def test_a_spec_of_another_base_or_axes_is_refused_in_the_same_folder(tmp_path, 
 
 
 def test_address_with_the_local_backend_is_refused(tmp_path, capsys):
-    from experiments import cli
+    from priamos.cli import main as cli
 
     (tmp_path / "s.toml").write_text(SMALL)
     with pytest.raises(SystemExit) as refused:

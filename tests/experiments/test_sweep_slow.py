@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from experiments import sweeps
-from experiments.backends import Backend, run_tasks
+from priamos.experiments import sweeps
+from priamos.experiments.runs.backends import Backend, run_tasks
 
 pytestmark = pytest.mark.slow
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")

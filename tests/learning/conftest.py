@@ -11,8 +11,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from _corridor import demonstrate
 
-from learning.learn_config import LearnConfig, RBFConfig
-from learning.pipeline import learn_skill
+from priamos.learning.learn_config import LearnConfig, RBFConfig
+from priamos.learning.pipeline import learn_skill
 
 FAST = LearnConfig(rbf=RBFConfig(epochs=50))
 

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from _corridor import Corridor
 
-from learning.apply import EPISODE_END, ERROR, GOAL, OUTCOMES, STEP_LIMIT, STOPPED, apply_skill
+from priamos.learning.apply import (
+    EPISODE_END,
+    ERROR,
+    GOAL,
+    OUTCOMES,
+    STEP_LIMIT,
+    STOPPED,
+    apply_skill,
+)
 
 
 def test_learned_skill_reaches_the_goal_from_the_start_region(corridor_skill):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.criteria import encountered_interval, error_margin, reading_changes
-from learning.learn_config import LearnConfig
-from learning.training_set import training_set
+from priamos.learning.criteria import encountered_interval, error_margin, reading_changes
+from priamos.learning.learn_config import LearnConfig
+from priamos.learning.training_set import training_set
 
 
 def test_reading_changes_take_the_largest_valid_step_per_sensor():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.criteria import goal_region
-from learning.learn_config import LearnConfig
+from priamos.learning.criteria import goal_region
+from priamos.learning.learn_config import LearnConfig
 
 # Sensor 0 faces the plate, sensor 1 the bay's side. Two earlier states, both told apart from
 # the goal by the side sensor; only one by the front one.

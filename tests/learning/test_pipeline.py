@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from learning import preprocess as pp
-from learning.learn_config import LearnConfig, RBFConfig
-from learning.pipeline import learn_skill, training_set
+from priamos.learning import preprocess as pp
+from priamos.learning.learn_config import LearnConfig, RBFConfig
+from priamos.learning.pipeline import learn_skill, training_set
 
 FAST = LearnConfig(rbf=RBFConfig(epochs=50))  # as the corridor skill of conftest.py
 
@@ -129,7 +129,7 @@ def test_bad_demonstrations_are_named(corridor_demos):
 
 
 def test_error_margin_is_the_resolution_plus_the_longest_demonstrated_step(corridor_demos):
-    from learning.pipeline import LearnConfig, learn_skill, training_set
+    from priamos.learning.pipeline import LearnConfig, learn_skill, training_set
 
     cfg = LearnConfig(rbf=RBFConfig(epochs=5))
     data = training_set(corridor_demos, config=cfg)
@@ -151,7 +151,7 @@ def test_error_margin_is_the_resolution_plus_the_longest_demonstrated_step(corri
 
 
 def test_lost_echoes_read_as_the_farthest_demonstrated_reading(corridor_demos, tmp_path):
-    from learning.skill import Skill
+    from priamos.learning.skill import Skill
 
     cfg = LearnConfig(rbf=RBFConfig(epochs=5), lost_echo="farthest")
     raw, _ = learn_skill(corridor_demos, config=LearnConfig(rbf=RBFConfig(epochs=5)))

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from learning import criteria
-from learning import preprocess as pp
+from priamos.learning import criteria
+from priamos.learning import preprocess as pp
 
 OK, NO = 1.0, 5.0  # a valid reading, a lost echo
 

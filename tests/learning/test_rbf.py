@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from learning.rbf import RBFNetwork
+from priamos.learning.rbf import RBFNetwork
 
 
 def small_net() -> RBFNetwork:

@@ -11,13 +11,18 @@ import pytest
 import torch
 from _corridor import Corridor
 
-from learning import refine as rf
-from learning.adaptation import adapt_network, adaptation_rates, exploration_spread, extend_if_novel
-from learning.criteria import goal_dimensions
-from learning.rbf import RBFNetwork
-from learning.regions import ERROR, GOAL
-from learning.skill import Skill
-from learning.user import ABORTED
+from priamos.learning import refine as rf
+from priamos.learning.adaptation import (
+    adapt_network,
+    adaptation_rates,
+    exploration_spread,
+    extend_if_novel,
+)
+from priamos.learning.criteria import goal_dimensions
+from priamos.learning.rbf import RBFNetwork
+from priamos.learning.regions import ERROR, GOAL
+from priamos.learning.skill import Skill
+from priamos.learning.user import ABORTED
 
 
 class ScriptedUser:
@@ -350,7 +355,7 @@ def test_goal_region_from_the_run_tells_the_goal_from_the_run(corridor_skill):
 def test_regions_t_s_gains_bound_the_goal_dimensions_or_all(corridor_skill):
     import copy
 
-    from learning.refine import RefineConfig, _region_dims
+    from priamos.learning.refine import RefineConfig, _region_dims
 
     skill = copy.deepcopy(corridor_skill[0])
     assert _region_dims(skill, RefineConfig()) == goal_dimensions(skill)
@@ -360,7 +365,7 @@ def test_regions_t_s_gains_bound_the_goal_dimensions_or_all(corridor_skill):
 
 
 def test_widths_come_from_the_skill_unless_set(corridor_skill):
-    from learning.refine import RefineConfig
+    from priamos.learning.refine import RefineConfig
 
     skill = corridor_skill[0]
     built = skill.info["criteria"]

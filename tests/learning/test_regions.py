@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from learning.regions import RegionList
+from priamos.learning.regions import RegionList
 
 
 def test_later_insertions_take_precedence():

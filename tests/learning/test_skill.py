@@ -12,7 +12,7 @@ import pytest
 import torch
 from safetensors.torch import save as st_save
 
-from learning.skill import FORMAT_VERSION, Skill, SkillFileError
+from priamos.learning.skill import FORMAT_VERSION, Skill, SkillFileError
 
 
 def probe_states(skill: Skill, n: int = 40) -> np.ndarray:
@@ -140,7 +140,7 @@ def test_skill_checks_readings(corridor_skill):
 
 def _resigned(skill: Skill, edit_meta=None, edit_tensors=None) -> bytes:
     """The skill's file as someone editing it by hand, checksum recomputed, would write it."""
-    from learning.skill import FORMAT, _checksum
+    from priamos.learning.skill import FORMAT, _checksum
 
     tensors, meta = skill._tensors_and_meta()
     if edit_meta:

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from _corridor import Corridor
 
-from learning import anatomy
-from learning.apply import ERROR, apply_skill
-from learning.regions import ERROR as ERROR_LABEL
+from priamos.learning import skill_anatomy as anatomy
+from priamos.learning.apply import ERROR, apply_skill
+from priamos.learning.regions import ERROR as ERROR_LABEL
 
 
 def test_error_at_step_zero_names_the_sensor_its_reading_and_the_bound(corridor_skill):
@@ -48,7 +48,7 @@ def test_error_region_that_fired_is_named_and_a_known_state_names_nothing(corrid
 
 
 def test_novel_steps_count_states_where_every_activation_is_below_r_min():
-    from learning.apply import ApplicationRecord
+    from priamos.learning.apply import ApplicationRecord
 
     activations = np.array([[0.9, 0.1], [0.4, 0.3], [0.49, 0.0], [0.5, 0.2], [0.1, 0.05]])
     rec = ApplicationRecord(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
+from priamos.experiments.baselines.bc_mlp import BCPolicy, MLPConfig
 
 
 def _hand_made(n: int = 200) -> tuple[np.ndarray, np.ndarray]:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import dm_env
 import numpy as np
 
-from experiments.baselines.bc_mlp import BCPolicy, MLPConfig
-from experiments.baselines.dagger import DAgger
+from priamos.experiments.baselines.bc_mlp import BCPolicy, MLPConfig
+from priamos.experiments.baselines.dagger import DAgger
 
 
 class LineWorld:

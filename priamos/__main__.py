@@ -1,0 +1,5 @@
+"""`python -m priamos ...` runs the `priamos` command line."""
+
+from priamos.cli.main import main
+
+main()

@@ -1,0 +1,327 @@
+"""The flags the `priamos` subcommands share, defined once, with one wording for every error.
+
+One vocabulary across the commands: `--starts N` fresh starts, `--seeds N | --seed-list 0,5,9`
+the seeds of a many-seed experiment, `--seed S` one environment seed, `--tables 1,3` the paper's
+tables, `--docking-bay` the dock, `--sensor` the range sensor, `--physics-step` the physics step,
+and `--out FILE` where a command writes one file against `--out DIR` where it writes a folder.
+A flag renamed keeps its old spelling for one release (`add_deprecated_alias`): hidden from the
+help, it says once on stderr which spelling replaces it, and does what the new one does.
+
+This module stays light (no MuJoCo, no torch): what a flag's choices come from below the cli is
+given by the command that adds it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from collections.abc import Collection, Sequence
+
+from priamos.data.sensors import DEFAULT_SENSOR, SENSORS
+
+SEED_MAX = 2**32 - 1  # an environment's random state takes seeds 0..2**32 - 1
+TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
+
+
+def at_least(minimum: int):
+    """An argparse type: an integer >= `minimum`."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer >= {minimum}, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def seed_type(maximum: int = SEED_MAX):
+    """An argparse type: a seed, an integer 0..`maximum`."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not 0 <= value <= maximum:
+            raise argparse.ArgumentTypeError(f"expected an integer 0..{maximum}, got {text!r}")
+        return value
+
+    return parse
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def add_sensor_argument(parser: argparse.ArgumentParser, *, of_skill: bool = False) -> None:
+    """`--sensor sonar|laser` (`priamos.data.sensors`). `of_skill`: the command runs a skill, whose
+    file names its sensor, so the default is the skill's own and a different one is refused."""
+    kinds = ", ".join(f"'{name}': {spec.description}" for name, spec in SENSORS.items())
+    default = "the skill's own (its file names it)" if of_skill else DEFAULT_SENSOR
+    parser.add_argument(
+        "--sensor",
+        choices=sorted(SENSORS),
+        default=None if of_skill else DEFAULT_SENSOR,
+        help=f"the range sensor the skill reads; {kinds} (default: {default})",
+    )
+
+
+def add_user_horizon_argument(parser: argparse.ArgumentParser, default: int) -> None:
+    """`--user-horizon SAMPLES`: how far ahead the simulated user judges e_S's firing;
+    `default` is the simulated user's own (`priamos.sim.users.simulated.WATCHING_HORIZON`)."""
+    parser.add_argument(
+        "--user-horizon",
+        type=at_least(1),
+        default=default,
+        metavar="SAMPLES",
+        help="the simulated user judges e_S's firing by where the skill heads over this many "
+        f"samples (default {default}: a person watching the next seconds; 1: C_S's "
+        "next action only, the first replication's user)",
+    )
+
+
+def check_seed_range(seed: int, starts: int) -> None:
+    """Refuse `--seed S --starts N` where the starts' seeds S..S+N-1 run past SEED_MAX."""
+    last = seed + starts - 1
+    if last > SEED_MAX:
+        raise ValueError(
+            f"--seed, --starts: the starts' seeds {seed}..{last} must end at {SEED_MAX} or "
+            f"below; expected --seed at most {SEED_MAX - starts + 1}"
+        )
+
+
+def add_out_argument(
+    parser: argparse.ArgumentParser,
+    help: str,
+    *,
+    folder: bool = False,
+    default: str | None = None,
+    required: bool = False,
+) -> argparse.Action:
+    """`--out FILE` (the command writes one file) or, with `folder`, `--out DIR` (a folder of
+    files); `help` says what is written, and a `default` is named after it."""
+    if default is not None:
+        help = f"{help} (default {default})"
+    return parser.add_argument(
+        "--out",
+        default=default,
+        required=required,
+        metavar="DIR" if folder else "FILE",
+        help=help,
+    )
+
+
+def add_starts_argument(
+    parser: argparse.ArgumentParser, default: int, help_suffix: str = ""
+) -> argparse.Action:
+    """`--starts N`: how many fresh starts (dest `starts`); `help_suffix` says what for."""
+    return parser.add_argument(
+        "--starts",
+        type=at_least(1),
+        default=default,
+        metavar="N",
+        help=f"fresh starts{help_suffix} (default {default})",
+    )
+
+
+def add_seeds_arguments(parser: argparse.ArgumentParser, default: int) -> None:
+    """`--seeds N` (seeds 0..N-1) or `--seed-list 0,5,9`, one or the other; `chosen_seeds`
+    turns them into the seeds."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--seeds",
+        type=int,
+        default=default,
+        metavar="N",
+        help=f"seeds 0..N-1 (default {default})",
+    )
+    group.add_argument(
+        "--seed-list",
+        default=None,
+        metavar="S,S,...",
+        help="these seeds instead of 0..N-1, e.g. 0,5,9",
+    )
+
+
+def chosen_seeds(args: argparse.Namespace, maximum: int) -> list[int]:
+    """The seeds `--seeds N` or `--seed-list` of `add_seeds_arguments` name, each 0..`maximum`
+    (the experiment's largest seed); a ValueError naming the flag otherwise."""
+    if args.seed_list is not None:
+        expected = f"distinct integers 0..{maximum} separated by commas, like 0,1,2"
+        items = args.seed_list.split(",")
+        # Digits only: an empty item (1,,2) or one padded with spaces is a typing slip, not a seed.
+        if not all(item.isascii() and item.isdigit() for item in items):
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}")
+        seeds = [int(item) for item in items]
+        if (
+            not seeds
+            or len(set(seeds)) != len(seeds)
+            or not 0 <= min(seeds) <= max(seeds) <= maximum
+        ):
+            raise ValueError(f"--seed-list: expected {expected}, got {args.seed_list!r}")
+        return seeds
+    if not 1 <= args.seeds <= maximum + 1:
+        raise ValueError(
+            f"--seeds: expected an integer from 1 to {maximum + 1} (seeds 0..N-1), got {args.seeds}"
+        )
+    return list(range(args.seeds))
+
+
+def table_list(tables: Collection[str], one: bool = False):
+    """An argparse type: some of `tables` separated by commas, each once, as a tuple; with
+    `one`, exactly one of them, as itself."""
+    known = ", ".join(sorted(tables))
+
+    def parse(text: str) -> tuple[str, ...] | str:
+        chosen = tuple(t.strip() for t in text.split(",") if t.strip())
+        twice = sorted({t for t in chosen if chosen.count(t) > 1})
+        if twice:
+            raise argparse.ArgumentTypeError(f"table {', '.join(twice)} given twice in {text!r}")
+        if not chosen or any(t not in tables for t in chosen):
+            some = f"one of {known}" if one else f"some of {known} like 1,3"
+            raise argparse.ArgumentTypeError(f"expected {some}, got {text!r}")
+        if one and len(chosen) > 1:
+            raise argparse.ArgumentTypeError(
+                f"expected one table here, one of {known}; got {len(chosen)} in {text!r}"
+            )
+        return chosen[0] if one else chosen
+
+    return parse
+
+
+def add_tables_argument(
+    parser: argparse.ArgumentParser,
+    tables: Collection[str],
+    default: str | None,
+    help: str,
+    *,
+    one: bool = False,
+    dest: str = "tables",
+) -> argparse.Action:
+    """`--tables 1,3`: some of the paper's `tables`, a tuple in `dest`; with `one`, a command
+    that takes a single table, which `dest` holds (more than one is refused)."""
+    return parser.add_argument(
+        "--tables",
+        dest=dest,
+        type=table_list(tables, one),
+        default=default,
+        metavar="T" if one else "T,T,...",
+        help=help,
+    )
+
+
+def add_docking_bay_argument(
+    parser: argparse.ArgumentParser, bays: Collection[str], default: str | None
+) -> argparse.Action:
+    """`--docking-bay`: one of `bays` (`priamos.sim.suite.DOCKING_BAYS`), dest `docking_bay`;
+    None as `default` leaves the task's own (sensed), so that a command can tell one given."""
+    return parser.add_argument(
+        "--docking-bay",
+        choices=tuple(bays),
+        default=default,
+        help="the docking task's dock: 'sensed', built for the sonar (the side and front "
+        "sensors read 0.25 m at the goal; the default), or 'narrow', the first dock (0.12 m "
+        "play, inside the sonar's blind zone)",
+    )
+
+
+def add_physics_step_argument(parser: argparse.ArgumentParser) -> argparse.Action:
+    """`--physics-step SECONDS`: the physics step of every task (None: the suite's)."""
+    return parser.add_argument(
+        "--physics-step",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="the physics step of every task (default: the suite's; 0.005 is the fine 5 ms "
+        "model; `priamos physics-step` shows what each step changes)",
+    )
+
+
+# The namespace attribute that notes which spelling of a renamed flag was given: {dest: given}.
+_SPELLINGS = "_flag_spellings"
+
+
+def _note_spelling(
+    namespace: argparse.Namespace, action: argparse.Action, given: str, new: str
+) -> None:
+    """Note that `given`, `new` or its deprecated spelling, was used; refuse both in one call."""
+    spellings = getattr(namespace, _SPELLINGS, None)
+    if spellings is None:
+        spellings = {}
+        setattr(namespace, _SPELLINGS, spellings)
+    earlier = spellings.setdefault(action.dest, given)
+    if earlier != given:
+        old = earlier if given == new else given
+        raise argparse.ArgumentError(
+            action, f"given with {earlier}: {old} is the deprecated spelling of {new}; give {new}"
+        )
+
+
+@functools.cache
+def _noting(base: type[argparse.Action]) -> type[argparse.Action]:
+    """`base` that also notes the spelling given, so that its deprecated one is refused with it."""
+
+    class Noting(base):  # type: ignore[misc, valid-type]
+        def __call__(self, parser, namespace, values, option_string=None):
+            _note_spelling(namespace, self, option_string, option_string)
+            super().__call__(parser, namespace, values, option_string)
+
+    Noting.__name__ = Noting.__qualname__ = f"Noting{base.__name__}"
+    return Noting
+
+
+class _DeprecatedAlias(argparse.Action):
+    """A renamed flag's old spelling: says so once on stderr, then stores into the new one's
+    dest what the new one would (the same type and choices)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, new: str, **kwargs) -> None:
+        super().__init__(option_strings, dest, **kwargs)
+        self.new = new
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        _note_spelling(namespace, self, option_string, self.new)
+        print(
+            f"priamos: {option_string} is deprecated and will be removed in the next release; "
+            f"use {self.new}",
+            file=sys.stderr,
+        )
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, new: str) -> None:
+    """Keep `old`, the former spelling of the option `new` already added to `parser`, for one
+    release: hidden from the help, parsed as `new` is, into its dest, with one line on stderr
+    that names `new`. Both spellings in one call are refused, naming both."""
+    found = [a for a in parser._actions if new in a.option_strings]
+    if not found:
+        raise ValueError(f"{new}: add the option before its deprecated spelling {old}")
+    (target,) = found
+    if target.nargs == 0:
+        raise ValueError(f"{new}: only an option that takes a value can have a deprecated alias")
+    target.__class__ = _noting(type(target))
+    parser.add_argument(
+        old,
+        action=_DeprecatedAlias,
+        new=new,
+        dest=target.dest,
+        type=target.type,
+        choices=target.choices,
+        nargs=target.nargs,
+        metavar=target.metavar,
+        default=argparse.SUPPRESS,
+        help=argparse.SUPPRESS,
+    )

@@ -1,0 +1,136 @@
+"""What a replication is: the paper's Tables 1-3 and numbers, and every setting of a run
+(`ReplicateConfig`), the same for every seed (docs/design.md, "Reading of the paper")."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+from priamos.data.sensors import DEFAULT_SENSOR, sensor_setting, sensor_spec
+from priamos.learning.pipeline import LearnConfig
+from priamos.learning.refine import RefineConfig
+from priamos.sim.suite import DOCKING_BAYS, model_physics_step
+from priamos.sim.suite import physics_step as check_physics_step
+from priamos.sim.users.simulated import WATCHING_HORIZON
+
+# The paper's numbers (docs/design.md), per trial 1-4.
+PAPER: dict[str, dict[str, list[int]]] = {
+    "1": {"C_S": [9, 4, 1, 0], "r_S": [9, 4, 1, 0], "t_S": [1, 0, 0, 0], "success": [0, 1, 1, 1]},
+    "2": {
+        "C_S": [12, 4, 0, 0],
+        "r_S": [12, 4, 0, 0],
+        "t_S": [1, 1, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+    "3": {
+        "C_S": [11, 3, 0, 0],
+        "r_S": [13, 4, 0, 0],
+        "t_S": [1, 0, 0, 0],
+        "success": [0, 1, 1, 1],
+    },
+}
+TABLES = {  # table: (skill learned in, refined in, what the paper calls it)
+    "1": ("corner_t", "corner_t", "corner skill in the T corner (training)"),
+    "2": ("corner_t", "corner_l", "corner skill in the unknown L corner"),
+    "3": ("docking", "docking", "docking"),
+}
+DEMONSTRATIONS = {"corner_t": 10, "docking": 2}
+COUNTS = ("C_S", "r_S", "t_S", "e_S")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplicateConfig:
+    """Every setting of one replication run (per seed the same)."""
+
+    tables: tuple[str, ...] = ("1", "2", "3")
+    trials: int = 4
+    after_starts: int = 20
+    learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
+    refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
+    # New units take an action asked of the (simulated) user instead of the nearest unit's:
+    # the paper's option beside cloning, reported apart.
+    user_actions: bool = False
+    # Also refine each table with the user's actions for new units, from the same skill and
+    # starts, and report it beside the cloned actions (ignored with `user_actions`).
+    user_action_arm: bool = True
+    # Docking's demonstrations, trials and fresh starts from the room's whole south half and
+    # +-30 degrees, instead of at the mark as in the corners (the earlier set-up, reported apart).
+    wide_start: bool = False
+    # Every task's start region and heading spread scaled by this (1: as the scenes have them),
+    # for demonstrations, trials and fresh starts alike.
+    start_scale: float = 1.0
+    # Docking's bay: "sensed", built for the sonar (the side and front sensors read 0.25 m at
+    # the goal), or "narrow", the first dock (0.12 m play, inside the blind zone), reported apart.
+    docking_bay: str = "sensed"
+    # Where the scripted teacher ends a demonstration ("aimed": where it meant to stop;
+    # "region": at the goal region's edge, the earlier set-up) and whether the simulated user
+    # waits at the goal while the robot closes in on its centre (False: stops it at the edge).
+    teacher_stop: str = "aimed"
+    user_waits_at_goal: bool = True
+    # Samples over which the simulated user judges e_S's firing by where the skill heads
+    # (`priamos.sim.users.simulated`): WATCHING_HORIZON, a person watching the next seconds;
+    # 1, C_S's next action only (the first replication's user), reported apart.
+    user_horizon: int = WATCHING_HORIZON
+    # The range sensor the skills are learned from and act on (`priamos.data.sensors`): "sonar",
+    # the paper's ring, or "laser", two LMS200-class scanners in the same 24 sectors. The starts,
+    # the teacher and the user are the same either way.
+    sensor: str = DEFAULT_SENSOR
+    # The learner's sensor resolution (m); None: the sensor's own (`priamos.data.sensors`). To
+    # measure what the resolution decides (e_S's and t_S's widths), e.g. the laser at 0.05.
+    sensor_resolution: float | None = None
+    # The physics step (s) of every task; None: the suite's default (priamos/models/README.md, "The
+    # physics step"); 0.005 the fine 5 ms model.
+    physics_step: float | None = None
+    rerun: bool = True
+
+    def __post_init__(self) -> None:
+        bad = [t for t in self.tables if t not in TABLES]
+        if bad or not self.tables or len(set(self.tables)) != len(self.tables):
+            raise ValueError(
+                f"tables: expected some of {sorted(TABLES)}, each once, got {list(self.tables)}"
+            )
+        if self.docking_bay not in DOCKING_BAYS:
+            raise ValueError(
+                f"docking_bay: expected one of {list(DOCKING_BAYS)}, got {self.docking_bay!r}"
+            )
+        sensor_spec(self.sensor)  # refuses an unknown one, naming the known ones
+        r = self.sensor_resolution
+        if r is not None and not (isinstance(r, int | float) and 0 < r < float("inf")):
+            raise ValueError(f"--sensor-resolution: expected metres > 0, got {r!r}")
+        if self.physics_step is not None:
+            check_physics_step(self.physics_step, 1.0)  # a step that splits the 1 s period
+        if self.teacher_stop not in ("aimed", "region"):
+            raise ValueError(
+                f"teacher_stop: expected 'aimed' or 'region', got {self.teacher_stop!r}"
+            )
+        for name in ("trials", "after_starts", "user_horizon"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"--{name.replace('_', '-')}: expected an integer >= 1, got {v}")
+
+
+def task_kwargs(task: str, config: ReplicateConfig) -> dict:
+    """The task settings a replication uses for `task` (its start region)."""
+    kwargs: dict[str, Any] = {"wide_start": True} if config.wide_start and task == "docking" else {}
+    if config.start_scale != 1.0:
+        kwargs["start_scale"] = float(config.start_scale)
+    if task == "docking" and config.docking_bay != "sensed":
+        kwargs["bay"] = config.docking_bay
+    kwargs.update(sensor_setting(config.sensor))
+    if config.physics_step is not None:
+        kwargs["physics_step"] = float(config.physics_step)
+    return kwargs
+
+
+def fingerprint(config: ReplicateConfig) -> dict:
+    """The settings that decide a seed's numbers, as JSON (the recordings are not among them):
+    what a resumed folder must match, and two runs with equal fingerprints compute the same.
+
+    The physics step is the one the tasks run at, the model's where none is given: a folder
+    begun at the model's earlier 5 ms default is not resumed at its 8 ms one."""
+    d = dataclasses.asdict(config)
+    d.pop("rerun")
+    if d["physics_step"] is None:
+        d["physics_step"] = model_physics_step()
+    return json.loads(json.dumps(d))

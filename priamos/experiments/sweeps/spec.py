@@ -1,0 +1,318 @@
+"""The sweep spec (TOML): a base configuration, axes of values per setting, and seeds.
+
+Each point of the axes' product is a `ReplicateConfig`; each (point, seed) one task of
+`priamos sweep`. Every error names the file, the line and the setting.
+
+    seeds = 5                     # or a list: seeds = [0, 3, 7]
+    [base]
+    tables = ["1"]
+    trials = 4
+    [axes]
+    "refine.r_min" = [0.3, 0.5, 0.7]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import re
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+from priamos.experiments.replication import ReplicateConfig, fingerprint
+from priamos.experiments.suite_refinement import MAX_SEED
+
+# Set per seed by the replication itself (the seed, and `user_actions`): not sweepable.
+FIXED = {
+    "refine.seed": "the seed of each task sets it",
+    "refine.ask_user_action": "set `user_actions` instead",
+    "learn.seed": "the seed of each task sets it",
+}
+_TOP_KEYS = {"seeds", "base", "axes"}
+
+
+class SpecError(ValueError):
+    """A sweep spec that cannot run; the message names the file, line and setting."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Point:
+    """One point of the grid: its axis values and the full configuration they give."""
+
+    index: int
+    settings: dict[str, Any]  # axis values only, in the spec's axis order
+    config: ReplicateConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """A parsed, validated sweep spec."""
+
+    base: dict[str, Any]
+    axes: dict[str, list[Any]]
+    seeds: tuple[int, ...]
+    points: tuple[Point, ...]
+
+
+# --------------------------------------------------------------------------------------------
+# The spec
+
+
+def _fields(cls: type, prefix: str = "") -> dict[str, Any]:
+    """Every settable dotted name of a config dataclass and its type, nested ones flattened."""
+    hints = typing.get_type_hints(cls)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        name, kind = prefix + f.name, hints[f.name]
+        if dataclasses.is_dataclass(kind):
+            out.update(_fields(kind, name + "."))
+        else:
+            out[name] = kind
+    return out
+
+
+SETTINGS: dict[str, Any] = {
+    k: v for k, v in _fields(ReplicateConfig).items() if k not in FIXED and k != "rerun"
+}
+
+
+def _describe(kind: Any) -> str:
+    origin = typing.get_origin(kind)
+    if kind is bool:
+        return "true or false"
+    if kind is int:
+        return "an integer"
+    if kind is float:
+        return "a number"
+    if kind is str:
+        return "a string"
+    if origin is tuple:
+        return "a list"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(kind) if a is not type(None))
+    return str(kind)
+
+
+def _coerce(name: str, kind: Any, value: Any) -> Any:
+    """A TOML value as the type of its config field, or a SpecError-ready message."""
+    if name == "tables":  # ("1", "3"): accept 1 and "1" alike
+        if not isinstance(value, list) or not all(
+            isinstance(t, str | int) and not isinstance(t, bool) for t in value
+        ):
+            raise TypeError(f'expected a list of tables like ["1", "3"], got {value!r}')
+        return tuple(str(t) for t in value)
+    origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        for option in typing.get_args(kind):
+            if option is type(None):
+                continue
+            try:
+                return _coerce(name, option, value)
+            except TypeError:
+                continue
+        raise TypeError(f"expected {_describe(kind)}, got {value!r}")
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise TypeError(f"expected true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TypeError(f"expected an integer, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise TypeError(f"expected a number, got {value!r}")
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise TypeError(f"expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(kind)
+        item = args[0] if args else Any
+        if not isinstance(value, list):
+            raise TypeError(f"expected a list of {_describe(item)}s, got {value!r}")
+        if len(args) > 1 and args[-1] is not Ellipsis and len(value) != len(args):
+            raise TypeError(f"expected a list of {len(args)} values, got {value!r}")
+        return tuple(_coerce(name, item, v) if item is not Any else v for v in value)
+    raise TypeError(f"cannot be set from a spec (type {kind})")
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """`[base] refine.r_min = 1` and `[base.refine] r_min = 1` alike give {"refine.r_min": 1}."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = prefix + key
+        if isinstance(value, dict) and name not in SETTINGS:
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+_HEADER = re.compile(r"^\s*\[\s*([^\]]+?)\s*\]")
+_KEY = re.compile(
+    r"^\s*((?:\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+)(?:\s*\.\s*(?:\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+))*)\s*="
+)
+
+
+def _lines(text: str) -> dict[tuple[str, str], int]:
+    """(section, dotted setting) -> line number, for messages (tomllib keeps no positions)."""
+    where: dict[tuple[str, str], int] = {}
+    section = ""
+    for number, line in enumerate(text.splitlines(), 1):
+        if m := _HEADER.match(line):
+            section = m.group(1).replace('"', "").replace("'", "").replace(" ", "")
+            continue
+        if m := _KEY.match(line):
+            key = re.sub(r"\s*\.\s*", ".", m.group(1)).replace('"', "").replace("'", "")
+            top, _, rest = section.partition(".")
+            name = f"{rest}.{key}" if rest else key
+            where.setdefault((top, name), number)
+    return where
+
+
+def parse_spec(text: str, source: str = "spec") -> Spec:
+    """Parse and validate a sweep spec; every error names the line and the setting."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SpecError(f"{source}: not valid TOML: {e}") from None
+    if not data:
+        # An empty file would otherwise run the default replication as a "sweep" of one point.
+        raise SpecError(f"{source}: the spec is empty; expected seeds, [base] and [axes]")
+    where = _lines(text)
+
+    def at(section: str, name: str) -> str:
+        line = where.get((section, name))
+        return f"{source}:{line}" if line else source
+
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise SpecError(
+            f"{at('', unknown[0])}: unknown entry {unknown[0]!r}; expected seeds, [base] and [axes]"
+        )
+    seeds = _seeds(data.get("seeds", 1), at("", "seeds"))
+    sections: dict[str, dict[str, Any]] = {}
+    for section in ("base", "axes"):
+        raw = data.get(section, {})
+        if not isinstance(raw, dict):
+            raise SpecError(f"{at('', section)}: {section}: expected a table [{section}]")
+        sections[section] = _flatten(raw)
+    base: dict[str, Any] = {}
+    axes: dict[str, list[Any]] = {}
+    for section, flat in sections.items():
+        for name, value in flat.items():
+            where_ = at(section, name)
+            if name in FIXED:
+                raise SpecError(f"{where_}: {name} cannot be swept: {FIXED[name]}")
+            if name not in SETTINGS and name != "rerun":
+                close = [s for s in SETTINGS if s.endswith("." + name) or name.endswith(s)]
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise SpecError(
+                    f"{where_}: unknown setting {name!r}{hint}; expected one of "
+                    f"{', '.join(sorted(SETTINGS))}"
+                )
+            kind = bool if name == "rerun" else SETTINGS[name]
+            try:
+                if section == "base":
+                    base[name] = _coerce(name, kind, value)
+                else:
+                    if not isinstance(value, list) or not value:
+                        raise TypeError(f"expected a non-empty list of values, got {value!r}")
+                    axes[name] = [_coerce(name, kind, v) for v in value]
+            except TypeError as e:
+                raise SpecError(f"{where_}: {name}: {e}") from None
+            if section == "base":
+                try:
+                    build_config({name: base[name]})
+                except ValueError as e:
+                    raise SpecError(f"{where_}: {name} = {value!r}: {e}") from None
+            else:
+                for v in axes[name]:
+                    try:
+                        build_config({**base, name: v})
+                    except ValueError as e:
+                        raise SpecError(f"{where_}: {name} = {v!r}: {e}") from None
+    both = sorted(set(base) & set(axes))
+    if both:
+        raise SpecError(f"{at('axes', both[0])}: {both[0]} is in both [base] and [axes]")
+    points = []
+    for index, values in enumerate(itertools.product(*axes.values())):
+        settings = dict(zip(axes, values, strict=True))
+        try:
+            config = build_config({**base, **settings})
+        except ValueError as e:  # settings that are fine alone but not together
+            raise SpecError(f"{source}: point {settings}: {e}") from None
+        points.append(Point(index, settings, config))
+    return Spec(base, axes, seeds, tuple(points))
+
+
+def _seeds(value: Any, where: str) -> tuple[int, ...]:
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 1 <= value <= MAX_SEED + 1:
+            raise SpecError(
+                f"{where}: seeds: expected an integer from 1 to {MAX_SEED + 1} or a list, "
+                f"got {value}"
+            )
+        return tuple(range(value))
+    if (
+        isinstance(value, list)
+        and value
+        and all(
+            isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in value
+        )
+        and len(set(value)) == len(value)
+    ):
+        return tuple(value)
+    raise SpecError(
+        f"{where}: seeds: expected N (seeds 0..N-1) or a list of distinct integers "
+        f"0..{MAX_SEED}, got {value!r}"
+    )
+
+
+def build_config(settings: dict[str, Any]) -> ReplicateConfig:
+    """The default replication with `settings` (dotted names) applied; rerun off unless set."""
+    settings = {"rerun": False, **settings}
+    return _apply(ReplicateConfig(), settings)
+
+
+def _apply(obj: Any, settings: dict[str, Any]) -> Any:
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for name, value in settings.items():
+        head, _, rest = name.partition(".")
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[name] = value
+    for head, sub in nested.items():
+        direct[head] = _apply(getattr(obj, head), sub)
+    return dataclasses.replace(obj, **direct)
+
+
+def load_spec(path: str | Path) -> Spec:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise SpecError(f"{path}: cannot read the spec: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise SpecError(
+            f"{path}: not a text file in UTF-8 (byte {e.start} is 0x{e.object[e.start]:02x}); "
+            "expected a TOML sweep spec"
+        ) from None
+    return parse_spec(text, str(path))
+
+
+def task_key(config: ReplicateConfig, seed: int) -> str:
+    return json.dumps({"config": fingerprint(config), "seed": int(seed)}, sort_keys=True)
+
+
+def spec_settings(spec: Spec) -> dict[str, Any]:
+    """What a folder's sweep is of: the spec's base and axes (more seeds extend it)."""
+    return json.loads(json.dumps({"base": spec.base, "axes": spec.axes}))

@@ -1,0 +1,31 @@
+"""The suite's Gymnasium IDs, registered on `import priamos` without loading MuJoCo.
+
+`gymnasium.make("PRIAMOS/CornerT-v0")` then builds the environment through
+`priamos.sim.gym:make_env` (the entry point a Minari dataset's env_spec stores), where MuJoCo
+is first loaded.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register as gym_register
+from gymnasium.envs.registration import registry
+
+NAMESPACE = "PRIAMOS"
+VERSION = 0
+ENTRY_POINT = "priamos.sim.gym:make_env"
+# Entry points that files written by earlier versions hold (a Minari dataset's env_spec), with
+# today's: readers take an environment by its ID, so these name the same environment.
+LEGACY_ENTRY_POINTS = {"priamos_mj.gym:make_env": ENTRY_POINT}
+# Gymnasium's CamelCase name of each task.
+IDS = {
+    "corner_t": f"{NAMESPACE}/CornerT-v{VERSION}",
+    "corner_l": f"{NAMESPACE}/CornerL-v{VERSION}",
+    "docking": f"{NAMESPACE}/Docking-v{VERSION}",
+}
+
+
+def register() -> None:
+    """Register every task's ID with Gymnasium (again: a no-op)."""
+    for task, env_id in IDS.items():
+        if env_id not in registry:
+            gym_register(id=env_id, entry_point=ENTRY_POINT, kwargs={"task": task})

@@ -1,0 +1,111 @@
+"""The `priamos` command line, run as a user would."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from priamos.cli import main as cli
+from priamos.cli.commands import SUMMARIES
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "priamos.cli.main", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_help_lists_the_commands():
+    result = run("--help")
+    assert result.returncode == 0
+    for command in ("scenes", "demo", "bench"):
+        assert command in result.stdout
+
+
+def test_demo_record_and_show(tmp_path):
+    out = tmp_path / "docking.hdf5"
+    result = run(
+        "demo", "record", "--task", "docking", "--episodes", "2", "--seed", "1", "--out", str(out)
+    )
+    assert result.returncode == 0, result.stderr
+    assert "wrote 2 demonstrations" in result.stdout
+    shown = run("demo", "show", str(out))
+    assert shown.returncode == 0, shown.stderr
+    assert "episodes: 2" in shown.stdout
+
+
+def test_demo_show_corrupt_file_exits_non_zero_without_traceback(tmp_path):
+    bad = tmp_path / "bad.hdf5"
+    bad.write_bytes(b"not an hdf5 file at all")
+    result = run("demo", "show", str(bad))
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    assert str(bad) in result.stderr
+
+
+def test_demo_record_refuses_existing_file(tmp_path):
+    out = tmp_path / "x.hdf5"
+    out.write_bytes(b"keep me")
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["demo", "record", "--task", "corner_t", "--episodes", "1", "--out", str(out)])
+    assert exit_info.value.code == 1
+    assert out.read_bytes() == b"keep me"
+
+
+def test_unknown_task_is_a_usage_error():
+    result = run("demo", "record", "--task", "kitchen", "--out", "x.hdf5")
+    assert result.returncode == 2
+    assert "invalid choice" in result.stderr
+
+
+def test_scenes_writes_pictures(tmp_path):
+    result = run("scenes", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    pictures = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pictures) == 6
+    assert "corner_t_top.png" in pictures
+    assert "valid" in result.stdout
+
+
+def test_help_lists_every_command_without_loading_torch_or_mujoco():
+    # The cli loads only the command named; --help names none, so nothing heavy loads.
+    code = (
+        "import sys\n"
+        "from priamos.cli import main as cli\n"
+        "try:\n"
+        "    cli.run(['--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(sorted(m for m in ('torch', 'mujoco') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in SUMMARIES:
+        assert f"\n    {name}" in done.stdout, name
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout[-200:]
+
+
+@pytest.mark.parametrize("name", list(SUMMARIES))
+def test_each_command_renders_offscreen_without_a_display(name):
+    # dm_control fixes its GL backend when first imported: priamos's EGL default must come
+    # first, whatever a command's libraries import (gymnasium and shimmy load dm_control).
+    code = (
+        "import importlib, sys\n"
+        f"importlib.import_module('priamos.cli.commands.{name.replace('-', '_')}')\n"
+        "render = sys.modules.get('dm_control._render')\n"
+        "print(render.BACKEND if render else 'not loaded')\n"
+    )
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")
+    }
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] in ("egl", "not loaded"), done.stdout
