@@ -5,7 +5,7 @@ one refined with the user's actions, and the unrefined one from its own demonstr
 starts). Against the first run, each other's difference of the seeds' mean rates comes with
 Welch's 95% interval (`priamos.experiments.statistics.difference_interval`): the starts of one seed
 share its demonstrations and its skill, so the seed, not the start, is the unit that varies
-(README, "The replication's cost, and the physics step"). Collisions are the counts of runs.
+(docs/speed.md, "The physics step: 8 ms against 5 ms"). Collisions are the counts of runs.
 """
 
 from __future__ import annotations

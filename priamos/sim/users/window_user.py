@@ -63,7 +63,8 @@ _MAX_FRAME_GAP = 0.25  # s: a run behind its pace still shows a frame this often
 PREVIOUS = (KEY_LEFT, KEY_KP_4)
 NEXT = (KEY_RIGHT, KEY_KP_6)
 
-# The keys as the window lists them in each mode (the keypad's are in the docstring and README).
+# The keys as the window lists them in each mode (the keypad's are in the docstring and
+# docs/teaching.md).
 RUN_KEYS = (
     ("Delete", "stop the robot"),
     (". (period)", "switch view"),

@@ -68,7 +68,8 @@ SLOWER = (KEY_MINUS, KEY_KP_SUBTRACT)
 KEEP = (KEY_ENTER, KEY_KP_ENTER)
 DISCARD = (KEY_DELETE, KEY_KP_MULTIPLY)
 
-# The keys as the window lists them (the keypad's are in the module docstring and the README).
+# The keys as the window lists them (the keypad's are in the module docstring and
+# docs/teaching.md).
 KEY_HELP = (
     ("Up / Down", "forward / backward"),
     ("Left / Right", "sideways"),
