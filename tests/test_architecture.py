@@ -236,6 +236,13 @@ def layer(module: str) -> str | None:
     return parts[1] if len(parts) > 1 and parts[1] in LAYERS else None
 
 
+def command_of(module: str) -> str | None:
+    """The subcommand a module belongs to (`priamos.cli.commands.demo.record` -> "demo");
+    None for the commands' package itself. A command may be a package of its own parts."""
+    rest = module.removeprefix(COMMANDS + ".")
+    return None if rest == module else rest.split(".")[0]
+
+
 def _layer_violation(source: str, target: str, init_lists_only: bool) -> str | None:
     """Why `source` must not import `target`, or None if it may."""
     here, there = layer(source), layer(target)
@@ -249,7 +256,8 @@ def _layer_violation(source: str, target: str, init_lists_only: bool) -> str | N
     if on_top and not _under(source, COMMANDS) and source != CLI:
         return "the commands and the cli are imported by nobody"
     if _under(source, COMMANDS) and source not in (COMMANDS, target):
-        if target == CLI or (_under(target, COMMANDS) and target != COMMANDS):
+        other = _under(target, COMMANDS) and command_of(target) not in (None, command_of(source))
+        if target == CLI or other:
             return "a command imports no other command: share it from below instead"
         if target == COMMANDS and not init_lists_only:
             return f"{COMMANDS} imports the commands, so a command must not import it"
@@ -385,7 +393,7 @@ SHARED_NAMES = {
 
 
 def _commands() -> set[str]:
-    """The subcommand modules (`priamos.cli.commands.apply`, ...)."""
+    """The subcommand modules (`priamos.cli.commands.apply`, ...), a command's parts included."""
     return {m for m in modules() if m.startswith(COMMANDS + ".")}
 
 
@@ -403,11 +411,12 @@ def test_each_name_means_one_thing() -> None:
         if len(others) > 1 and name not in SHARED_NAMES:
             bad.append(f"{name}: {', '.join(sorted(others))}")
         for command in commands if others else ():
+            words = command.removeprefix(COMMANDS + ".").replace("_", "-").replace(".", " ")
             doc = ast.get_docstring(ast.parse(modules()[command].read_text())) or ""
-            if not doc.startswith(f"`priamos {name.replace('_', '-')}"):
+            if not doc.startswith(f"`priamos {words}"):
                 bad.append(
                     f"{command}: shares its name with {others}; its docstring must begin "
-                    f"with `priamos {name.replace('_', '-')}`"
+                    f"with `priamos {words}`"
                 )
     unused = sorted(n for n in SHARED_NAMES if len(names.get(n, ())) < 2)
     assert not bad, "modules that share a base name:\n  " + "\n  ".join(bad)

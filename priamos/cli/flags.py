@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import functools
 import sys
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 from priamos.data.sensors import DEFAULT_SENSOR, SENSORS
 
@@ -142,19 +142,20 @@ def add_seeds_arguments(parser: argparse.ArgumentParser, default: int) -> None:
     """`--seeds N` (seeds 0..N-1) or `--seed-list 0,5,9`, one or the other; `chosen_seeds`
     turns them into the seeds."""
     group = parser.add_mutually_exclusive_group()
-    group.add_argument(
+    seeds = group.add_argument(
         "--seeds",
         type=int,
         default=default,
         metavar="N",
         help=f"seeds 0..N-1 (default {default})",
     )
-    group.add_argument(
+    seed_list = group.add_argument(
         "--seed-list",
         default=None,
         metavar="S,S,...",
         help="these seeds instead of 0..N-1, e.g. 0,5,9",
     )
+    _one_of(seeds, seed_list)  # also `--seeds 30` (the default) with --seed-list
 
 
 def chosen_seeds(args: argparse.Namespace, maximum: int) -> list[int]:
@@ -181,24 +182,40 @@ def chosen_seeds(args: argparse.Namespace, maximum: int) -> list[int]:
     return list(range(args.seeds))
 
 
-def table_list(tables: Collection[str], one: bool = False):
-    """An argparse type: some of `tables` separated by commas, each once, as a tuple; with
-    `one`, exactly one of them, as itself."""
+def _tables_in(text: str, tables: Collection[str], one: bool) -> tuple[str, ...]:
+    """The tables `text` names, each once, all of `tables` (exactly one with `one`); a
+    ValueError saying what was expected otherwise."""
     known = ", ".join(sorted(tables))
+    chosen = tuple(t.strip() for t in text.split(",") if t.strip())
+    twice = sorted({t for t in chosen if chosen.count(t) > 1})
+    if twice:
+        raise ValueError(f"table {', '.join(twice)} given twice in {text!r}")
+    if not chosen or any(t not in tables for t in chosen):
+        some = f"one of {known}" if one else f"some of {known} like 1,3"
+        raise ValueError(f"expected {some}, got {text!r}")
+    if one and len(chosen) > 1:
+        raise ValueError(f"expected one table here, one of {known}; got {len(chosen)} in {text!r}")
+    return chosen
 
-    def parse(text: str) -> tuple[str, ...] | str:
-        chosen = tuple(t.strip() for t in text.split(",") if t.strip())
-        twice = sorted({t for t in chosen if chosen.count(t) > 1})
-        if twice:
-            raise argparse.ArgumentTypeError(f"table {', '.join(twice)} given twice in {text!r}")
-        if not chosen or any(t not in tables for t in chosen):
-            some = f"one of {known}" if one else f"some of {known} like 1,3"
-            raise argparse.ArgumentTypeError(f"expected {some}, got {text!r}")
-        if one and len(chosen) > 1:
-            raise argparse.ArgumentTypeError(
-                f"expected one table here, one of {known}; got {len(chosen)} in {text!r}"
-            )
-        return chosen[0] if one else chosen
+
+def chosen_tables(text: str, tables: Collection[str]) -> tuple[str, ...]:
+    """The tables `--tables TEXT` of `add_tables_argument` names; a ValueError naming the flag
+    otherwise (checked when the command runs, as the seeds are)."""
+    try:
+        return _tables_in(text, tables, one=False)
+    except ValueError as error:
+        raise ValueError(f"--tables: {error}") from None
+
+
+def one_table(tables: Collection[str]):
+    """An argparse type: exactly one of `tables`, in `--tables`' wording."""
+
+    def parse(text: str) -> str:
+        try:
+            (table,) = _tables_in(text, tables, one=True)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+        return table
 
     return parse
 
@@ -212,12 +229,13 @@ def add_tables_argument(
     one: bool = False,
     dest: str = "tables",
 ) -> argparse.Action:
-    """`--tables 1,3`: some of the paper's `tables`, a tuple in `dest`; with `one`, a command
-    that takes a single table, which `dest` holds (more than one is refused)."""
+    """`--tables 1,3`: some of the paper's `tables`, the text in `dest` for `chosen_tables`;
+    with `one`, a command that takes a single table, which `dest` holds, checked as it is
+    parsed (more than one is refused)."""
     return parser.add_argument(
         "--tables",
         dest=dest,
-        type=table_list(tables, one),
+        type=one_table(tables) if one else None,
         default=default,
         metavar="T" if one else "T,T,...",
         help=help,
@@ -251,49 +269,71 @@ def add_physics_step_argument(parser: argparse.ArgumentParser) -> argparse.Actio
     )
 
 
-# The namespace attribute that notes which spelling of a renamed flag was given: {dest: given}.
-_SPELLINGS = "_flag_spellings"
+# The namespace attribute that notes, per slot, the option string given there: {slot: given}.
+# A slot is a setting that two option strings set, of which one call may give only one: a flag
+# and its deprecated spelling, `--seeds` and `--seed-list`. argparse's mutually exclusive groups
+# cannot tell a value given from its default when the two are the same object (`--seeds 3`
+# where 3 is the default), so the slots are noted here, whatever the value.
+_GIVEN = "_flags_given"
+
+# What a clash says: from the option string given earlier and the one given now.
+Clash = Callable[[str, str], str]
 
 
-def _note_spelling(
-    namespace: argparse.Namespace, action: argparse.Action, given: str, new: str
-) -> None:
-    """Note that `given`, `new` or its deprecated spelling, was used; refuse both in one call."""
-    spellings = getattr(namespace, _SPELLINGS, None)
-    if spellings is None:
-        spellings = {}
-        setattr(namespace, _SPELLINGS, spellings)
-    earlier = spellings.setdefault(action.dest, given)
-    if earlier != given:
-        old = earlier if given == new else given
-        raise argparse.ArgumentError(
-            action, f"given with {earlier}: {old} is the deprecated spelling of {new}; give {new}"
-        )
+def _take_slots(action: argparse.Action, namespace: argparse.Namespace, given: str) -> None:
+    """Note that `given` set `action`'s slots; refuse another option string already there."""
+    taken = getattr(namespace, _GIVEN, None)
+    if taken is None:
+        taken = {}
+        setattr(namespace, _GIVEN, taken)
+    for slot, clash in getattr(action, "slots", {}).items():
+        earlier = taken.setdefault(slot, given)
+        if earlier != given:
+            raise argparse.ArgumentError(action, clash(earlier, given))
+
+
+class _Slotted(argparse.Action):
+    """An action that notes the slots it sets before it acts (see `_GIVEN`)."""
+
+    slots: dict[str, Clash]
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        _take_slots(self, namespace, option_string)
+        super().__call__(parser, namespace, values, option_string)
 
 
 @functools.cache
-def _noting(base: type[argparse.Action]) -> type[argparse.Action]:
-    """`base` that also notes the spelling given, so that its deprecated one is refused with it."""
-
-    class Noting(base):  # type: ignore[misc, valid-type]
-        def __call__(self, parser, namespace, values, option_string=None):
-            _note_spelling(namespace, self, option_string, option_string)
-            super().__call__(parser, namespace, values, option_string)
-
-    Noting.__name__ = Noting.__qualname__ = f"Noting{base.__name__}"
-    return Noting
+def _slotted(base: type[argparse.Action]) -> type[argparse.Action]:
+    """`base` (argparse's store, say) that notes the slots it sets before it acts."""
+    return type(f"Slotted{base.__name__}", (_Slotted, base), {})
 
 
-class _DeprecatedAlias(argparse.Action):
+def _in_slot(action: argparse.Action, slot: str, clash: Clash) -> None:
+    """Make `action` note `slot` when given, so that another option string there is refused."""
+    if not isinstance(action, _Slotted):
+        action.__class__ = _slotted(type(action))
+        action.slots = {}
+    action.slots[slot] = clash
+
+
+def _one_of(first: argparse.Action, second: argparse.Action) -> None:
+    """Refuse `first` and `second` in one call, whatever their values."""
+    slot = f"{first.dest}|{second.dest}"
+    for action in (first, second):
+        _in_slot(action, slot, lambda earlier, given: f"not allowed with argument {earlier}")
+
+
+class _DeprecatedAlias(_Slotted):
     """A renamed flag's old spelling: says so once on stderr, then stores into the new one's
     dest what the new one would (the same type and choices)."""
 
     def __init__(self, option_strings: Sequence[str], dest: str, new: str, **kwargs) -> None:
         super().__init__(option_strings, dest, **kwargs)
         self.new = new
+        self.slots: dict[str, Clash] = {}
 
     def __call__(self, parser, namespace, values, option_string=None):
-        _note_spelling(namespace, self, option_string, self.new)
+        _take_slots(self, namespace, option_string)
         print(
             f"priamos: {option_string} is deprecated and will be removed in the next release; "
             f"use {self.new}",
@@ -312,8 +352,7 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, new: str) ->
     (target,) = found
     if target.nargs == 0:
         raise ValueError(f"{new}: only an option that takes a value can have a deprecated alias")
-    target.__class__ = _noting(type(target))
-    parser.add_argument(
+    alias = parser.add_argument(
         old,
         action=_DeprecatedAlias,
         new=new,
@@ -325,3 +364,9 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, new: str) ->
         default=argparse.SUPPRESS,
         help=argparse.SUPPRESS,
     )
+
+    def clash(earlier: str, given: str) -> str:
+        return f"given with {earlier}: {old} is the deprecated spelling of {new}; give {new} only"
+
+    for action in (target, alias):
+        _in_slot(action, f"spelling of {target.dest}", clash)

@@ -22,7 +22,7 @@ from priamos.experiments.runs.versions import version_of
 
 _EPILOG = """examples:
   priamos scenes --out outputs/scenes
-  priamos demo record --task corner_t --episodes 10 --seed 0 --out demos/corner_t.hdf5
+  priamos demo record --task corner_t --demos 10 --seed 0 --out demos/corner_t.hdf5
   priamos demo show demos/corner_t.hdf5
   priamos demo import run1.bag run2.bag --out demos/robot.hdf5   # a robot's ROS bags
   priamos learn demos/corner_t.hdf5 --out skills/corner.safetensors

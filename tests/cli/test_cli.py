@@ -29,7 +29,7 @@ def test_help_lists_the_commands():
 def test_demo_record_and_show(tmp_path):
     out = tmp_path / "docking.hdf5"
     result = run(
-        "demo", "record", "--task", "docking", "--episodes", "2", "--seed", "1", "--out", str(out)
+        "demo", "record", "--task", "docking", "--demos", "2", "--seed", "1", "--out", str(out)
     )
     assert result.returncode == 0, result.stderr
     assert "wrote 2 demonstrations" in result.stdout
@@ -51,7 +51,7 @@ def test_demo_record_refuses_existing_file(tmp_path):
     out = tmp_path / "x.hdf5"
     out.write_bytes(b"keep me")
     with pytest.raises(SystemExit) as exit_info:
-        cli.main(["demo", "record", "--task", "corner_t", "--episodes", "1", "--out", str(out)])
+        cli.main(["demo", "record", "--task", "corner_t", "--demos", "1", "--out", str(out)])
     assert exit_info.value.code == 1
     assert out.read_bytes() == b"keep me"
 

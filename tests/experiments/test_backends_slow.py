@@ -14,7 +14,7 @@ import pytest
 pytestmark = pytest.mark.slow
 pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
 
-ARGS = ["--seed-list", "0,1", "--trials", "2", "--after-starts", "2", "--tables", "1,3"]
+ARGS = ["--seed-list", "0,1", "--trials", "2", "--starts", "2", "--tables", "1,3"]
 
 
 def replicate(out, *extra: str) -> dict:
@@ -60,7 +60,7 @@ def test_ray_writes_the_recordings_and_a_resume_on_local_redoes_nothing(tmp_path
 def test_an_interrupted_ray_run_keeps_finished_seeds_and_resumes(tmp_path):
     out = tmp_path / "R"
     cmd = [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out), "--no-rerun"]
-    cmd += ["--seed-list", "0,1,2,3,4,5", "--tables", "3", "--trials", "1", "--after-starts", "1"]
+    cmd += ["--seed-list", "0,1,2,3,4,5", "--tables", "3", "--trials", "1", "--starts", "1"]
     proc = subprocess.Popen(
         [*cmd, "--backend", "ray", "--workers", "2"],
         stdout=subprocess.PIPE,

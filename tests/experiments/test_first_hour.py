@@ -30,7 +30,7 @@ def error_of(capsys, *argv: str) -> str:
 def demo_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("demos") / "corner_t.hdf5"
     subprocess.run(
-        [*PRIAMOS, "demo", "record", "--task", "corner_t", "--episodes", "2", "--out", str(path)],
+        [*PRIAMOS, "demo", "record", "--task", "corner_t", "--demos", "2", "--out", str(path)],
         check=True,
         capture_output=True,
     )
@@ -96,10 +96,10 @@ def test_skill_suffix_and_one_wording_for_counts(tmp_path, capsys):
     err = error_of(capsys, "learn", "x.hdf5", "--out", str(tmp_path / "s.pt"))
     assert "expected a skill file ending in .safetensors" in err
     for argv in (
-        ["demo", "record", "--task", "corner_t", "--out", "x.hdf5", "--episodes", "0"],
-        ["apply", "s.safetensors", "--task", "corner_t", "--episodes", "0"],
+        ["demo", "record", "--task", "corner_t", "--out", "x.hdf5", "--demos", "0"],
+        ["apply", "s.safetensors", "--task", "corner_t", "--starts", "0"],
     ):
-        assert "argument --episodes: expected an integer >= 1, got 0" in error_of(capsys, *argv)
+        assert f"argument {argv[-2]}: expected an integer >= 1, got 0" in error_of(capsys, *argv)
 
 
 def test_version(capsys):
@@ -155,7 +155,7 @@ def test_stale_temp_files_of_a_dead_writer_are_removed(tmp_path):
 
 def _record_then_signal(tmp_path: Path, sig: int, overwrite: bool = False):
     out = tmp_path / "x.hdf5"
-    argv = [*PRIAMOS, "demo", "record", "--task", "corner_t", "--episodes", "30"]
+    argv = [*PRIAMOS, "demo", "record", "--task", "corner_t", "--demos", "30"]
     argv += ["--out", str(out)] + (["--overwrite"] if overwrite else [])
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
@@ -237,7 +237,7 @@ def test_apply_writes_per_run_results(demo_file, tmp_path, capsys):
                 str(skill),
                 "--task",
                 "corner_t",
-                "--episodes",
+                "--starts",
                 "2",
                 "--max-steps",
                 "5",

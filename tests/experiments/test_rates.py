@@ -13,7 +13,7 @@ from priamos.cli import main as cli
 from priamos.experiments.replication.rates import load_results, rates_against, seed_rates
 from priamos.experiments.statistics import difference_interval
 
-TINY = ["--tables", "3", "--trials", "1", "--after-starts", "2", "--no-rerun", "--workers", "1"]
+TINY = ["--tables", "3", "--trials", "1", "--starts", "2", "--no-rerun", "--workers", "1"]
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,7 @@ def test_one_seed_is_deterministic_and_counts_come_from_the_run():
 def test_replicate_command_writes_results_tables_and_resumes(tmp_path, capsys):
     out = tmp_path / "rep"
     argv = ["replicate", "--out", str(out), "--seed-list", "0", "--trials", "1"]
-    argv += ["--after-starts", "1", "--no-rerun", "--workers", "1", "--tables", "1,3"]
+    argv += ["--starts", "1", "--no-rerun", "--workers", "1", "--tables", "1,3"]
     with pytest.raises(SystemExit) as ok:
         cli.main(argv)
     assert ok.value.code == 0

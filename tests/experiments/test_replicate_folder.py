@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 PRIAMOS = [sys.executable, "-c", "from priamos.cli.main import main; main()"]
-TINY = ["--tables", "3", "--trials", "1", "--after-starts", "1", "--no-rerun", "--workers", "1"]
+TINY = ["--tables", "3", "--trials", "1", "--starts", "1", "--no-rerun", "--workers", "1"]
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:

@@ -14,7 +14,7 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-ARGS = ["--trials", "2", "--after-starts", "2", "--no-rerun", "--tables", "1,2"]
+ARGS = ["--trials", "2", "--starts", "2", "--no-rerun", "--tables", "1,2"]
 
 
 def replicate(out, *extra):
@@ -67,7 +67,7 @@ def test_interrupted_run_keeps_finished_seeds_and_resumes(tmp_path):
 def test_recordings_verify_and_hold_the_entity_paths(tmp_path):
     out = tmp_path / "rec"
     cmd = [sys.executable, "-m", "priamos.cli.main", "replicate", "--out", str(out)]
-    cmd += ["--seed-list", "1", "--trials", "1", "--after-starts", "1", "--tables", "2"]
+    cmd += ["--seed-list", "1", "--trials", "1", "--starts", "1", "--tables", "2"]
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     (path,) = (out / "rerun" / "2" / "1").glob("trial_*.rrd")

@@ -69,12 +69,12 @@ def test_options_narrow_the_choice(tree, options, expected):
 
 
 def test_the_parser_passes_the_options(tree):
-    args = parse(str(tree), "--table", "2", "--trial", "3")
+    args = parse(str(tree), "--tables", "2", "--trial", "3")
     assert names(recordings.find_recordings(args.dir, args.table, args.seed, args.trial), tree) == [
         "2/0/trial_3.rrd"
     ]
     with pytest.raises(SystemExit):
-        parse(str(tree), "--table", "4")
+        parse(str(tree), "--tables", "4")
 
 
 def test_missing_folder_names_it(tmp_path):
@@ -131,7 +131,7 @@ def test_without_a_display_it_prints_the_command(tree, monkeypatch, capsys, laun
     monkeypatch.setattr(sys, "platform", "linux")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert review.run(parse(str(tree), "--table", "1")) == 0
+    assert review.run(parse(str(tree), "--tables", "1")) == 0
     assert launched == []
     lines = capsys.readouterr().out.splitlines()
     said = [line for line in lines if "no display" in line]

@@ -68,7 +68,7 @@ def test_the_coarsest_step_is_the_last_of_an_unbroken_run_within_the_tolerance()
 
 def test_the_command_writes_the_table_and_refuses_bad_steps(tmp_path, capsys):
     out = tmp_path / "steps.json"
-    argv = ["physics-step", "--steps", "0.01", "--episodes", "1", "--out", str(out)]
+    argv = ["physics-step", "--physics-steps", "0.01", "--demos", "1", "--out", str(out)]
     with pytest.raises(SystemExit) as done:
         cli.main(argv)
     assert done.value.code == 0
@@ -76,7 +76,7 @@ def test_the_command_writes_the_table_and_refuses_bad_steps(tmp_path, capsys):
     assert {r["physics_step"] for r in data["rows"]} == {0.005, 0.01}
     assert "Coarsest step" in capsys.readouterr().out
     with pytest.raises(SystemExit) as refused:
-        cli.main(["physics-step", "--steps", "fast"])
+        cli.main(["physics-step", "--physics-steps", "fast"])
     assert refused.value.code == 2
     assert "expected physics steps in seconds" in capsys.readouterr().err
 

@@ -183,7 +183,7 @@ def test_a_laser_skill_names_its_sensor_and_runs_only_on_it(laser_demos, tmp_pat
     path = tmp_path / "laser.safetensors"
     skill.save(path)
     assert check_skill_sensor(skill, None) == "laser"
-    base = ["apply", str(path), "--task", "docking", "--episodes", "1", "--max-steps", "5"]
+    base = ["apply", str(path), "--task", "docking", "--starts", "1", "--max-steps", "5"]
     with pytest.raises(SystemExit) as refused:
         cli.main([*base, "--sensor", "sonar"])
     err = capsys.readouterr().err

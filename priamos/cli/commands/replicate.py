@@ -26,6 +26,7 @@ from priamos.cli.flags import (
     add_tables_argument,
     add_user_horizon_argument,
     chosen_seeds,
+    chosen_tables,
 )
 from priamos.experiments.replication import (
     TABLES,
@@ -108,9 +109,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     seeds = chosen_seeds(args, MAX_SEED)
+    tables = chosen_tables(args.tables, TABLES)
     backend = backend_from_args(args)
     config = ReplicateConfig(
-        tables=args.tables,
+        tables=tables,
         trials=args.trials,
         after_starts=args.starts,
         user_actions=args.user_actions,

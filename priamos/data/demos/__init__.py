@@ -8,7 +8,20 @@ are read and written without the physics. ROS bags are imported and exported bes
 `priamos.data.rosbag`.
 """
 
-from priamos.data.demos.file_format import _DIGEST_ATTR, FORMAT_VERSION, ROBOMIMIC_GYM_TYPE, DemoFileError, DemoSet, Episode, _digest, _read_tree, _set_attr, _write_tree, next_observations, robomimic_env_args
+from priamos.data.demos.file_format import (
+    _DIGEST_ATTR,
+    FORMAT_VERSION,
+    ROBOMIMIC_GYM_TYPE,
+    DemoFileError,
+    DemoSet,
+    Episode,
+    _digest,
+    _read_tree,
+    _set_attr,
+    _write_tree,
+    next_observations,
+    robomimic_env_args,
+)
 from priamos.data.demos.reader import describe_bytes, load
 from priamos.data.demos.summary import summarize
 from priamos.data.demos.writer import DemoWriter

@@ -51,8 +51,8 @@ import h5py
 import numpy as np
 
 from priamos.data.readings import NUM_SENSORS
-from priamos.registration import IDS
 from priamos.data.sensors import DEFAULT_SENSOR, sensor_spec
+from priamos.registration import IDS
 
 FORMAT_VERSION = 1
 

@@ -11,8 +11,23 @@ from typing import Any
 import h5py
 import numpy as np
 
-from priamos.data.demos.file_format import _DEMO_RE, _DIGEST_ATTR, _EPISODE_DATASETS, _HDF5_SIGNATURE, FORMAT_VERSION, DemoFileError, DemoSet, Episode, _check_timestamps, _digest, _fmt, _read_tree, _Tree, next_observations
 from priamos.data.atomic import TEMP_RE
+from priamos.data.demos.file_format import (
+    _DEMO_RE,
+    _DIGEST_ATTR,
+    _EPISODE_DATASETS,
+    _HDF5_SIGNATURE,
+    FORMAT_VERSION,
+    DemoFileError,
+    DemoSet,
+    Episode,
+    _check_timestamps,
+    _digest,
+    _fmt,
+    _read_tree,
+    _Tree,
+    next_observations,
+)
 from priamos.data.readings import NUM_SENSORS
 from priamos.registration import IDS
 
@@ -142,9 +157,7 @@ def _check_robomimic(p: Path, tree: _Tree, task: str, num_episodes: int) -> None
         obs = tree.get(f"data/demo_{i}/obs/{sensor}", (None, None))[1]
         nxt = tree[key][1]
         if nxt is None or obs is None or not np.array_equal(nxt, next_observations(obs)):
-            raise DemoFileError(
-                f"{p}: dataset {key!r} does not follow obs/{sensor} by one sample"
-            )
+            raise DemoFileError(f"{p}: dataset {key!r} does not follow obs/{sensor} by one sample")
 
 
 def _parse(p: Path, tree: _Tree) -> DemoSet:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -14,7 +13,16 @@ import numpy as np
 
 import priamos.data.demos.file_format as demo_format
 from priamos.data.atomic import atomic_path, fsync_folder
-from priamos.data.demos.file_format import FORMAT_VERSION, Episode, _check_timestamps, _float_array, _json_attr, _Tree, next_observations, robomimic_env_args
+from priamos.data.demos.file_format import (
+    FORMAT_VERSION,
+    Episode,
+    _check_timestamps,
+    _float_array,
+    _json_attr,
+    _Tree,
+    next_observations,
+    robomimic_env_args,
+)
 from priamos.data.readings import NUM_SENSORS
 
 

@@ -1,33 +1,22 @@
-"""`priamos demo`: record, show, drive, import or export demonstrations.
-
-`record` has the scripted human-like teacher drive (`priamos.sim.demo_recording`), `teleop` a person
-at the keyboard (`priamos.sim.window.teleop`), `show` summarises a file (`priamos.data.demos`), and
-`import` / `export` turn a robot's ROS bags into our files and back (`priamos.data.rosbag`, the
-[ros] extra), or with `--format minari` Minari datasets (`priamos.data.minari_io`, the [minari]
-extra).
-"""
+"""`priamos demo import` and `priamos demo export`: a robot's ROS bags into our files and back
+(`priamos.data.rosbag`, the [ros] extra), or with `--format minari` Minari datasets
+(`priamos.data.minari_io`, the [minari] extra)."""
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
-from priamos.cli.commands import SUMMARIES
-from priamos.cli.flags import TASK_HELP, add_out_argument, add_sensor_argument, at_least, seed_type
+from priamos.cli.commands.demo.wording import count, written
+from priamos.cli.flags import (
+    add_out_argument,
+)
 from priamos.data import demos, minari_io, rosbag
 from priamos.data.readings import NUM_SENSORS
-from priamos.data.sensors import sensor_setting
 from priamos.experiments.runs import interrupts
-from priamos.experiments.runs.paths import check_distinct_inputs, check_output, episodes_kept
+from priamos.experiments.runs.paths import check_distinct_inputs, check_output
 from priamos.sim import scene_geometry, suite
-from priamos.sim.demo_recording import record
 from priamos.sim.gym import environment_facts
-from priamos.sim.operator import OperatorConfig
-from priamos.sim.window.display import has_display
-from priamos.sim.window.teleop import run_viewer
 
 _IMPORT_EPILOG = """topics expected (defaults), one bag per demonstration:
   /sonar/0 ... /sonar/23  sensor_msgs/msg/Range, sensor 0 facing forward, then every 15
@@ -54,164 +43,7 @@ _BAG_ONLY = (
 EXPORT_FORMATS = (*rosbag.FORMATS, "minari")
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:
-    """Add `priamos demo` and its actions."""
-    demo = commands.add_parser("demo", help=SUMMARIES["demo"])
-    demo_commands = demo.add_subparsers(dest="demo_command", required=True, metavar="ACTION")
-    recording = demo_commands.add_parser("record", help="record demonstrations to an HDF5 file")
-    recording.add_argument("--task", required=True, choices=suite.ALL_TASKS, help=TASK_HELP)
-    recording.add_argument(
-        "--teacher",
-        default="scripted",
-        choices=["scripted"],
-        help="who drives: the scripted human-like teacher",
-    )
-    recording.add_argument(
-        "--episodes", type=at_least(1), default=10, help="number of demonstrations (default 10)"
-    )
-    recording.add_argument(
-        "--seed", type=seed_type(), default=0, help="seed of the recording (default 0)"
-    )
-    add_out_argument(recording, "HDF5 demonstration file to write (.hdf5 or .h5)", required=True)
-    recording.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    recording.add_argument(
-        "--operator-side",
-        choices=["left", "right"],
-        default="left",
-        help="where the operator walks beside the robot",
-    )
-    recording.add_argument("--no-operator", action="store_true", help="record without an operator")
-    add_sensor_argument(recording)
-    show = demo_commands.add_parser("show", help="summarise a demonstration file")
-    show.add_argument("path", help="HDF5 demonstration file")
-    teleop = demo_commands.add_parser(
-        "teleop",
-        help="drive the robot by keyboard in a window and record (needs a display)",
-        description="Drive the robot by keyboard in MuJoCo's viewer; the window lists the keys. "
-        "A run is recorded from its first movement key; Enter keeps it, Escape ends.",
-        epilog="keys: Up/Down forward/backward, Left/Right sideways, Home/End turn, keypad 5 "
-        "waits a sample, =/- step size, Enter keeps the run, Delete discards it, period "
-        "switches the view, Escape ends (the window lists them too)",
-    )
-    teleop.add_argument("--task", required=True, choices=suite.ALL_TASKS, help=TASK_HELP)
-    teleop.add_argument(
-        "--seed", type=seed_type(), default=0, help="seed of the start poses (default 0)"
-    )
-    add_out_argument(teleop, "HDF5 demonstration file to write (default demos/TASK.hdf5)")
-    teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    add_sensor_argument(teleop)
-    teleop.add_argument(
-        "--view",
-        choices=["follow", "top"],
-        default="follow",
-        help="first view: a camera following the robot, or the scene's top camera "
-        "(the period key switches)",
-    )
-    _add_bag_parsers(demo_commands)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run `priamos demo ACTION`."""
-    if args.demo_command == "show":
-        print(demos.summarize(demos.load(args.path)))
-        return 0
-    if args.demo_command in ("import", "export"):
-        if args.format == "minari":
-            return _run_minari(args)
-        return _run_bags(args)
-    if args.demo_command == "record":
-        check_output(args.out, "demonstration", args.overwrite, "--out")
-        replacing = Path(args.out).exists()
-        operator = OperatorConfig(enabled=not args.no_operator, side=args.operator_side)
-        recording = record(
-            args.task,
-            args.episodes,
-            args.seed,
-            args.out,
-            overwrite=args.overwrite,
-            operator=operator,
-            task_kwargs=sensor_setting(args.sensor),
-        )
-        samples = []
-        progress = tqdm(total=args.episodes, desc=f"recording {args.task}", unit="demo")
-        if replacing:
-            interrupts.keep(f"{args.out} unchanged; the new recording was discarded")
-        else:
-            # Counted from the file when asked: an interrupt may fall between an episode
-            # reaching the disk and this loop hearing of it.
-            interrupts.keep(lambda: episodes_kept(args.out, args.episodes))
-        try:
-            for episode in recording:
-                samples.append(episode.num_samples)
-                progress.update(1)
-                progress.set_postfix(samples=episode.num_samples)
-                interrupts.check()
-        finally:
-            progress.close()
-            recording.close()  # ends the writer now, not at garbage collection
-        print(
-            f"wrote {_count(len(samples), 'demonstration')} ({_count(sum(samples), 'sample')}: "
-            f"{min(samples)}-{max(samples)} each) to {args.out}"
-        )
-        return 0
-    if args.demo_command == "teleop":
-        if not has_display():
-            print(
-                "priamos: demo teleop needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
-                "run it on a desktop, or record without one: priamos demo record --task "
-                f"{args.task} --out demos/{args.task}.hdf5",
-                file=sys.stderr,
-            )
-            return 1
-        out = args.out or f"demos/{args.task}.hdf5"
-        check_output(out, "demonstration", args.overwrite, "--out")
-        return run_viewer(
-            args.task,
-            args.seed,
-            args.out or f"demos/{args.task}.hdf5",
-            overwrite=args.overwrite,
-            view=args.view,
-            sensor=args.sensor,
-        )
-    raise AssertionError(args.demo_command)
-
-
-def _count(n: int, noun: str) -> str:
-    """'1 demonstration', '2 demonstrations'."""
-    return f"{n} {noun}{'' if n == 1 else 's'}"
-
-
-def _sensors(text: str) -> tuple[int, ...]:
-    if text == "all":
-        return tuple(range(NUM_SENSORS))
-    try:
-        chosen = sorted({int(v) for v in text.split(",") if v.strip()})
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected 'all' or comma-separated sensor numbers like '0,1,2', got {text!r}"
-        ) from None
-    if not chosen or any(not 0 <= i < NUM_SENSORS for i in chosen):
-        raise argparse.ArgumentTypeError(
-            f"sensor numbers must lie in 0..{NUM_SENSORS - 1}, got {text!r}"
-        )
-    return tuple(chosen)
-
-
-def _period(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
-
-
-def _written(path: str, wanted: int) -> str:
-    return episodes_kept(path, wanted, "demonstrations")
-
-
-def _add_bag_parsers(demo_commands: argparse._SubParsersAction) -> None:
+def add_parsers(demo_commands: argparse._SubParsersAction) -> None:
     """Add `import` and `export` to `priamos demo`."""
     imp = demo_commands.add_parser(
         "import",
@@ -329,6 +161,39 @@ def _add_bag_parsers(demo_commands: argparse._SubParsersAction) -> None:
     )
 
 
+def run(args: argparse.Namespace) -> int:
+    """Run `priamos demo import` or `export`, for bags or for Minari."""
+    if args.format == "minari":
+        return _run_minari(args)
+    return _run_bags(args)
+
+
+def _sensors(text: str) -> tuple[int, ...]:
+    if text == "all":
+        return tuple(range(NUM_SENSORS))
+    try:
+        chosen = sorted({int(v) for v in text.split(",") if v.strip()})
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected 'all' or comma-separated sensor numbers like '0,1,2', got {text!r}"
+        ) from None
+    if not chosen or any(not 0 <= i < NUM_SENSORS for i in chosen):
+        raise argparse.ArgumentTypeError(
+            f"sensor numbers must lie in 0..{NUM_SENSORS - 1}, got {text!r}"
+        )
+    return tuple(chosen)
+
+
+def _period(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
 def _run_bags(args: argparse.Namespace) -> int:
     """Run `priamos demo import` or `priamos demo export`."""
     rosbag.require_rosbags()
@@ -348,7 +213,7 @@ def _run_bags(args: argparse.Namespace) -> int:
             interrupts.keep(f"{args.out} unchanged; the new import was discarded")
         else:
             # Each demonstration reaches the disk as it is added, after every bag was read.
-            interrupts.keep(lambda: _written(args.out, len(args.bags)))
+            interrupts.keep(lambda: written(args.out, len(args.bags)))
         imported = rosbag.import_bags(
             args.bags,
             args.out,
@@ -406,9 +271,9 @@ def _run_minari(args: argparse.Namespace) -> int:
         if Path(args.out).exists():
             interrupts.keep(f"{args.out} unchanged; the new import was discarded")
         else:
-            interrupts.keep(lambda: _written(args.out, len(imported.episodes)))
+            interrupts.keep(lambda: written(args.out, len(imported.episodes)))
         minari_io.write_imported(imported, args.out, overwrite=args.overwrite)
-        episodes = _count(len(imported.episodes), "demonstration")
+        episodes = count(len(imported.episodes), "demonstration")
         total = sum(e.num_samples for e in imported.episodes)
         print(f"{imported.dataset_id}: {imported.env_id}, poses {imported.extra_attrs['poses']}")
         print(f"wrote {episodes} ({total} samples) to {args.out}")
@@ -432,8 +297,8 @@ def _run_minari(args: argparse.Namespace) -> int:
             code_permalink=args.code_permalink or minari_io.code_link(),
         )
         print(
-            f"wrote Minari dataset {exported.dataset_id} ({_count(exported.episodes, 'episode')}, "
-            f"{_count(exported.steps, 'step')}) to {exported.path}"
+            f"wrote Minari dataset {exported.dataset_id} ({count(exported.episodes, 'episode')}, "
+            f"{count(exported.steps, 'step')}) to {exported.path}"
         )
         print(
             f"load it with MINARI_DATASETS_PATH={exported.root} and "
