@@ -140,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep", action="store_true", help="keep the output folders")
     parser.add_argument("extra", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if os.sep in args.python:  # a path (make passes .venv/bin/python): the runs change folder
+        args.python = os.path.abspath(args.python)
     base_rev = args.base or default_base()
     found = git("rev-parse", "--verify", "--quiet", f"{base_rev}^{{commit}}", check=False)
     if found.returncode:
