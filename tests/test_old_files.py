@@ -10,6 +10,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from priamos.data import demos, minari_io
 from priamos.learning.skill import Skill
@@ -36,6 +37,7 @@ def test_a_skill_file_loads_and_acts():
 
 
 def test_a_minari_dataset_naming_the_old_entry_point_imports(tmp_path):
+    pytest.importorskip("minari", reason="the [minari] extra (CI installs it and runs this)")
     spec = json.loads(json.loads((DATASET / "data" / "metadata.json").read_text())["env_spec"])
     assert spec["entry_point"] in LEGACY_ENTRY_POINTS  # the fixture is what it claims
     assert LEGACY_ENTRY_POINTS[spec["entry_point"]] == ENTRY_POINT
