@@ -13,9 +13,6 @@ from gymnasium.envs.registration import registry
 NAMESPACE = "PRIAMOS"
 VERSION = 0
 ENTRY_POINT = "priamos.sim.gym:make_env"
-# Entry points that files written by earlier versions hold (a Minari dataset's env_spec), with
-# today's: readers take an environment by its ID, so these name the same environment.
-LEGACY_ENTRY_POINTS = {"priamos_mj.gym:make_env": ENTRY_POINT}
 # Gymnasium's CamelCase name of each task.
 IDS = {
     "corner_t": f"{NAMESPACE}/CornerT-v{VERSION}",

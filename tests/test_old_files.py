@@ -14,7 +14,6 @@ import pytest
 
 from priamos.data import demos, minari_io
 from priamos.learning.skill import Skill
-from priamos.registration import ENTRY_POINT, LEGACY_ENTRY_POINTS
 from priamos.sim.gym import environment_facts
 
 OLD = Path(__file__).parent / "fixtures" / "v0.1.0"
@@ -39,8 +38,7 @@ def test_a_skill_file_loads_and_acts():
 def test_a_minari_dataset_naming_the_old_entry_point_imports(tmp_path):
     pytest.importorskip("minari", reason="the [minari] extra (CI installs it and runs this)")
     spec = json.loads(json.loads((DATASET / "data" / "metadata.json").read_text())["env_spec"])
-    assert spec["entry_point"] in LEGACY_ENTRY_POINTS  # the fixture is what it claims
-    assert LEGACY_ENTRY_POINTS[spec["entry_point"]] == ENTRY_POINT
+    assert spec["entry_point"] == "priamos_mj.gym:make_env"  # the fixture is what it claims
     copy = tmp_path / "old-v0"
     shutil.copytree(DATASET, copy)
     imported = minari_io.read_dataset(str(copy), environment_facts)

@@ -52,7 +52,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         folder=True,
         default="outputs/compare",
     )
-    # Defaults measured at about 4 minutes on 2 cores (see the README).
+    # Defaults: 3 seeds x 20 starts (docs/comparison.md: 5 seeds of 4 methods took 282 s).
     add_seeds_arguments(p, 3)
     add_starts_argument(p, 20, " per seed and task, every method evaluated from the same ones")
     p.add_argument(

@@ -21,8 +21,8 @@ DATASETS_PATH_VAR = "MINARI_DATASETS_PATH"
 DATA_FOLDER = "data"  # a dataset's folder holds data/metadata.json and data/main_data.hdf5
 METADATA_FILE = "metadata.json"
 TASKS = {env_id: task for task, env_id in IDS.items()}
-_SEED_LIMIT = 2**32  # suite.load's random seeds (dm_control's RandomState)
-_LAYOUT = (NUM_SENSORS, 3)
+SEED_LIMIT = 2**32  # suite.load's random seeds (dm_control's RandomState)
+LAYOUT = (NUM_SENSORS, 3)
 
 
 class MinariError(ValueError):
@@ -51,7 +51,7 @@ def datasets_root(root: str | os.PathLike[str] | None = None) -> Path:
 
 
 @contextlib.contextmanager
-def _root_for_minari(root: Path) -> Iterator[None]:
+def root_for_minari(root: Path) -> Iterator[None]:
     """Minari's writers find the datasets' folder through MINARI_DATASETS_PATH: set it to
     `root` while they run."""
     old = os.environ.get(DATASETS_PATH_VAR)
@@ -65,7 +65,7 @@ def _root_for_minari(root: Path) -> Iterator[None]:
             os.environ[DATASETS_PATH_VAR] = old
 
 
-def _one_line(exc: BaseException, limit: int = 240) -> str:
+def one_line(exc: BaseException, limit: int = 240) -> str:
     text = f"{type(exc).__name__}: " + " ".join(str(exc).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 

@@ -21,10 +21,10 @@ import numpy as np
 from priamos.data import demos
 from priamos.data.minari_io.datasets import (
     MinariError,
-    _root_for_minari,
     datasets_root,
     odometry,
     require_minari,
+    root_for_minari,
 )
 from priamos.registration import IDS
 
@@ -156,7 +156,7 @@ def export_dataset(
     digest = _file_digest(Path(demo_set.path))
     folder.mkdir(parents=True, exist_ok=True)
     try:
-        with _root_for_minari(folder), warnings.catch_warnings():
+        with root_for_minari(folder), warnings.catch_warnings():
             # Minari warns of every optional field left empty (e-mail, evaluation env...).
             warnings.simplefilter("ignore", UserWarning)
             dataset = minari.create_dataset_from_buffers(

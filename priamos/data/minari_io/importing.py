@@ -17,20 +17,20 @@ import numpy as np
 
 from priamos.data import demos
 from priamos.data.minari_io.datasets import (
-    _LAYOUT,
-    _SEED_LIMIT,
     DATA_FOLDER,
     DATASETS_PATH_VAR,
+    LAYOUT,
     METADATA_FILE,
+    SEED_LIMIT,
     TASKS,
     MinariError,
-    _one_line,
     datasets_root,
     dead_reckoning,
+    one_line,
     require_minari,
 )
 from priamos.data.readings import NUM_SENSORS
-from priamos.registration import ENTRY_POINT, IDS, LEGACY_ENTRY_POINTS
+from priamos.registration import IDS
 
 # --------------------------------------------------------------------------- import
 
@@ -91,7 +91,7 @@ def _open(minari: Any, source: str) -> Any:
         json.loads((data / METADATA_FILE).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MinariError(
-            f"{source}: cannot read {where} ({_one_line(exc)}); expected a Minari dataset's "
+            f"{source}: cannot read {where} ({one_line(exc)}); expected a Minari dataset's "
             "JSON metadata"
         ) from None
     try:
@@ -104,7 +104,7 @@ def _open(minari: Any, source: str) -> Any:
         ) from None
     except Exception as exc:  # minari's errors include bare asserts
         raise MinariError(
-            f"{source}: cannot read it as a Minari dataset ({_one_line(exc)})"
+            f"{source}: cannot read it as a Minari dataset ({one_line(exc)})"
         ) from None
 
 
@@ -124,13 +124,6 @@ def _check_dataset(source: str, dataset: Any) -> str:
         raise MinariError(
             f"{source}: records no environment (env_spec); expected a dataset collected on "
             f"one of {expected}"
-        )
-    known = (ENTRY_POINT, *LEGACY_ENTRY_POINTS)
-    if spec.id in TASKS and spec.entry_point not in known:
-        raise MinariError(
-            f"{source}: environment {spec.id} is made by {spec.entry_point}; expected "
-            f"{ENTRY_POINT} (or, in a dataset written by priamos 0.1, "
-            f"{', '.join(LEGACY_ENTRY_POINTS)})"
         )
     if spec.id not in TASKS:
         raise MinariError(
@@ -199,7 +192,7 @@ def _to_episode(
         success = bool(steps and rewards[-1] == 1.0)
     sensors = np.asarray(meta.get("operator_sensors", []))
     seed = meta.get("seed")
-    env_seed = int(seed) if seed is not None and 0 <= int(seed) < _SEED_LIMIT else None
+    env_seed = int(seed) if seed is not None and 0 <= int(seed) < SEED_LIMIT else None
     try:
         episode = demos.Episode(
             sonar=sonar,
@@ -238,8 +231,8 @@ def read_dataset(source: str, environment_facts: EnvironmentFacts) -> Imported:
         try:
             period = float(metadata["sample_period"])
             layout = ours["sensor_positions"], ours["sensor_directions"]
-            positions = _rows(source, "metadata's sensor_positions", layout[0], _LAYOUT)
-            directions = _rows(source, "metadata's sensor_directions", layout[1], _LAYOUT)
+            positions = _rows(source, "metadata's sensor_positions", layout[0], LAYOUT)
+            directions = _rows(source, "metadata's sensor_directions", layout[1], LAYOUT)
             ours = {**ours, "seed": int(ours["seed"]), "env_kwargs": dict(ours["env_kwargs"])}
             ours["extra_attrs"] = dict(ours.get("extra_attrs", {}))
         except MinariError:
@@ -247,7 +240,7 @@ def read_dataset(source: str, environment_facts: EnvironmentFacts) -> Imported:
         except (KeyError, TypeError, ValueError) as exc:
             raise MinariError(
                 f"{source}: its metadata 'priamos' (written by priamos demo export) is "
-                f"damaged ({_one_line(exc)})"
+                f"damaged ({one_line(exc)})"
             ) from None
     else:
         period, positions, directions = environment_facts(env_id, spec_kwargs)
@@ -260,7 +253,7 @@ def read_dataset(source: str, environment_facts: EnvironmentFacts) -> Imported:
     except Exception as exc:  # h5py's and minari's, on a damaged file
         raise MinariError(
             f"{source}: cannot read its episodes in {DATA_FOLDER}/main_data.hdf5 "
-            f"({_one_line(exc)}); the dataset is damaged or incomplete"
+            f"({one_line(exc)}); the dataset is damaged or incomplete"
         ) from None
     episodes, seeds, true = [], [], []
     for index, ep, meta in zip(indices, episodes_data, metas, strict=True):
