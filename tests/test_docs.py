@@ -24,7 +24,7 @@ def _tool():
 def test_every_rendered_block_is_its_data():
     done = subprocess.run([sys.executable, str(TOOL), "--check"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert "stale: 0 block(s)" in done.stdout
+    assert "stale: 0 figure(s)" in done.stdout
 
 
 def test_the_readme_and_the_slip_page_hold_their_blocks():

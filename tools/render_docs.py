@@ -12,15 +12,39 @@ Each name is a renderer here that reads one committed data file in docs/results/
 command, commit, date, machine and figures: for a replication its results.json without the
 per-run rows). `python tools/render_docs.py` rewrites every block; `--check` changes nothing
 and exits 1 naming each block that differs from its data (tests/test_docs.py runs it).
+
+A sentence quotes a figure through the same tool, inline:
+
+    ... succeeds from <!-- fig: range replication-fresh: T corner @ unrefined; T corner @
+    refined -->0.74-0.77<!-- /fig --> of fresh starts ...
+
+(on one line in the page). The spec is `KIND[:DIGITS][[N]] SOURCE: SELECTION; SELECTION`:
+
+- SOURCE is a block's name (its rendered tables; `NAME#2` is the block's second table), and
+  a SELECTION is `ROW @ COLUMN`: the row whose first cell (or first two cells, joined by a
+  space) is ROW, the column whose header is COLUMN (or begins with it). The figure is the
+  cell's first number, or its N-th (`[1]`, `[-1]` the last).
+- Or SOURCE is a committed JSON file (`docs/slip/known_policy.json`) and a SELECTION is a
+  path into it, keys joined by `/`.
+- KIND: `value` (one selection), `range` (lowest-highest of the selections), `list` (each,
+  in order, joined by ", "); `:DIGITS` rounds (half up) to that many decimals, otherwise a
+  table's figure stays as printed. A KIND that names a function of QUOTES computes a figure
+  the tables do not print (a share, a difference).
+
+So a range quoted in a sentence is computed from exactly the rows it names, and `--check`
+fails where the sentence's text differs.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import itertools
 import json
 import re
 import sys
 from collections.abc import Callable
+from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +57,15 @@ BLOCK = re.compile(
     r"(?P<open><!-- figures: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(?P<close><!-- /figures -->)",
     re.S,
 )
+# A quote stays on one line: a marker broken over two would be read as text.
+QUOTE = re.compile(
+    r"(?P<open><!-- fig: (?P<spec>[^\n]*?) -->)(?P<body>[^\n]*?)(?P<close><!-- /fig -->)"
+)
+SPEC = re.compile(
+    r"(?P<kind>[a-z][a-z0-9-]*)(?::(?P<digits>\d))?(?:\[(?P<nth>-?\d+)\])?"
+    r"(?: (?P<source>[^:]+): (?P<selections>.+))?$"
+)
+NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
 
 TITLES = {
     "1": "Table 1: T corner (training)",
@@ -42,14 +75,30 @@ TITLES = {
 FRESH = {"1": "T corner", "2": "L corner", "3": "docking"}
 
 
-def load(name: str) -> dict:
-    """A committed data file of docs/results/, checked to say where its figures come from."""
-    path = RESULTS / f"{name}.json"
-    data = json.loads(path.read_text())
+class FigureError(ValueError):
+    """A page's block or quote that the tool cannot render: the message names it."""
+
+
+@functools.cache
+def read(relative: str) -> dict:
+    """A committed data file (a path from the checkout's root), checked to say where its
+    figures come from: the command, the commit, the date and the machine of its run."""
+    path = ROOT / relative
+    if not path.is_file():
+        raise FigureError(f"{relative}: no such data file (the figures' committed data)")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise FigureError(f"{relative}: not JSON ({e})") from None
     missing = [k for k in ("command", "commit", "date", "machine") if not data.get(k)]
     if missing:
-        raise ValueError(f"{path}: expected where its figures come from, missing {missing}")
+        raise FigureError(f"{relative}: expected where its figures come from, missing {missing}")
     return data
+
+
+def load(name: str) -> dict:
+    """A committed data file of docs/results/ by its name."""
+    return read(f"docs/results/{name}.json")
 
 
 def _paper(value) -> str:
@@ -165,7 +214,7 @@ SLIP_ARMS = (
 def slip_study() -> str:
     """docs/slip.md's table: per table and arm, each slip's success (collisions) and, against
     the exact base on the same seeds, the paired difference with Student's 95% interval."""
-    data = json.loads((ROOT / "docs" / "slip" / "study.json").read_text())
+    data = read("docs/slip/study.json")
     points = data["points"]
     names = {0.0: "slip 0 (exact)", 1.0: "slip 1 (default)"}
     head = " | ".join(names.get(p["slip"], f"slip {p['slip']:g}") for p in points)
@@ -203,7 +252,7 @@ def slip_second_sample() -> str:
     samples pooled over the 60 seeds."""
 
     def points(name: str) -> dict[float, dict]:
-        data = json.loads((ROOT / "docs" / "slip" / name).read_text())
+        data = read(f"docs/slip/{name}")
         return {p["slip"]: p for p in data["points"]}
 
     first, second = points("study.json"), points("study_seeds_30-59.json")
@@ -232,7 +281,7 @@ def slip_second_sample() -> str:
 
 def slip_known_policy() -> str:
     """docs/slip.md's known-policy table: S1's and S0's retraces and the action errors."""
-    data = json.loads((ROOT / "docs" / "slip" / "known_policy.json").read_text())
+    data = read("docs/slip/known_policy.json")
     lines = [
         "| base | T corner: S1 retraces | S0 (ceiling) | docking: S1 retraces | S0 (ceiling) | "
         "error at S0's states, median / p90, T | at S1's own, T |",
@@ -257,7 +306,7 @@ def slip_known_policy() -> str:
 
 def slip_goal_ends() -> str:
     """docs/slip.md's Table 3 diagnostic: where t_S stopped the robot, per arm and base."""
-    data = json.loads((ROOT / "docs" / "slip" / "goal_ends.json").read_text())
+    data = read("docs/slip/goal_ends.json")
     lines = [
         "| arm (600 runs; own starts 60) | base | success | t_S ends | e_S ends (at the first "
         "reading) | within 5 cm | 7.5 cm | 10 cm | within 5° | 10° | 5 cm and 5° |",
@@ -301,21 +350,159 @@ def pages() -> list[Path]:
     return sorted({p for pattern in PAGES for p in ROOT.glob(pattern)})
 
 
+@functools.cache
+def rendered(name: str) -> str:
+    """A block's text as its renderer writes it (once per run: quotes read it too)."""
+    if name not in RENDERERS:
+        raise FigureError(f"unknown figures block {name!r}; expected one of {sorted(RENDERERS)}")
+    return RENDERERS[name]()
+
+
+Table = tuple[list[str], list[list[str]]]
+
+
+def tables(text: str) -> list[Table]:
+    """The Markdown tables of a block's text: each its header's cells and its rows' cells; an
+    empty first cell takes the row's above (a table that names its group once)."""
+    found: list[Table] = []
+    lines: list[str] = []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("|"):
+            lines.append(line)
+            continue
+        if lines:
+            cells = [[c.strip() for c in row.strip().strip("|").split("|")] for row in lines]
+            rows = [r for r in cells[1:] if not all(set(c) <= set("-:") for c in r)]
+            for above, row in itertools.pairwise(rows):
+                if not row[0]:
+                    row[0] = above[0]
+            found.append((cells[0], rows))
+            lines = []
+    return found
+
+
+def cell(table: Table, selection: str, where: str) -> str:
+    """The cell `ROW @ COLUMN` of a table (module docstring)."""
+    head, rows = table
+    if " @ " not in selection:
+        raise FigureError(f"{where}: expected ROW @ COLUMN, got {selection!r}")
+    row_name, column = (part.strip() for part in selection.split(" @ ", 1))
+    matches = [r for r in rows if row_name in (r[0], " ".join(r[:2]))]
+    if len(matches) != 1:
+        found = sorted({r[0] for r in rows})
+        raise FigureError(f"{where}: {len(matches)} rows named {row_name!r}; rows: {found}")
+    # The header as printed, then without its bracketed note ("slip 0 (exact)"), then its start.
+    columns = (
+        [k for k, h in enumerate(head) if h == column]
+        or [k for k, h in enumerate(head) if h.split(" (")[0] == column]
+        or [k for k, h in enumerate(head) if h.startswith(column)]
+    )
+    if len(columns) != 1:
+        raise FigureError(f"{where}: {len(columns)} columns named {column!r}; columns: {head}")
+    return matches[0][columns[0]]
+
+
+def pointer(data, path: str, where: str):
+    """The value at a `/`-joined path of keys (or list indices) into a data file."""
+    value = data
+    for key in path.split("/"):
+        try:
+            value = value[int(key)] if isinstance(value, list) else value[key]
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise FigureError(f"{where}: no {key!r} at {path!r} in its data") from None
+    return value
+
+
+def number(text: str, nth: int, where: str) -> str:
+    """The nth number printed in a cell, as printed."""
+    found = NUMBER.findall(text)
+    try:
+        return found[nth]
+    except IndexError:
+        raise FigureError(f"{where}: no number {nth} in the cell {text!r}") from None
+
+
+def rounded(figure: str, digits: int | None) -> str:
+    """A printed figure, rounded half up as a reader would round it, or as printed."""
+    if digits is None:
+        return figure
+    return str(Decimal(figure).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
+
+
+def figures(spec: re.Match, where: str) -> list[str]:
+    """The selections' figures, as strings."""
+    source, nth = spec["source"].strip(), int(spec["nth"] or 0)
+    selections = [s.strip() for s in spec["selections"].split(";")]
+    if source.endswith(".json"):
+        data = read(source)
+        values = [pointer(data, s, where) for s in selections]
+        bad = [v for v in values if isinstance(v, bool) or not isinstance(v, int | float)]
+        if bad:
+            raise FigureError(f"{where}: expected numbers, got {bad}")
+        if spec["digits"] is None and any(isinstance(v, float) for v in values):
+            raise FigureError(f"{where}: a float from {source} needs :DIGITS")
+        return [str(v) if isinstance(v, int) else repr(float(v)) for v in values]
+    name, _, index = source.partition("#")
+    try:
+        found = tables(rendered(name))
+    except FigureError as e:
+        raise FigureError(f"{where}: {e}") from None
+    k = int(index or 1) - 1
+    if not 0 <= k < len(found):
+        raise FigureError(f"{where}: block {name!r} has {len(found)} table(s), not {k + 1}")
+    return [number(cell(found[k], s, where), nth, where) for s in selections]
+
+
+def quote(spec_text: str, where: str) -> str:
+    """The text of one inline quote (module docstring)."""
+    where = f"{where}: quote {spec_text!r}"
+    spec = SPEC.match(spec_text)
+    if spec is None:
+        raise FigureError(f"{where}: expected KIND[:DIGITS][[N]] SOURCE: SELECTION; ...")
+    kind, digits = spec["kind"], spec["digits"]
+    digits = None if digits is None else int(digits)
+    if kind in QUOTES:
+        return QUOTES[kind]()
+    if spec["source"] is None:
+        raise FigureError(f"{where}: unknown quote {kind!r}; expected one of {sorted(QUOTES)}")
+    values = [rounded(f, digits) for f in figures(spec, where)]
+    if kind == "value":
+        if len(values) != 1:
+            raise FigureError(f"{where}: value takes one selection, got {len(values)}")
+        return values[0]
+    if kind == "list":
+        return ", ".join(values)
+    if kind == "range":
+        lo, hi = min(values, key=Decimal), max(values, key=Decimal)
+        return lo if Decimal(lo) == Decimal(hi) else f"{lo}-{hi}"
+    raise FigureError(f"{where}: unknown kind {kind!r}; expected value, range, list, or one of "
+                      f"{sorted(QUOTES)}")  # fmt: skip
+
+
+# Figures a sentence quotes that no table prints, each computed from its data.
+QUOTES: dict[str, Callable[[], str]] = {}
+
+
 def render(text: str, where: str) -> tuple[str, list[str]]:
-    """`text` with every block rendered anew, and the names of the blocks that changed."""
+    """`text` with every block and quote rendered anew, and the names of those that changed."""
     changed: list[str] = []
 
-    def one(m: re.Match) -> str:
-        name = m["name"]
-        if name not in RENDERERS:
-            raise ValueError(f"{where}: unknown figures block {name!r}; expected one of "
-                             f"{sorted(RENDERERS)}")  # fmt: skip
-        body = RENDERERS[name]() + "\n"
+    def block(m: re.Match) -> str:
+        try:
+            body = rendered(m["name"]) + "\n"
+        except FigureError as e:
+            raise FigureError(f"{where}: {e}") from None
         if body != m["body"]:
-            changed.append(name)
+            changed.append(m["name"])
         return m["open"] + body + m["close"]
 
-    return BLOCK.sub(one, text), changed
+    def inline(m: re.Match) -> str:
+        body = quote(m["spec"], where)
+        if body != m["body"]:
+            changed.append(f"fig: {m['spec']} (page {m['body']!r}, data {body!r})")
+        return m["open"] + body + m["close"]
+
+    return QUOTE.sub(inline, BLOCK.sub(block, text)), changed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -325,18 +512,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     stale = []
-    for page in pages():
-        text = page.read_text()
-        new, changed = render(text, str(page.relative_to(ROOT)))
-        stale += [f"{page.relative_to(ROOT)}: {name}" for name in changed]
-        if changed and not args.check:
-            page.write_text(new)
+    try:
+        for page in pages():
+            text = page.read_text()
+            new, changed = render(text, str(page.relative_to(ROOT)))
+            stale += [f"{page.relative_to(ROOT)}: {name}" for name in changed]
+            if changed and not args.check:
+                page.write_text(new)
+    except FigureError as e:
+        print(f"render_docs: {e}", file=sys.stderr)
+        return 2
     if args.check and stale:
         print("figures that differ from their data (make docs renders them):", file=sys.stderr)
         for line in stale:
             print(f"  {line}", file=sys.stderr)
         return 1
-    print(f"{'stale' if args.check else 'rendered'}: {len(stale)} block(s)")
+    print(f"{'stale' if args.check else 'rendered'}: {len(stale)} figure(s)")
     return 0
 
 
