@@ -22,14 +22,16 @@ A sentence quotes a figure through the same tool, inline:
 
 - SOURCE is a block's name (its rendered tables; `NAME#2` is the block's second table), and
   a SELECTION is `ROW @ COLUMN`: the row whose first cell (or first two cells, joined by a
-  space) is ROW, the column whose header is COLUMN (or begins with it). The figure is the
-  cell's first number, or its N-th (`[1]`, `[-1]` the last).
+  space) is ROW, the column whose header is COLUMN (or begins with it; `#N`: the N-th;
+  `PREFIX*`: every column that begins with PREFIX). The figure is the cell's first number, or
+  its N-th (`[1]`, `[-1]` the last).
 - Or SOURCE is a committed JSON file (`docs/slip/known_policy.json`) and a SELECTION is a
   path into it, keys joined by `/`.
-- KIND: `value` (one selection), `range` (lowest-highest of the selections), `list` (each,
-  in order, joined by ", "); `:DIGITS` rounds (half up) to that many decimals, otherwise a
-  table's figure stays as printed. A KIND that names a function of QUOTES computes a figure
-  the tables do not print (a share, a difference).
+- A SELECTION may name its own SOURCE (`SOURCE: SELECTION`), for it and those after it.
+- KIND: `value` (one selection), `range` (lowest-highest of the selections), `min`, `max`,
+  `list` (each, in order, joined by ", "). `:DIGITS` rounds (half up) to that many decimals;
+  otherwise a table's figure stays as printed. A KIND that names a function of QUOTES
+  computes a figure the tables do not print (a share).
 
 So a range quoted in a sentence is computed from exactly the rows it names, and `--check`
 fails where the sentence's text differs.
@@ -335,6 +337,63 @@ def slip_goal_ends() -> str:
     return "\n".join(lines)
 
 
+# Tables whose run's own data was not kept, copied from their pages into a data file that says
+# so (its "transcribed"): each renders as `PREFIX-KEY`, and `PREFIX-source` says where from.
+TRANSCRIBED = {"sonar": "docs/results/sonar_study.json"}
+# The sonar arms' summaries in a replication's results.json, in the sonar tables' order.
+SONAR_ARMS = {
+    "unrefined": ("before",),
+    "refined": ("after",),
+    "user's": ("user_actions", "after"),
+    "retrace": ("reproduction",),
+}
+
+
+def markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+
+
+def sonar_model_row(table: str, header: list[str]) -> list[str]:
+    """The sonar table's row for the model's own settings, from make run's exact-base run: the
+    page says the sweeps' point at the model's values is that run to the last digit."""
+    summary = load("make_run_exact")[table]["summary"]
+    row = []
+    for column in header[1:]:
+        arm = summary
+        for key in SONAR_ARMS[column]:
+            arm = arm[key]
+        row.append(
+            f"{arm['rate']:.2f} [{arm['lo']:.2f}, {arm['hi']:.2f}] ({arm['collisions']['count']})"
+        )
+    return row
+
+
+def transcribed(prefix: str, key: str) -> str:
+    """One copied table, or with key `source` the paragraph that says where its figures are
+    from. The sonar's critical-angle tables' 20° row is checked against make run's exact-base
+    run, which repeats it."""
+    path = TRANSCRIBED[prefix]
+    data = read(path)
+    if key == "source":
+        commits = sorted({t["commit"] for t in data["tables"].values()})
+        return (
+            f"*Not yet from a run's data: these tables are copied into `{path}` from this page "
+            f"as measured {data['date']} (commit {' and '.join(commits)}); {data['transcribed']}.*"
+        )
+    if key not in data["tables"]:
+        raise FigureError(f"{path}: no table {key!r}; tables: {sorted(data['tables'])}")
+    entry = data["tables"][key]
+    if prefix == "sonar" and key.startswith("critical-angle-"):
+        model = next(r for r in entry["rows"] if r[0] == "20°")
+        ours = sonar_model_row(entry["table"], entry["header"])
+        if model[1:] != ours:
+            raise FigureError(
+                f"{path}: {key}'s 20° row {model[1:]} differs from make_run_exact.json's {ours}"
+            )
+    return markdown(entry["header"], entry["rows"])
+
+
 RENDERERS: dict[str, Callable[[], str]] = {
     "slip-study": slip_study,
     "slip-goal-ends": slip_goal_ends,
@@ -353,8 +412,12 @@ def pages() -> list[Path]:
 @functools.cache
 def rendered(name: str) -> str:
     """A block's text as its renderer writes it (once per run: quotes read it too)."""
+    prefix, _, key = name.partition("-")
+    if name not in RENDERERS and prefix in TRANSCRIBED:
+        return transcribed(prefix, key)
     if name not in RENDERERS:
-        raise FigureError(f"unknown figures block {name!r}; expected one of {sorted(RENDERERS)}")
+        known = sorted(RENDERERS) + [f"{p}-..." for p in TRANSCRIBED]
+        raise FigureError(f"unknown figures block {name!r}; expected one of {known}")
     return RENDERERS[name]()
 
 
@@ -381,25 +444,40 @@ def tables(text: str) -> list[Table]:
     return found
 
 
-def cell(table: Table, selection: str, where: str) -> str:
-    """The cell `ROW @ COLUMN` of a table (module docstring)."""
+def cells(table: Table, selection: str, where: str) -> list[str]:
+    """The cells `ROW @ COLUMN` of a table (module docstring): one, or with COLUMN ending in
+    `*`, every column whose header begins with the rest, left to right."""
     head, rows = table
     if " @ " not in selection:
         raise FigureError(f"{where}: expected ROW @ COLUMN, got {selection!r}")
     row_name, column = (part.strip() for part in selection.split(" @ ", 1))
-    matches = [r for r in rows if row_name in (r[0], " ".join(r[:2]))]
+    if row_name == "*":  # every row, top to bottom
+        return [c for row in rows for c in cells((head, [row]), f"{row[0]} @ {column}", where)]
+    # A row's name: its first cell, or its first two (a table and its arm), or the first
+    # without its bracketed note ("exact (slip 0)").
+    matches = [r for r in rows if row_name in (r[0], " ".join(r[:2]), r[0].split(" (")[0])]
     if len(matches) != 1:
         found = sorted({r[0] for r in rows})
         raise FigureError(f"{where}: {len(matches)} rows named {row_name!r}; rows: {found}")
-    # The header as printed, then without its bracketed note ("slip 0 (exact)"), then its start.
+    if column.endswith("*"):
+        # Every data column: not the row's name, nor a second name column (a table's arm).
+        first = 2 if " ".join(matches[0][:2]) == row_name else 1
+        columns = [k for k, h in enumerate(head) if h.startswith(column[:-1]) and k >= first]
+        if not columns:
+            raise FigureError(f"{where}: no column begins {column[:-1]!r}; columns: {head}")
+        return [matches[0][k] for k in columns]
+    # `#N` is the N-th column (where two headers read alike); else the header as printed, then
+    # without its bracketed note ("slip 0 (exact)"), then its start.
     columns = (
-        [k for k, h in enumerate(head) if h == column]
+        [int(column[1:]) - 1]
+        if re.fullmatch(r"#\d+", column) and 0 < int(column[1:]) <= len(head)
+        else [k for k, h in enumerate(head) if h == column]
         or [k for k, h in enumerate(head) if h.split(" (")[0] == column]
         or [k for k, h in enumerate(head) if h.startswith(column)]
     )
     if len(columns) != 1:
         raise FigureError(f"{where}: {len(columns)} columns named {column!r}; columns: {head}")
-    return matches[0][columns[0]]
+    return [matches[0][columns[0]]]
 
 
 def pointer(data, path: str, where: str):
@@ -424,24 +502,35 @@ def number(text: str, nth: int, where: str) -> str:
 
 def rounded(figure: str, digits: int | None) -> str:
     """A printed figure, rounded half up as a reader would round it, or as printed."""
-    if digits is None:
+    if digits is None or not NUMBER.fullmatch(figure):
         return figure
     return str(Decimal(figure).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
 
 
 def figures(spec: re.Match, where: str) -> list[str]:
-    """The selections' figures, as strings."""
+    """The selections' figures, as strings. A selection may name a source of its own
+    (`SOURCE: SELECTION`), which then holds for the selections after it."""
     source, nth = spec["source"].strip(), int(spec["nth"] or 0)
-    selections = [s.strip() for s in spec["selections"].split(";")]
+    found = []
+    for selection in (s.strip() for s in spec["selections"].split(";")):
+        named = re.match(r"([a-z0-9#/_.-]+): (.+)$", selection)
+        if named and " @ " not in named[1]:
+            source, selection = named[1], named[2]
+        found += _figures(source, selection, spec, nth, where)
+    return found
+
+
+def _figures(source: str, selection: str, spec: re.Match, nth: int, where: str) -> list[str]:
+    """One selection's figures: a data file's value, or a block's table cells."""
     if source.endswith(".json"):
-        data = read(source)
-        values = [pointer(data, s, where) for s in selections]
-        bad = [v for v in values if isinstance(v, bool) or not isinstance(v, int | float)]
-        if bad:
-            raise FigureError(f"{where}: expected numbers, got {bad}")
-        if spec["digits"] is None and any(isinstance(v, float) for v in values):
+        value = pointer(read(source), selection, where)
+        if spec["kind"] == "value" and isinstance(value, str):
+            return [value]  # a date, a commit, a command: quoted as written
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise FigureError(f"{where}: expected a number at {selection!r}, got {value!r}")
+        if isinstance(value, float) and spec["digits"] is None:
             raise FigureError(f"{where}: a float from {source} needs :DIGITS")
-        return [str(v) if isinstance(v, int) else repr(float(v)) for v in values]
+        return [str(value) if isinstance(value, int) else repr(value)]
     name, _, index = source.partition("#")
     try:
         found = tables(rendered(name))
@@ -450,7 +539,7 @@ def figures(spec: re.Match, where: str) -> list[str]:
     k = int(index or 1) - 1
     if not 0 <= k < len(found):
         raise FigureError(f"{where}: block {name!r} has {len(found)} table(s), not {k + 1}")
-    return [number(cell(found[k], s, where), nth, where) for s in selections]
+    return [number(c, nth, where) for c in cells(found[k], selection, where)]
 
 
 def quote(spec_text: str, where: str) -> str:
@@ -472,6 +561,8 @@ def quote(spec_text: str, where: str) -> str:
         return values[0]
     if kind == "list":
         return ", ".join(values)
+    if kind in ("min", "max"):
+        return (min if kind == "min" else max)(values, key=Decimal)
     if kind == "range":
         lo, hi = min(values, key=Decimal), max(values, key=Decimal)
         return lo if Decimal(lo) == Decimal(hi) else f"{lo}-{hi}"
@@ -479,8 +570,19 @@ def quote(spec_text: str, where: str) -> str:
                       f"{sorted(QUOTES)}")  # fmt: skip
 
 
+def first_reading_cap() -> str:
+    """The most docking's unrefined skill can succeed at slip 1, with e_S ending the runs it
+    ends at the first reading: the share of the others."""
+    row = next(
+        r
+        for r in read("docs/slip/goal_ends.json")["bases"]["slip 1"]
+        if r["arm"].startswith("unrefined")
+    )
+    return rounded(repr(1 - row["e_S_first"] / row["runs"]), 2)
+
+
 # Figures a sentence quotes that no table prints, each computed from its data.
-QUOTES: dict[str, Callable[[], str]] = {}
+QUOTES: dict[str, Callable[[], str]] = {"first-reading-cap": first_reading_cap}
 
 
 def render(text: str, where: str) -> tuple[str, list[str]]:
