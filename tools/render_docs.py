@@ -376,10 +376,11 @@ def transcribed(prefix: str, key: str) -> str:
     path = TRANSCRIBED[prefix]
     data = read(path)
     if key == "source":
-        commits = sorted({t["commit"] for t in data["tables"].values()})
+        commits = list(dict.fromkeys(t["commit"] for t in data["tables"].values()))
+        at = f"commit {commits[0]}" if len(commits) == 1 else f"commits {', '.join(commits)}"
         return (
-            f"*Not yet from a run's data: these tables are copied into `{path}` from this page "
-            f"as measured {data['date']} (commit {' and '.join(commits)}); {data['transcribed']}.*"
+            f"*Not yet from a run's data: {data['transcribed']}. Measured {data['date']} at "
+            f"{at}; {data['since']}.*"
         )
     if key not in data["tables"]:
         raise FigureError(f"{path}: no table {key!r}; tables: {sorted(data['tables'])}")
