@@ -339,7 +339,13 @@ def slip_goal_ends() -> str:
 
 # Tables whose run's own data was not kept, copied from their pages into a data file that says
 # so (its "transcribed"): each renders as `PREFIX-KEY`, and `PREFIX-source` says where from.
-TRANSCRIBED = {"sonar": "docs/results/sonar_study.json"}
+TRANSCRIBED = {
+    "sonar": "docs/results/sonar_study.json",
+    "learner": "docs/results/learner.json",
+    "speed": "docs/results/speed.json",
+    "comparison": "docs/results/comparison.json",
+    "laser": "docs/results/laser.json",
+}
 # The sonar arms' summaries in a replication's results.json, in the sonar tables' order.
 SONAR_ARMS = {
     "unrefined": ("before",),
@@ -350,8 +356,12 @@ SONAR_ARMS = {
 
 
 def markdown(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+    """A Markdown table; an empty cell as `| |`, the way the pages write a group named once."""
+
+    def line(cells: list[str]) -> str:
+        return "|" + "|".join(f" {c} " if c else " " for c in cells) + "|"
+
+    return "\n".join([line(header), "|" + "---|" * len(header), *map(line, rows)])
 
 
 def sonar_model_row(table: str, header: list[str]) -> list[str]:
@@ -392,7 +402,24 @@ def transcribed(prefix: str, key: str) -> str:
             raise FigureError(
                 f"{path}: {key}'s 20° row {model[1:]} differs from make_run_exact.json's {ours}"
             )
+    for same in entry.get("same_as", []):
+        same_as(path, key, entry, same)
     return markdown(entry["header"], entry["rows"])
+
+
+def same_as(path: str, key: str, entry: dict, same: dict) -> None:
+    """A copied table's column that a committed run repeats (a block's column, row by row):
+    each cell up to its first ":" (a difference follows) must read as that block's."""
+    header, rows = entry["header"], entry["rows"]
+    other = tables(rendered(same["block"]))[0]
+    where = f"{path}: {key}"
+    for row in rows:
+        # A row's name as both tables give it: "1 unrefined" (a table's number and its arm).
+        label = f"{row[0]} {row[1]}" if header[0] == "table" else row[0]
+        ours = cells((header, rows), f"{label} @ {same['column']}", where)[0].split(":")[0]
+        theirs = cells(other, f"{label} @ {same['block_column']}", where)[0].split(":")[0]
+        if ours.strip() != theirs.strip():
+            raise FigureError(f"{where}: {label!r} reads {ours!r}, {same['block']} {theirs!r}")
 
 
 RENDERERS: dict[str, Callable[[], str]] = {
@@ -505,7 +532,8 @@ def rounded(figure: str, digits: int | None) -> str:
     """A printed figure, rounded half up as a reader would round it, or as printed."""
     if digits is None or not NUMBER.fullmatch(figure):
         return figure
-    return str(Decimal(figure).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
+    text = str(Decimal(figure).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
+    return "+" + text if figure.startswith("+") else text  # a difference keeps its sign
 
 
 def figures(spec: re.Match, where: str) -> list[str]:
