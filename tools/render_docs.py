@@ -422,11 +422,54 @@ def same_as(path: str, key: str, entry: dict, same: dict) -> None:
             raise FigureError(f"{where}: {label!r} reads {ours!r}, {same['block']} {theirs!r}")
 
 
+COMPARE_TASKS = {"corner_t": "T corner", "corner_l": "L corner", "docking": "docking"}
+COMPARE_METHODS = {"rbf": "rbf (unrefined)"}
+
+
+def _success(result: dict) -> str:
+    s = result["success"]
+    return f"{s['rate']:.2f} [{s['lo']:.2f}, {s['hi']:.2f}], {result['collisions']}"
+
+
+def failed_ends(result: dict) -> str:
+    """How a method's runs ended, t_S in the goal (its success) left out: largest first, in
+    the failure anatomy's own words."""
+    from priamos.experiments.anatomy.ends import COLUMNS
+
+    ends = [(result["ends"].get(key, 0), label) for key, label in COLUMNS if key != "goal_inside"]
+    return ", ".join(f"{label} {n}" for n, label in sorted(ends, key=lambda e: -e[0]) if n)
+
+
+def slip_compare() -> str:
+    """docs/slip.md's baselines table: each method on the exact base and at slip 1, and how
+    the slip-1 runs that failed ended."""
+    bases = read("docs/slip/compare.json")["bases"]
+    exact, slip = bases["exact"]["summary"], bases["slip 1"]["summary"]
+    lines = [
+        "| task | method | exact base | slip 1 | how the slip-1 runs that failed ended |",
+        "|---|---|---|---|---|",
+    ]
+    order = bases["slip 1"]["config"]["methods"]  # the command's order
+    for task, methods in slip.items():
+        for method in order:
+            result = methods[method]
+            cells = [
+                COMPARE_TASKS.get(task, task),
+                COMPARE_METHODS.get(method, method),
+                _success(exact[task][method]),
+                _success(result),
+                failed_ends(result),
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 RENDERERS: dict[str, Callable[[], str]] = {
     "slip-study": slip_study,
     "slip-goal-ends": slip_goal_ends,
     "slip-second-sample": slip_second_sample,
     "slip-known-policy": slip_known_policy,
+    "slip-compare": slip_compare,
     "replication-trials": replication_trials,
     "replication-fresh": replication_fresh,
     **{f"replication-table-{t}": replication_table(t) for t in TITLES},
