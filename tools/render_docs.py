@@ -24,7 +24,7 @@ A sentence quotes a figure through the same tool, inline:
   a SELECTION is `ROW @ COLUMN`: the row whose first cell (or first two cells, joined by a
   space) is ROW, the column whose header is COLUMN (or begins with it; `#N`: the N-th;
   `PREFIX*`: every column that begins with PREFIX). The figure is the cell's first number, or
-  its N-th (`[1]`, `[-1]` the last).
+  its N-th (`[1]`, `[-1]` the last; `[*]`: every one).
 - Or SOURCE is a committed JSON file (`docs/slip/known_policy.json`) and a SELECTION is a
   path into it, keys joined by `/`.
 - A SELECTION may name its own SOURCE (`SOURCE: SELECTION`), for it and those after it.
@@ -64,7 +64,7 @@ QUOTE = re.compile(
     r"(?P<open><!-- fig: (?P<spec>[^\n]*?) -->)(?P<body>[^\n]*?)(?P<close><!-- /fig -->)"
 )
 SPEC = re.compile(
-    r"(?P<kind>[a-z][a-z0-9-]*)(?::(?P<digits>\d))?(?:\[(?P<nth>-?\d+)\])?"
+    r"(?P<kind>[a-z][a-z0-9-]*)(?::(?P<digits>\d))?(?:\[(?P<nth>-?\d+|\*)\])?"
     r"(?: (?P<source>[^:]+): (?P<selections>.+))?$"
 )
 NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
@@ -582,7 +582,7 @@ def rounded(figure: str, digits: int | None) -> str:
 def figures(spec: re.Match, where: str) -> list[str]:
     """The selections' figures, as strings. A selection may name a source of its own
     (`SOURCE: SELECTION`), which then holds for the selections after it."""
-    source, nth = spec["source"].strip(), int(spec["nth"] or 0)
+    source, nth = spec["source"].strip(), spec["nth"] or "0"
     found = []
     for selection in (s.strip() for s in spec["selections"].split(";")):
         named = re.match(r"([a-z0-9#/_.-]+): (.+)$", selection)
@@ -592,7 +592,7 @@ def figures(spec: re.Match, where: str) -> list[str]:
     return found
 
 
-def _figures(source: str, selection: str, spec: re.Match, nth: int, where: str) -> list[str]:
+def _figures(source: str, selection: str, spec: re.Match, nth: str, where: str) -> list[str]:
     """One selection's figures: a data file's value, or a block's table cells."""
     if source.endswith(".json"):
         value = pointer(read(source), selection, where)
@@ -611,7 +611,10 @@ def _figures(source: str, selection: str, spec: re.Match, nth: int, where: str) 
     k = int(index or 1) - 1
     if not 0 <= k < len(found):
         raise FigureError(f"{where}: block {name!r} has {len(found)} table(s), not {k + 1}")
-    return [number(c, nth, where) for c in cells(found[k], selection, where)]
+    found_cells = cells(found[k], selection, where)
+    if nth == "*":  # every number of each cell ("0.80 / 0.76 / 0.82")
+        return [n for c in found_cells for n in NUMBER.findall(c)]
+    return [number(c, int(nth), where) for c in found_cells]
 
 
 def quote(spec_text: str, where: str) -> str:
