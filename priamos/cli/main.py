@@ -79,8 +79,22 @@ def _parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 def run(argv: Sequence[str] | None = None) -> int:
     """Parse `argv` (default: the process's arguments) and run the command; the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    argv, tree_argv = split_settings(argv)
     args = _parser(argv).parse_args(argv)
+    args.tree_argv = tree_argv
     return command_module(args.command).run(args)
+
+
+def split_settings(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """`argv` without the words of the named command's settings tree, and those words (none
+    for a command without one: `priamos.cli.settings_tree`)."""
+    name = named_command(argv)
+    tree = getattr(command_module(name), "TREE", None) if name else None
+    if tree is None:
+        return list(argv), []
+    at = list(argv).index(name) + 1
+    own, settings = tree.split(argv[at:])
+    return [*argv[:at], *own], settings
 
 
 def main(argv: Sequence[str] | None = None) -> None:

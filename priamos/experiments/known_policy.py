@@ -22,6 +22,7 @@ not the learner's own losses (preprocessing, delay, clustering, fit).
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -37,8 +38,10 @@ from priamos.experiments.statistics import mean_interval
 from priamos.experiments.suite_skills import apply_in_suite, learn_from_files
 from priamos.learning.learn_config import LearnConfig
 from priamos.learning.skill import Skill, sensor_of
+from priamos.sim import suite
 from priamos.sim.demo_recording import TeacherPolicy, record
 from priamos.sim.operator import OperatorConfig
+from priamos.sim.slip import BaseConfig, base_config, task_settings
 from priamos.sim.teacher import TEACHERS
 
 TASKS = ("corner_t", "docking")  # the tasks a skill is demonstrated in (Tables 1-2 and 3)
@@ -81,6 +84,40 @@ class Disturbance:
         """One sample's push (x, y in m; yaw in rad)."""
         scale = np.array([self.translation, self.translation, np.radians(self.rotation)])
         return rng.normal(0.0, 1.0, 3) * scale
+
+
+@dataclasses.dataclass(frozen=True)
+class KnownPolicyConfig:
+    """Every setting of the known-policy check, the same for every task and seed."""
+
+    # Where S0's demonstrations end (`STOPS`): "aimed", where the scripted teacher watching
+    # would say the robot stands where it meant it to; "skill", at S0's own t_S.
+    teacher_stop: str = "aimed"
+    # The noise S0 demonstrates under (`Disturbance`); none by default.
+    disturbance: Disturbance = dataclasses.field(default_factory=Disturbance)
+    # The learner of S1 (and of S0, from the scripted teacher).
+    learn: LearnConfig = dataclasses.field(default_factory=LearnConfig)
+    # The base every driver of the check meets (`priamos.sim.slip.BaseConfig`): the mecanum
+    # slip at the sources' middle; `base.slip = 0` the exact base of the earlier checks.
+    base: BaseConfig = dataclasses.field(default_factory=BaseConfig)
+
+    def __post_init__(self) -> None:
+        if self.teacher_stop not in STOPS:
+            raise ValueError(
+                f"teacher_stop: expected one of {list(STOPS)}, got {self.teacher_stop!r}"
+            )
+        object.__setattr__(self, "base", base_config(self.base, "base"))
+
+    def record(self) -> dict[str, Any]:
+        """The settings a results folder of the check holds and a resumed run must match."""
+        record = {
+            "learner": dataclasses.asdict(self.learn),
+            "teacher_stop": self.teacher_stop,
+            "disturbance": dataclasses.asdict(self.disturbance),
+            **task_settings(self.base),
+            "physics_step": suite.model_physics_step(),
+        }
+        return json.loads(json.dumps(record))  # as the files hold it (tuples as lists)
 
 
 class SkillTeacher:

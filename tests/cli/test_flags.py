@@ -35,10 +35,13 @@ def refused(capsys, *argv: str) -> tuple[int, str]:
         (["demo", "record", "--task", "corner_t", "--out", "d.hdf5", "--seed", "-1"], "--seed"),
         (["scenes", "--seed", "-1"], "--seed"),
         (["learn", "d.hdf5", "--out", "s.safetensors", "--seed", "-1"], "--seed"),
-        (["learn", "d.hdf5", "--out", "s.safetensors", "--reaction-time", "-1"], "--reaction-time"),
-        (["learn", "d.hdf5", "--out", "s.safetensors", "--history", "-1"], "--history"),
-        (["learn", "d.hdf5", "--out", "s.safetensors", "--delta-r", "-1"], "--delta-r"),
-        (["learn", "d.hdf5", "--out", "s.safetensors", "--delta-r", "nan"], "--delta-r"),
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.d", "-1"], "--learn.d"),
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.p", "-1"], "--learn.p"),
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.delta_R", "-1"], "--learn.delta_R"),
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.delta-R", "nan"], "--learn.delta_R"),
+        # A former spelling is refused under the name that replaces it.
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--reaction-time", "-1"], "--learn.d"),
+        (["learn", "d.hdf5", "--out", "s.safetensors", "--history", "-1"], "--learn.p"),
         (
             [
                 "refine",
@@ -392,13 +395,22 @@ def test_every_command_speaks_one_vocabulary():
             "known-policy",
         }
     )
-    assert set(holders("--sonar")) == {"replicate"}
-    for option in ("--history", "--start-states"):
-        actions = list(holders(option).values())
-        assert {(repr(a.choices), a.type, a.help) for a in actions} and len(
-            {(repr(a.choices), a.type, a.help) for a in actions}
-        ) == 1, option
-        assert set(holders(option)) == {"learn", "known-policy"}, option
+    # The settings trees: the learner's settings under learn. wherever a command has them.
+    trees = {
+        name: cli.command_module(name).TREE.options()
+        for name in SUMMARIES
+        if hasattr(cli.command_module(name), "TREE")
+    }
+    assert {n for n, opts in trees.items() if "--sonar.critical_angle_deg" in opts} == {
+        "replicate"
+    }
+    assert {n for n, opts in trees.items() if "--learn.p" in opts} == {
+        "replicate",
+        "learn",
+        "known-policy",
+    }
+    for tree_options in trees.values():  # the flags a tree replaced are none of its options
+        assert not {"--history", "--start-states", "--sonar", "--base"} & set(tree_options)
     for words, action in holders("--starts").items():
         assert action.metavar == "N" and action.help.startswith("fresh starts"), words
         assert action.type("1") == 1 and action.dest == "starts", words

@@ -73,7 +73,7 @@ def test_a_folder_of_one_base_is_not_resumed_with_another(tmp_path, priamos_cli)
     assert status == 0 and "resumed: seeds [0]" in text
     for bad, expected in [
         ("slip", "expected NAME=VALUE"),
-        ("grip=3", r"unknown setting\(s\) \['grip'\]"),
+        ("grip=3", r"--base.grip: unknown setting 'grip' of base; expected one of"),
         ("slip=4", r"base.slip: 4 x lateral_loss 0.15 = 0.6; expected below 0.5"),
     ]:
         status, _, err = priamos_cli(*first[3:], "--base", bad)

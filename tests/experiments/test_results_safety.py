@@ -144,7 +144,7 @@ def test_a_list_reaches_the_learner_through_learn(priamos_cli, tmp_path):
     status, _, err = priamos_cli(
         "known-policy", *ONE, "--seeds", "1", "--learn", "action_weights=1"
     )
-    assert status == 1 and "action_weights: expected a list of numbers, got 1" in err
+    assert status == 1 and "--learn.action_weights: expected a list of numbers, got '1'" in err
     from priamos.cli.flags import _learner_setting
 
     assert _learner_setting("action_weights=[100,100,30]") == ("action_weights", [100, 100, 30])

@@ -123,8 +123,8 @@ def test_a_folder_of_one_sonar_is_not_resumed_with_another(tmp_path, priamos_cli
     assert status == 0 and "resumed: seeds [0]" in out_text
     for bad, expected in [
         ("critical_angle_deg", "expected NAME=VALUE"),
-        ("critical=3", r"unknown setting\(s\) \['critical'\]"),
-        ("noise_std=loud", "noise_std: expected true, false or a number"),
+        ("critical=3", r"--sonar.critical: unknown setting 'critical' of sonar"),
+        ("noise_std=loud", "--sonar.noise_std: expected a number, got 'loud'"),
     ]:
         status, _, err = priamos_cli(*first[3:], "--sonar", bad)
         assert status in (1, 2) and "Traceback" not in err
@@ -142,15 +142,18 @@ def test_settings_added_later_are_named_only_away_from_the_value_every_earlier_r
 
 
 def test_learner_settings_by_their_sweep_names_are_checked_and_applied():
-    from priamos.experiments.sweeps.spec import learner_with
-    from priamos.learning.learn_config import LearnConfig
+    from priamos.cli.commands.replicate import TREE
+    from priamos.experiments.replication import ReplicateConfig
 
-    got = learner_with(LearnConfig(), {"p": None, "start_states": "padded", "rbf.dist_tol": 0.2})
+    argv = ["--learn.p", "null", "--learn.start_states", "padded", "--learn.rbf.dist_tol", "0.2"]
+    got = TREE.parse(TREE.split(argv)[1], ReplicateConfig()).learn
     assert (got.p, got.start_states, got.rbf.dist_tol) == (None, "padded", 0.2)
     for bad, expected in [
-        ({"seed": 3}, "unknown learner setting 'seed'"),
-        ({"delta_R": None}, "delta_R: expected a number, got None"),
-        ({"start_states": "late"}, "start_states: expected one of"),
+        (["--learn.delta_R", "null"], "--learn.delta_R: expected a number, got 'None'"),
+        (["--learn.start_states", "late"], "--learn.start_states: expected one of"),
     ]:
-        with pytest.raises(ValueError, match=re.escape("--learn: ") + ".*" + re.escape(expected)):
-            learner_with(LearnConfig(), bad)
+        with pytest.raises(ValueError, match=re.escape(expected)):
+            TREE.parse(TREE.split(bad)[1], ReplicateConfig())
+    # The seed's own settings are not the tree's: each seed sets them.
+    with pytest.raises(ValueError, match="--learn.seed: priamos replicate sets it itself"):
+        TREE.split(["--learn.seed", "3"])

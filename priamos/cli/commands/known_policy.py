@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import re
 import sys
 from pathlib import Path
@@ -13,22 +12,14 @@ from pathlib import Path
 from tqdm import tqdm
 
 from priamos.cli.commands import SUMMARIES
-from priamos.cli.flags import (
-    add_base_argument,
-    add_history_arguments,
-    add_learn_argument,
-    add_out_argument,
-    add_seeds_arguments,
-    chosen_base,
-    chosen_seeds,
-    given_settings,
-    refuse_learner_setting_twice,
-)
+from priamos.cli.flags import add_out_argument, add_seeds_arguments, chosen_seeds
+from priamos.cli.settings_tree import Tree, add_tree_help
 from priamos.data.atomic import write_json_atomic, write_text_atomic
 from priamos.experiments.known_policy import (
     STOPS,
     TASKS,
     Disturbance,
+    KnownPolicyConfig,
     check_seed,
     markdown,
     summarize,
@@ -45,12 +36,16 @@ from priamos.experiments.runs.seed_files import (
     job_record,
 )
 from priamos.experiments.suite_refinement import MAX_SEED
-from priamos.experiments.sweeps.spec import learner_with
-from priamos.learning.learn_config import LearnConfig
-from priamos.learning.preprocess import START_RULES
-from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
 from priamos.sim.slip import task_settings
+
+# The check's settings by dotted name, but for those its own flags set; --history and
+# --start-states are the learner's p and start_states now.
+TREE = Tree(
+    KnownPolicyConfig,
+    owned=frozenset({"teacher_stop", "disturbance"}),
+    prog="priamos known-policy",
+    renamed=(("--history", "--learn.p"), ("--start-states", "--learn.start_states")),
+)
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -73,8 +68,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help=f"tasks to demonstrate in (default {','.join(TASKS)})",
     )
     add_seeds_arguments(p, 10)
-    add_history_arguments(p, START_RULES)
-    add_learn_argument(p)
     p.add_argument(
         "--teacher-stop",
         choices=STOPS,
@@ -93,7 +86,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "recorded: demonstrations that show the way back to the path (default 0,0: none; "
         "docs/learner.md measures 1,0.5 to 4,2)",
     )
-    add_base_argument(p, BASE_SETTINGS)
     # "-1,0" reads as a value, not an unknown option, so that --disturbance -1,0 is refused by
     # its own check with its own words (argparse takes only plain negative numbers as values).
     p._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+,[-\d.e+]+$")
@@ -109,6 +101,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="clear the folder's check first (needed to change the settings of a folder)",
     )
     add_backend_arguments(p)
+    add_tree_help(p, TREE)
 
 
 OUTPUTS = ("known_policy.json", "known_policy.md", "runs")  # what --overwrite clears
@@ -139,34 +132,26 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--tasks: expected some of {list(TASKS)}, got {bad}")
     seeds = chosen_seeds(args, MAX_SEED)
     out = check_folder(args.out) if args.out is not None else None
-    learner = LearnConfig(p=args.history, start_states=args.start_states)
-    more = given_settings(args.learn, "--learn")
-    refuse_learner_setting_twice(args, more)
-    learner = learner_with(learner, more)
-    settings = f"p = {'auto' if args.history is None else args.history}, start {args.start_states}"
-    settings += "".join(f", {name} = {value}" for name, value in more.items())
-    settings += f", teacher stops {args.teacher_stop}"
-    pushed = args.disturbance
+    config = TREE.parse(
+        args.tree_argv,
+        KnownPolicyConfig(teacher_stop=args.teacher_stop, disturbance=args.disturbance),
+    )
+    learner, pushed, base = config.learn, config.disturbance, config.base
+    settings = f"p = {'auto' if learner.p is None else learner.p}, start {learner.start_states}"
+    settings += "".join(f", {name} = {value}" for name, value in _learner_changes(learner).items())
+    settings += f", teacher stops {config.teacher_stop}"
     if pushed.active:
         settings += f", disturbed {100 * pushed.translation:g} cm, {pushed.rotation:g} deg"
     # Every driver of the check (the scripted teacher, S0 demonstrating, both retraces) on one
-    # base: the mecanum slip by default, --base slip=0 the exact base of the earlier checks.
-    base = chosen_base(args)
+    # base: the mecanum slip by default, --base.slip 0 the exact base of the earlier checks.
     kwargs = task_settings(base) or None
     settings += f", base slip {base.slip:g}" if base.slips else ", exact base"
     jobs = {
-        (task, seed): (task, seed, learner, None, kwargs, False, args.teacher_stop, pushed)
+        (task, seed): (task, seed, learner, None, kwargs, False, config.teacher_stop, pushed)
         for task in tasks
         for seed in seeds
     }
-    record = {
-        "learner": dataclasses.asdict(learner),
-        "teacher_stop": args.teacher_stop,
-        "disturbance": dataclasses.asdict(pushed),
-        **task_settings(base),
-        "physics_step": suite.model_physics_step(),
-    }
-    record = json.loads(json.dumps(record))  # as the files hold it (tuples as lists)
+    record = config.record()
     if out is None:
         results = _check(jobs, {}, None, record, args)
     else:
@@ -203,6 +188,19 @@ def run(args: argparse.Namespace) -> int:
         write_json_atomic(out / "known_policy.json", data)
         print(f"wrote {out / 'known_policy.json'} and {out / 'known_policy.md'}")
     return 0
+
+
+def _learner_changes(learner) -> dict:
+    """The learner's settings away from its defaults, p and start_states aside (named first)."""
+    from priamos.experiments.settings import flat_values
+    from priamos.learning.learn_config import LearnConfig
+
+    default = flat_values(LearnConfig())
+    return {
+        name: value
+        for name, value in flat_values(learner).items()
+        if name not in ("p", "start_states") and value != default[name]
+    }
 
 
 def _check(

@@ -8,18 +8,27 @@ import argparse
 from tqdm import tqdm
 
 from priamos.cli.commands import SUMMARIES
-from priamos.cli.flags import (
-    add_history_arguments,
-    add_out_argument,
-    add_sensor_argument,
-    at_least,
-    non_negative,
-    seed_type,
-)
+from priamos.cli.flags import add_out_argument, add_sensor_argument, seed_type
+from priamos.cli.settings_tree import Tree, add_tree_help
 from priamos.experiments.runs.paths import check_distinct_inputs, check_output
 from priamos.experiments.suite_skills import learn_from_files
 from priamos.learning.pipeline import LearnConfig
-from priamos.learning.preprocess import START_RULES
+
+# Every learner setting by its dotted name, as replicate and a sweep name it (`learn.p`); the
+# flags it had before are its spellings for one release.
+TREE = Tree(
+    LearnConfig,
+    key="learn",
+    owned=frozenset({"seed"}),
+    prog="priamos learn",
+    renamed=(
+        ("--min-valid", "--learn.min_valid"),
+        ("--delta-r", "--learn.delta_R"),
+        ("--reaction-time", "--learn.d"),
+        ("--history", "--learn.p"),
+        ("--start-states", "--learn.start_states"),
+    ),
+)
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -33,26 +42,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="allowed sensors A: 'auto' (detect the operator), 'all', or a list like '0,1,2'",
     )
     learn.add_argument(
-        "--min-valid", type=at_least(0), default=4, help="MIN_S (default 4, the paper's)"
-    )
-    learn.add_argument(
-        "--delta-r",
-        type=non_negative,
-        default=0.05,
-        help="null-action threshold delta_R (default 0.05, the paper's)",
-    )
-    learn.add_argument(
-        "--reaction-time",
-        type=at_least(0),
-        default=1,
-        help="d: samples between seeing and acting (default 1, the paper's)",
-    )
-    add_history_arguments(learn, START_RULES)
-    learn.add_argument(
         "--seed", type=seed_type(), default=0, help="seed of the network construction (default 0)"
     )
     add_sensor_argument(learn)
     learn.add_argument("--overwrite", action="store_true", help="replace an existing skill file")
+    add_tree_help(learn, TREE)
 
 
 LEGEND = """\
@@ -66,14 +60,7 @@ def run(args: argparse.Namespace) -> int:
     """Run `priamos learn`."""
     check_output(args.out, "skill", args.overwrite, "--out")
     check_distinct_inputs(args.demos, "demonstration files")
-    config = LearnConfig(
-        min_valid=args.min_valid,
-        delta_R=args.delta_r,
-        d=args.reaction_time,
-        p=args.history,
-        start_states=args.start_states,
-        seed=args.seed,
-    )
+    config = TREE.parse(args.tree_argv, LearnConfig(seed=args.seed))
     stages = tqdm(total=3, desc="learning", unit="stage", bar_format="{l_bar}{bar}| {n}/{total}")
 
     def stage(name: str) -> None:

@@ -16,24 +16,19 @@ from tqdm import tqdm
 
 from priamos.cli.commands import SUMMARIES
 from priamos.cli.flags import (
-    add_base_argument,
     add_deprecated_alias,
     add_docking_bay_argument,
-    add_learn_argument,
     add_out_argument,
     add_physics_step_argument,
     add_seeds_arguments,
     add_sensor_argument,
-    add_sonar_argument,
     add_starts_argument,
     add_tables_argument,
     add_user_horizon_argument,
-    chosen_base,
     chosen_seeds,
     chosen_tables,
-    given_settings,
-    sonar_settings,
 )
+from priamos.cli.settings_tree import Tree, add_tree_help
 from priamos.experiments.replication import (
     TABLES,
     TEACHER_HABITS,
@@ -49,13 +44,33 @@ from priamos.experiments.runs.outfolder import check_folder, claim
 from priamos.experiments.runs.scratch import remove_abandoned
 from priamos.experiments.runs.seed_files import OtherSettingsError, finished_seeds, found_settings
 from priamos.experiments.suite_refinement import MAX_SEED
-from priamos.experiments.sweeps.spec import learner_with
-from priamos.learning.learn_config import LearnConfig
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.sonar import SETTINGS as SONAR_SETTINGS
-from priamos.sim.sonar import sonar_config
 from priamos.sim.suite import DOCKING_BAYS
 from priamos.sim.users.simulated import WATCHING_HORIZON
+
+# Every setting of a replication by its dotted name, but for those its own flags set (the
+# seeds' own: learn.seed and refine.seed; refine.ask_user_action: --user-actions).
+TREE = Tree(
+    ReplicateConfig,
+    owned=frozenset(
+        {
+            "tables",
+            "trials",
+            "after_starts",
+            "user_actions",
+            "docking_bay",
+            "user_horizon",
+            "sensor",
+            "sensor_resolution",
+            "physics_step",
+            "teacher",
+            "rerun",
+            "learn.seed",
+            "refine.seed",
+            "refine.ask_user_action",
+        }
+    ),
+    prog="priamos replicate",
+)
 
 # What replicate writes into its folder, and --overwrite clears.
 OUTPUTS = (
@@ -104,9 +119,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         "and 0.01 m for the laser); it widens e_S's known states and t_S's goal",
     )
     add_physics_step_argument(p)
-    add_sonar_argument(p, SONAR_SETTINGS)
-    add_base_argument(p, BASE_SETTINGS)
-    add_learn_argument(p)
     p.add_argument(
         "--teacher",
         choices=list(TEACHER_HABITS),
@@ -129,6 +141,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="new units take the simulated user's action instead of the nearest unit's "
         "(the paper's other option; report it apart, e.g. with its own --out)",
     )
+    add_tree_help(p, TREE)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = chosen_seeds(args, MAX_SEED)
     tables = chosen_tables(args.tables, TABLES)
     backend = backend_from_args(args)
-    config = ReplicateConfig(
+    given = ReplicateConfig(
         tables=tables,
         trials=args.trials,
         after_starts=args.starts,
@@ -146,12 +159,10 @@ def run(args: argparse.Namespace) -> int:
         sensor=args.sensor,
         physics_step=args.physics_step,
         sensor_resolution=args.sensor_resolution,
-        sonar=sonar_config(sonar_settings(args), "--sonar"),
-        base=chosen_base(args),
-        learn=learner_with(LearnConfig(), given_settings(args.learn, "--learn")),
         teacher=args.teacher,
         rerun=not args.no_rerun,
     )
+    config = TREE.parse(args.tree_argv, given)  # the tree's settings over the flags'
     out = check_folder(args.out)
     found = found_settings(out) if out.is_dir() else None
     with claim(out, "replicate", fingerprint(config), args.overwrite, OUTPUTS, found):

@@ -18,13 +18,12 @@ import itertools
 import json
 import re
 import tomllib
-import types
-import typing
 from pathlib import Path
 from typing import Any
 
 from priamos.data.input_files import regular_file
 from priamos.experiments.replication import ReplicateConfig, fingerprint
+from priamos.experiments.settings import coerce, dotted_fields, with_settings
 from priamos.experiments.suite_refinement import MAX_SEED
 
 # Set per seed by the replication itself (the seed, and `user_actions`): not sweepable.
@@ -63,90 +62,9 @@ class Spec:
 # The spec
 
 
-def _fields(cls: type, prefix: str = "") -> dict[str, Any]:
-    """Every settable dotted name of a config dataclass and its type, nested ones flattened."""
-    hints = typing.get_type_hints(cls)
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        name, kind = prefix + f.name, hints[f.name]
-        if dataclasses.is_dataclass(kind):
-            out.update(_fields(kind, name + "."))
-        else:
-            out[name] = kind
-    return out
-
-
 SETTINGS: dict[str, Any] = {
-    k: v for k, v in _fields(ReplicateConfig).items() if k not in FIXED and k != "rerun"
+    k: v for k, v in dotted_fields(ReplicateConfig).items() if k not in FIXED and k != "rerun"
 }
-
-
-def _plural(kind: Any) -> str:
-    """What many values of `kind` are called: "numbers", "integers", ..."""
-    names = {bool: "true or false values", int: "integers", float: "numbers", str: "strings"}
-    return names.get(kind, f"values of {_describe(kind)}")
-
-
-def _describe(kind: Any) -> str:
-    origin = typing.get_origin(kind)
-    if kind is bool:
-        return "true or false"
-    if kind is int:
-        return "an integer"
-    if kind is float:
-        return "a number"
-    if kind is str:
-        return "a string"
-    if origin is tuple:
-        return "a list"
-    if origin in (typing.Union, types.UnionType):
-        return " or ".join(_describe(a) for a in typing.get_args(kind) if a is not type(None))
-    return str(kind)
-
-
-def _coerce(name: str, kind: Any, value: Any) -> Any:
-    """A TOML value as the type of its config field, or a SpecError-ready message."""
-    if name == "tables":  # ("1", "3"): accept 1 and "1" alike
-        if not isinstance(value, list) or not all(
-            isinstance(t, str | int) and not isinstance(t, bool) for t in value
-        ):
-            raise TypeError(f'expected a list of tables like ["1", "3"], got {value!r}')
-        return tuple(str(t) for t in value)
-    origin = typing.get_origin(kind)
-    if origin in (typing.Union, types.UnionType):
-        for option in typing.get_args(kind):
-            if option is type(None):
-                continue
-            try:
-                return _coerce(name, option, value)
-            except TypeError:
-                continue
-        raise TypeError(f"expected {_describe(kind)}, got {value!r}")
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise TypeError(f"expected true or false, got {value!r}")
-        return value
-    if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise TypeError(f"expected an integer, got {value!r}")
-        return value
-    if kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise TypeError(f"expected a number, got {value!r}")
-        return float(value)
-    if kind is str:
-        if not isinstance(value, str):
-            raise TypeError(f"expected a string, got {value!r}")
-        return value
-    if origin is tuple:
-        args = typing.get_args(kind)
-        item = args[0] if args else Any
-        if not isinstance(value, list):
-            raise TypeError(f"expected a list of {_plural(item)}, got {value!r}")
-        if len(args) > 1 and args[-1] is not Ellipsis and len(value) != len(args):
-            raise TypeError(f"expected a list of {len(args)} values, got {value!r}")
-        return tuple(_coerce(name, item, v) if item is not Any else v for v in value)
-    raise TypeError(f"cannot be set from a spec (type {kind})")
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -227,11 +145,11 @@ def parse_spec(text: str, source: str = "spec") -> Spec:
             kind = bool if name == "rerun" else SETTINGS[name]
             try:
                 if section == "base":
-                    base[name] = _coerce(name, kind, value)
+                    base[name] = coerce(name, kind, value)
                 else:
                     if not isinstance(value, list) or not value:
                         raise TypeError(f"expected a non-empty list of values, got {value!r}")
-                    axes[name] = [_coerce(name, kind, v) for v in value]
+                    axes[name] = [coerce(name, kind, v) for v in value]
             except TypeError as e:
                 raise SpecError(f"{where_}: {name}: {e}") from None
             if section == "axes":
@@ -295,43 +213,7 @@ def _seeds(value: Any, where: str) -> tuple[int, ...]:
 def build_config(settings: dict[str, Any]) -> ReplicateConfig:
     """The default replication with `settings` (dotted names) applied; rerun off unless set."""
     settings = {"rerun": False, **settings}
-    return _apply(ReplicateConfig(), settings)
-
-
-def learner_with(config: Any, settings: dict[str, Any], option: str = "--learn") -> Any:
-    """`config` (a LearnConfig) with `settings` ({dotted name under `learn.`: value}) applied,
-    each name and value checked as a sweep checks them; errors name `option` and the setting."""
-    values = {}
-    for name, value in settings.items():
-        kind = SETTINGS.get(f"learn.{name}")
-        if kind is None or f"learn.{name}" in FIXED:
-            known = sorted(k.removeprefix("learn.") for k in SETTINGS if k.startswith("learn."))
-            raise ValueError(f"{option}: unknown learner setting {name!r}; expected one of {known}")
-        if value is None and type(None) in typing.get_args(kind):
-            values[name] = None  # a setting whose None derives it (p: from the data)
-            continue
-        try:
-            values[name] = _coerce(name, kind, value)
-        except TypeError as e:
-            raise ValueError(f"{option}: {name}: {e}") from None
-    try:
-        return _apply(config, values)
-    except ValueError as e:
-        raise ValueError(f"{option}: {e}") from None
-
-
-def _apply(obj: Any, settings: dict[str, Any]) -> Any:
-    direct: dict[str, Any] = {}
-    nested: dict[str, dict[str, Any]] = {}
-    for name, value in settings.items():
-        head, _, rest = name.partition(".")
-        if rest:
-            nested.setdefault(head, {})[rest] = value
-        else:
-            direct[name] = value
-    for head, sub in nested.items():
-        direct[head] = _apply(getattr(obj, head), sub)
-    return dataclasses.replace(obj, **direct)
+    return with_settings(ReplicateConfig(), settings)
 
 
 def load_spec(path: str | Path) -> Spec:
