@@ -99,7 +99,8 @@ class Tree:
             if not eq and i + 1 < len(words):
                 value = words[i + 1]
             step = 1 if eq else 2
-            if word in groups:
+            if name in groups:
+                word = name
                 if not (has_value and "=" in value):
                     raise ValueError(
                         f"{word}: expected NAME=VALUE (its former spelling) after it, or "
