@@ -38,7 +38,10 @@ def refused(capsys, *argv: str) -> tuple[int, str]:
         (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.d", "-1"], "--learn.d"),
         (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.p", "-1"], "--learn.p"),
         (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.delta_R", "-1"], "--learn.delta_R"),
-        (["learn", "d.hdf5", "--out", "s.safetensors", "--learn.delta-R", "nan"], "--learn.delta_R"),
+        (
+            ["learn", "d.hdf5", "--out", "s.safetensors", "--learn.delta-R", "nan"],
+            "--learn.delta_R",
+        ),
         # A former spelling is refused under the name that replaces it.
         (["learn", "d.hdf5", "--out", "s.safetensors", "--reaction-time", "-1"], "--learn.d"),
         (["learn", "d.hdf5", "--out", "s.safetensors", "--history", "-1"], "--learn.p"),
@@ -401,9 +404,7 @@ def test_every_command_speaks_one_vocabulary():
         for name in SUMMARIES
         if hasattr(cli.command_module(name), "TREE")
     }
-    assert {n for n, opts in trees.items() if "--sonar.critical_angle_deg" in opts} == {
-        "replicate"
-    }
+    assert {n for n, opts in trees.items() if "--sonar.critical_angle_deg" in opts} == {"replicate"}
     assert {n for n, opts in trees.items() if "--learn.p" in opts} == {
         "replicate",
         "learn",

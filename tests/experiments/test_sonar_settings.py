@@ -155,5 +155,5 @@ def test_learner_settings_by_their_sweep_names_are_checked_and_applied():
         with pytest.raises(ValueError, match=re.escape(expected)):
             TREE.parse(TREE.split(bad)[1], ReplicateConfig())
     # The seed's own settings are not the tree's: each seed sets them.
-    with pytest.raises(ValueError, match="--learn.seed: priamos replicate sets it itself"):
+    with pytest.raises(ValueError, match=r"--learn\.seed: priamos replicate sets it itself"):
         TREE.split(["--learn.seed", "3"])
