@@ -435,6 +435,13 @@ def base_settings(args: argparse.Namespace) -> dict[str, bool | int | float]:
     return given_settings(args.base, "--base")  # type: ignore[return-value]
 
 
+def base_tree(prog: str):
+    """The settings tree of a command whose only tree is the base's (`--base.slip`, ...)."""
+    from priamos.cli.settings_tree import Tree
+
+    return Tree(BaseConfig, key="base", prog=prog)
+
+
 def chosen_base(args: argparse.Namespace) -> BaseConfig:
     """The base a command drives: the mecanum model at the sources' middle, with the --base
     settings given (`--base slip=0`: the exact base)."""

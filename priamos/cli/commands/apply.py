@@ -10,24 +10,23 @@ from tqdm import tqdm
 from priamos.cli.commands import SUMMARIES
 from priamos.cli.flags import (
     TASK_HELP,
-    add_base_argument,
     add_deprecated_alias,
     add_out_argument,
     add_sensor_argument,
     add_starts_argument,
     at_least,
+    base_tree,
     check_seed_range,
-    chosen_base,
     seed_type,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.data.atomic import write_json_atomic
 from priamos.experiments.runs import interrupts
 from priamos.experiments.runs.paths import check_output
 from priamos.experiments.suite_skills import apply_in_suite, check_skill_sensor, summarize_runs
 from priamos.learning.skill import Skill
 from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.slip import task_settings
+from priamos.sim.slip import MECANUM, task_settings
 
 OUTCOMES = {
     "goal": "goal: t_S fired, the skill judged itself at its goal",
@@ -37,6 +36,9 @@ OUTCOMES = {
     "step_limit": "step limit: --max-steps actions without t_S or e_S firing",
     "stopped": "stopped by the user",
 }
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos apply")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -60,7 +62,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="actions before a run is stopped (one per sample period; default 200)",
     )
     add_sensor_argument(apply, of_skill=True)
-    add_base_argument(apply, BASE_SETTINGS)
+    add_tree_help(apply, TREE)
     add_out_argument(apply, "JSON file to write the per-run results to")
     apply.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     sensor = check_skill_sensor(skill, args.sensor, args.skill)
     print(f"skill learned for {skill.info.get('task', 'an unrecorded task')} from the {sensor}")
     # The skill drives the slipping base (--base slip=0: the exact base).
-    base = chosen_base(args)
+    base = TREE.parse(getattr(args, "tree_argv", []), MECANUM)
     kwargs = task_settings(base)
     results = []
     for seed in tqdm(range(args.seed, args.seed + args.starts), desc="runs", unit="run"):

@@ -18,14 +18,14 @@ from tqdm import tqdm
 
 from priamos.cli.commands import SUMMARIES
 from priamos.cli.flags import (
-    add_base_argument,
     add_out_argument,
     add_seeds_arguments,
     add_sensor_argument,
     add_starts_argument,
-    chosen_base,
+    base_tree,
     chosen_seeds,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.experiments.baselines import ppo as ppo_baseline
 from priamos.experiments.comparison import METHODS, TASKS, CompareConfig, compare
 from priamos.experiments.runs.backends import Backend
@@ -35,7 +35,10 @@ from priamos.experiments.runs.outfolder import check_folder, claim
 from priamos.experiments.runs.scratch import remove_abandoned
 from priamos.experiments.suite_refinement import MAX_SEED
 from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
+from priamos.sim.slip import MECANUM
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos compare")
 
 
 def _list(text: str) -> tuple[str, ...]:
@@ -75,7 +78,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="PPO's budget of training runs (default 100; 2000 takes hours on 2 cores)",
     )
     add_sensor_argument(p)
-    add_base_argument(p, BASE_SETTINGS)
+    add_tree_help(p, TREE)
     add_backend_arguments(p)
     p.add_argument(
         "--overwrite",
@@ -107,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         trials=args.trials,
         ppo_runs=args.ppo_runs,
         sensor=args.sensor,
-        base=chosen_base(args),
+        base=TREE.parse(getattr(args, "tree_argv", []), MECANUM),
     )
     out = check_folder(args.out)
     # The step the tasks run at, so that a folder begun at another model step is not resumed.

@@ -16,24 +16,26 @@ from pathlib import Path
 
 from priamos.cli.commands import SUMMARIES
 from priamos.cli.flags import (
-    add_base_argument,
     add_deprecated_alias,
     add_docking_bay_argument,
     add_out_argument,
     add_sensor_argument,
     add_starts_argument,
+    base_tree,
     check_seed_range,
-    chosen_base,
     seed_type,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.data.atomic import write_json_atomic
 from priamos.experiments.anatomy.plots import plot_run_ends
 from priamos.experiments.diagnosis import diagnose, report_text
 from priamos.experiments.runs.paths import check_output
 from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.slip import task_settings
+from priamos.sim.slip import MECANUM, task_settings
 from priamos.sim.suite import DOCKING_BAYS
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos diagnose")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -57,7 +59,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     )
     add_docking_bay_argument(p, DOCKING_BAYS, None)
     add_deprecated_alias(p, "--bay", "--docking-bay")
-    add_base_argument(p, BASE_SETTINGS)
+    add_tree_help(p, TREE)
     p.add_argument(
         "--from-demos",
         default=None,
@@ -109,7 +111,9 @@ def run(args: argparse.Namespace) -> int:
         args.sensor,
         # Fresh starts on the slipping base (--base slip=0: the exact one); from a file's
         # demonstrations, on the base the file names.
-        None if args.from_demos is not None else task_settings(chosen_base(args)),
+        None
+        if args.from_demos is not None
+        else task_settings(TREE.parse(getattr(args, "tree_argv", []), MECANUM)),
     )
     print(report_text(result))
     if args.out is not None:

@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = chosen_seeds(args, MAX_SEED)
     out = check_folder(args.out) if args.out is not None else None
     config = TREE.parse(
-        args.tree_argv,
+        getattr(args, "tree_argv", []),
         KnownPolicyConfig(teacher_stop=args.teacher_stop, disturbance=args.disturbance),
     )
     learner, pushed, base = config.learn, config.disturbance, config.base

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     """Run `priamos learn`."""
     check_output(args.out, "skill", args.overwrite, "--out")
     check_distinct_inputs(args.demos, "demonstration files")
-    config = TREE.parse(args.tree_argv, LearnConfig(seed=args.seed))
+    config = TREE.parse(getattr(args, "tree_argv", []), LearnConfig(seed=args.seed))
     stages = tqdm(total=3, desc="learning", unit="stage", bar_format="{l_bar}{bar}| {n}/{total}")
 
     def stage(name: str) -> None:

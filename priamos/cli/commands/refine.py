@@ -19,14 +19,14 @@ from pathlib import Path
 
 from priamos.cli.commands import SUMMARIES
 from priamos.cli.flags import (
-    add_base_argument,
     add_out_argument,
     add_sensor_argument,
     add_user_horizon_argument,
     at_least,
-    chosen_base,
+    base_tree,
     seed_type,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.data.atomic import write_json_atomic
 from priamos.experiments.runs import interrupts
 from priamos.experiments.runs.paths import check_output
@@ -45,11 +45,13 @@ from priamos.experiments.suite_skills import check_skill_sensor
 from priamos.learning.refine import RefineConfig, TrialResult
 from priamos.learning.skill import Skill
 from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.slip import task_settings
+from priamos.sim.slip import MECANUM, task_settings
 from priamos.sim.users import SimulatedUser, TerminalUser, UserConfig, WindowConfig, WindowUser
 from priamos.sim.users.simulated import WATCHING_HORIZON
 from priamos.sim.window.display import has_display
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos refine")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -71,7 +73,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
         help="seed of the starts and exploration (default 0)",
     )
     add_sensor_argument(p, of_skill=True)
-    add_base_argument(p, BASE_SETTINGS)
+    add_tree_help(p, TREE)
     add_out_argument(p, "refined skill file to write (.safetensors)", required=True)
     p.add_argument(
         "--report",
@@ -171,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
             config,
             after_trial,
             # The skill, the user's look-ahead and a person's runs on the slipping base.
-            task_settings(chosen_base(args)),
+            task_settings(TREE.parse(getattr(args, "tree_argv", []), MECANUM)),
         )
     except EOFError:  # stdin closed (a pipe or /dev/null ran out): no verdict, no refinement
         print(

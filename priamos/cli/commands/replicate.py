@@ -162,7 +162,9 @@ def run(args: argparse.Namespace) -> int:
         teacher=args.teacher,
         rerun=not args.no_rerun,
     )
-    config = TREE.parse(args.tree_argv, given)  # the tree's settings over the flags'
+    config = TREE.parse(
+        getattr(args, "tree_argv", []), given
+    )  # the tree's settings over the flags'
     out = check_folder(args.out)
     found = found_settings(out) if out.is_dir() else None
     with claim(out, "replicate", fingerprint(config), args.overwrite, OUTPUTS, found):

@@ -24,6 +24,11 @@ _RUNS = {
 }
 
 
+# The base's settings (`--base.slip 0`), which the actions that drive the robot take.
+TREE = record.TREE
+_DRIVING = ("record", "teleop")
+
+
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Add `priamos demo` and its actions."""
     demo = commands.add_parser("demo", help=SUMMARIES["demo"])
@@ -36,4 +41,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `priamos demo ACTION`."""
+    settings = getattr(args, "tree_argv", [])
+    if settings and args.demo_command not in _DRIVING:
+        raise ValueError(
+            f"{settings[0]}: priamos demo {args.demo_command} drives no robot; the base's "
+            f"settings are for demo {' and '.join(_DRIVING)}"
+        )
     return _RUNS[args.demo_command](args)

@@ -11,22 +11,24 @@ from tqdm import tqdm
 from priamos.cli.commands.demo.wording import count
 from priamos.cli.flags import (
     TASK_HELP,
-    add_base_argument,
     add_deprecated_alias,
     add_out_argument,
     add_sensor_argument,
     at_least,
-    chosen_base,
+    base_tree,
     seed_type,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.data.sensors import sensor_setting
 from priamos.experiments.runs import interrupts
 from priamos.experiments.runs.paths import check_output, episodes_kept
 from priamos.sim import suite
 from priamos.sim.demo_recording import record
 from priamos.sim.operator import OperatorConfig
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.slip import task_settings
+from priamos.sim.slip import MECANUM, task_settings
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos demo record")
 
 
 def add_parser(demo_commands: argparse._SubParsersAction) -> None:
@@ -55,7 +57,7 @@ def add_parser(demo_commands: argparse._SubParsersAction) -> None:
     )
     recording.add_argument("--no-operator", action="store_true", help="record without an operator")
     add_sensor_argument(recording)
-    add_base_argument(recording, BASE_SETTINGS)
+    add_tree_help(recording, TREE)
     add_deprecated_alias(recording, "--episodes", "--demos")
 
 
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         # The teacher drives the slipping base (the file's env_kwargs say so); --base slip=0
         # records on the exact base of every file before the slip model.
         task_kwargs={
-            **task_settings(chosen_base(args)),
+            **task_settings(TREE.parse(getattr(args, "tree_argv", []), MECANUM)),
             **sensor_setting(args.sensor),
         },
     )

@@ -8,18 +8,20 @@ import sys
 
 from priamos.cli.flags import (
     TASK_HELP,
-    add_base_argument,
     add_out_argument,
     add_sensor_argument,
-    chosen_base,
+    base_tree,
     seed_type,
 )
+from priamos.cli.settings_tree import add_tree_help
 from priamos.experiments.runs.paths import check_output
 from priamos.sim import suite
-from priamos.sim.slip import SETTINGS as BASE_SETTINGS
-from priamos.sim.slip import task_settings
+from priamos.sim.slip import MECANUM, task_settings
 from priamos.sim.window.display import has_display
 from priamos.sim.window.teleop import run_viewer
+
+# The base this command drives, by its dotted settings (--base.slip 0: the exact base).
+TREE = base_tree("priamos demo teleop")
 
 
 def add_parser(demo_commands: argparse._SubParsersAction) -> None:
@@ -40,7 +42,7 @@ def add_parser(demo_commands: argparse._SubParsersAction) -> None:
     add_out_argument(teleop, "HDF5 demonstration file to write (default demos/TASK.hdf5)")
     teleop.add_argument("--overwrite", action="store_true", help="replace an existing file")
     add_sensor_argument(teleop)
-    add_base_argument(teleop, BASE_SETTINGS)
+    add_tree_help(teleop, TREE)
     teleop.add_argument(
         "--view",
         choices=["follow", "top"],
@@ -71,5 +73,5 @@ def run(args: argparse.Namespace) -> int:
         sensor=args.sensor,
         # The person drives the slipping base too, and corrects what it does (--base slip=0:
         # the exact base).
-        task_kwargs=task_settings(chosen_base(args)),
+        task_kwargs=task_settings(TREE.parse(getattr(args, "tree_argv", []), MECANUM)),
     )
