@@ -18,6 +18,7 @@ import functools
 import sys
 from collections.abc import Callable, Collection, Sequence
 
+from priamos.cli.settings_tree import Tree
 from priamos.data.sensors import DEFAULT_SENSOR, SENSORS
 from priamos.sim.slip import MECANUM, BaseConfig, base_config
 
@@ -435,10 +436,8 @@ def base_settings(args: argparse.Namespace) -> dict[str, bool | int | float]:
     return given_settings(args.base, "--base")  # type: ignore[return-value]
 
 
-def base_tree(prog: str):
+def base_tree(prog: str) -> Tree:
     """The settings tree of a command whose only tree is the base's (`--base.slip`, ...)."""
-    from priamos.cli.settings_tree import Tree
-
     return Tree(BaseConfig, key="base", prog=prog)
 
 

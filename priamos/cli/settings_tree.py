@@ -29,6 +29,8 @@ import typing
 from collections.abc import Collection, Iterable, Sequence
 from typing import Any
 
+from jsonargparse import ActionConfigFile, ArgumentParser
+
 from priamos.experiments.settings import describe, dotted_fields, flat_values, with_settings
 
 
@@ -268,8 +270,6 @@ def _as_fields(default: Any, changed: dict[str, Any]) -> dict[str, Any]:
 
 @functools.cache
 def _parser(tree: Tree) -> Any:
-    from jsonargparse import ActionConfigFile, ArgumentParser
-
     parser = ArgumentParser(prog=tree.prog, add_help=False, exit_on_error=False, allow_abbrev=False)
     parser.add_argument(
         "--config",

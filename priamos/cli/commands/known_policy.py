@@ -35,7 +35,9 @@ from priamos.experiments.runs.seed_files import (
     job_path,
     job_record,
 )
+from priamos.experiments.settings import flat_values
 from priamos.experiments.suite_refinement import MAX_SEED
+from priamos.learning.learn_config import LearnConfig
 from priamos.sim.slip import task_settings
 
 # The check's settings by dotted name, but for those its own flags set; --history and
@@ -190,11 +192,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _learner_changes(learner) -> dict:
+def _learner_changes(learner: LearnConfig) -> dict:
     """The learner's settings away from its defaults, p and start_states aside (named first)."""
-    from priamos.experiments.settings import flat_values
-    from priamos.learning.learn_config import LearnConfig
-
     default = flat_values(LearnConfig())
     return {
         name: value
