@@ -25,7 +25,8 @@ import numpy as np
 
 from priamos.sim import suite
 
-_MAX_IDLE = 16  # environments kept between leases, over all settings (each about 1 MB)
+_MAX_IDLE = 64  # environments kept between leases, over all settings (each about 1 MB): a
+# batch of fresh starts leases one per start (20 in a replication), for three tasks
 
 
 class EnvPool:
