@@ -8,7 +8,7 @@ that generalises (docs/design.md, "Reading of the paper").
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from priamos.data import demos
@@ -37,13 +37,15 @@ def reproduce(
     env_seeds: Sequence[int],
     r_min: float = 0.5,
     task_kwargs: dict | None = None,
+    apply: Callable[..., list[dict]] = apply_in_suite,
 ) -> dict[str, Any]:
     """Apply `skill` (no refinement, exploration off) once from each demonstration's start.
 
     Returns the JSON-safe tally: `starts`, `success`, `reached`, `rate`, the `ends` by kind,
-    and per run its environment seed, success and end object.
+    and per run its environment seed, success and end object. `apply`: `apply_in_suite` or
+    its batched twin (the same runs).
     """
-    runs = apply_in_suite(skill, task, env_seeds, r_min=r_min, task_kwargs=task_kwargs)
+    runs = apply(skill, task, env_seeds, r_min=r_min, task_kwargs=task_kwargs)
     success = sum(r["success"] for r in runs)
     return {
         "starts": len(runs),

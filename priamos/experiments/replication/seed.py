@@ -29,10 +29,11 @@ from priamos.experiments.replication.config import (
     learn_config,
     task_kwargs,
 )
+from priamos.experiments.replication.fresh_starts import apply_in_suite_batch
 from priamos.experiments.reproduction import demonstration_seeds, reproduce
 from priamos.experiments.runs.scratch import scratch_folder
 from priamos.experiments.suite_refinement import refine_in_suite, trial_end, trial_seed
-from priamos.experiments.suite_skills import apply_in_suite, learn_from_files
+from priamos.experiments.suite_skills import learn_from_files
 from priamos.learning.pipeline import LearnConfig
 from priamos.learning.refine import TrialResult
 from priamos.learning.skill import Skill
@@ -89,7 +90,8 @@ def _after(
     """
     starts = config.after_starts
     seeds = [trial_seed(seed, 100 + j) for j in range(starts)]
-    runs = apply_in_suite(
+    # The starts stepped as one batch: the same runs as one at a time, at less cost.
+    runs = apply_in_suite_batch(
         skill, task, seeds, r_min=config.refine.r_min, task_kwargs=task_kwargs(task, config)
     )
     success = sum(r["success"] for r in runs)
@@ -224,6 +226,7 @@ def replicate_seed(seed: int, config: ReplicateConfig, out: str | Path | None = 
                     demo_seeds,
                     config.refine.r_min,
                     task_kwargs(task, config),
+                    apply=apply_in_suite_batch,
                 )
                 if learned_in == task
                 else None,
