@@ -44,6 +44,8 @@ import torch
 from scipy.spatial import cKDTree
 from torch import nn
 
+from priamos.learning.adam import Adam
+
 ArrayLike = np.ndarray | torch.Tensor | Sequence[float] | Sequence[Sequence[float]]
 
 
@@ -390,7 +392,8 @@ class RBFNetwork(nn.Module):
         x = torch.as_tensor(X, dtype=self.centers.dtype)
         y = torch.as_tensor(Y, dtype=self.centers.dtype)
         s = torch.as_tensor(scale, dtype=self.centers.dtype)
-        opt = torch.optim.Adam([self.weights], lr=lr)
+        # torch.optim.Adam's arithmetic, without the compiler it imports (priamos.learning.adam).
+        opt = Adam(self.weights, lr=lr)
         # Far units' softmax weights are subnormal numbers, which make CPU arithmetic crawl;
         # flushing them to zero changes nothing that matters and is restored afterwards.
         flushed = torch.set_flush_denormal(True)
