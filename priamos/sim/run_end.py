@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from priamos.sim import suite
+from priamos.sim.lookup import raw
 from priamos.sim.scene_geometry import hull_outline, wall_outlines
 
 
@@ -58,8 +59,20 @@ def clearance(physics: Any) -> float:
     the operator, who walks out of the way."""
     x, y, yaw = physics.pose()
     c, s = math.cos(yaw), math.sin(yaw)
-    hull = hull_outline(physics) @ np.array([[c, s], [-s, c]]) + np.array([x, y])
-    return float(min(polygon_distance(hull, wall) for wall in wall_outlines(physics)))
+    hull, walls = _outlines(physics)
+    hull = hull @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+    return float(min(polygon_distance(hull, wall) for wall in walls))
+
+
+def _outlines(physics: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The hull's and the walls' outlines, read once per model: neither moves, and reading the
+    walls builds an MjData (about a millisecond, at every run's end)."""
+    model, _ = raw(physics)
+    kept = getattr(physics, "_run_end_outlines", None)
+    if kept is None or kept[0] is not model:
+        kept = (model, hull_outline(physics), wall_outlines(physics))
+        physics._run_end_outlines = kept
+    return kept[1], kept[2]
 
 
 def end_facts(env: Any) -> dict[str, Any]:

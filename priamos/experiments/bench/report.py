@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from priamos.data.atomic import write_text_atomic
+from priamos.experiments.bench.batch import batch_over_physics
 from priamos.experiments.bench.timings import (
     PROFILE_STEPS,
     REPLICATION_FIGURES,
@@ -37,7 +38,10 @@ TARGETS = {  # at most
     "env_step_over_physics": 1.25,
     "sonar_over_physics": 0.15,
     "laser_over_physics": 0.3,
+    "replicate_over_physics": 1.5,
 }
+# The figures given per task: {task: figure}.
+PER_TASK = ("env_step_over_physics", "batch_over_physics")
 # Figures where more is better: two workers must give at least this many times the seeds/s.
 TARGETS_AT_LEAST = {"parallel_speedup": 1.8}
 
@@ -75,25 +79,25 @@ def run_bench(
     env_steps = {task: env_step_over_physics(task, repeats) for task in tasks}
     figures: dict[str, Any] = {
         "env_step_over_physics": env_steps,
+        "batch_over_physics": batch_over_physics(repeats, tasks, demonstrations),
         "sonar_over_physics": sonar_over_physics(repeats),
         "laser_over_physics": laser_over_physics(repeats),
         **learn_and_rbf(repeats, demonstrations),
         **(replication_figures() if replication else {}),
     }
     ratios = {
-        "env_step_over_physics": {task: f["ratio"] for task, f in env_steps.items()},
-        **{
-            name: figure["ratio"]
-            for name, figure in figures.items()
-            if name != "env_step_over_physics"
-        },
+        **{name: {task: f["ratio"] for task, f in figures[name].items()} for name in PER_TASK},
+        **{name: figure["ratio"] for name, figure in figures.items() if name not in PER_TASK},
     }
     before_ratios = {
-        "env_step_over_physics": {task: f["before_ratio"] for task, f in env_steps.items()},
+        **{
+            name: {task: f["before_ratio"] for task, f in figures[name].items()}
+            for name in PER_TASK
+        },
         **{
             name: figure["before_ratio"]
             for name, figure in figures.items()
-            if name != "env_step_over_physics" and "before_ratio" in figure
+            if name not in PER_TASK and "before_ratio" in figure
         },
     }
     return {
@@ -156,6 +160,13 @@ def format_report(result: dict[str, Any]) -> str:
         lines.append(
             f"  (the control step over the fine 5 ms model's bare period, "
             f"{_ms(some['fine_physics_s']).strip()}, a fixed reference: {', '.join(fixed)})"
+        )
+    for task, figure in seconds.get("batch_over_physics", {}).items():
+        row("batch_over_physics", task, figure)
+    if "batch_over_physics" in seconds:
+        lines.append(
+            "  (batch: the replication's 20 fresh starts stepped as one batch over the bare "
+            "mj_step of their sub-steps; before: the same runs one at a time, over theirs)"
         )
     row("sonar_over_physics", "corner_t", seconds["sonar_over_physics"])
     if "laser_over_physics" in seconds:
