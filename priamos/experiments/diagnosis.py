@@ -8,8 +8,9 @@ from pathlib import Path
 
 from priamos.data import demos
 from priamos.experiments.anatomy.ends import breakdown_markdown, count_columns, count_kinds, notes
+from priamos.experiments.replication.fresh_starts import apply_in_suite_batch
 from priamos.experiments.reproduction import demonstration_seeds
-from priamos.experiments.suite_skills import apply_in_suite, check_skill_sensor
+from priamos.experiments.suite_skills import check_skill_sensor
 from priamos.learning.skill import Skill
 
 # The settings a demonstration file records that are not the task's start (the operator walks
@@ -51,7 +52,7 @@ def diagnose(
     seeds: Sequence[int] = range(seed, seed + starts)
     if from_demos is not None:
         seeds, kwargs = demonstration_starts(from_demos, task)
-    runs = apply_in_suite(skill, task, seeds, paths=True, task_kwargs=kwargs or None)
+    runs = apply_in_suite_batch(skill, task, seeds, paths=True, task_kwargs=kwargs or None)
     ends = [r["end"] for r in runs]
     return {
         "skill": str(skill_path),

@@ -31,10 +31,11 @@ import torch
 
 from priamos.data import demos
 from priamos.experiments.replication.config import DEMONSTRATIONS
+from priamos.experiments.replication.fresh_starts import apply_in_suite_batch
 from priamos.experiments.reproduction import demonstration_seeds, reproduce
 from priamos.experiments.runs.scratch import scratch_folder
 from priamos.experiments.statistics import mean_interval
-from priamos.experiments.suite_skills import apply_in_suite, learn_from_files
+from priamos.experiments.suite_skills import learn_from_files
 from priamos.learning.learn_config import LearnConfig
 from priamos.learning.skill import Skill, sensor_of
 from priamos.sim.demo_recording import TeacherPolicy, record
@@ -181,7 +182,9 @@ def on_path(
     at the teacher's own states), and the first sample its pose is DEPARTURE off the
     demonstration's (None: never). A disturbed demonstration's poses are the pushed path, which
     an undisturbed retrace is not expected to follow."""
-    runs = apply_in_suite(learner, task, seeds, paths=True, task_kwargs=task_kwargs, readings=True)
+    runs = apply_in_suite_batch(
+        learner, task, seeds, paths=True, task_kwargs=task_kwargs, readings=True
+    )
     moved, turned, departures = [], [], []
     for run, e in zip(runs, episodes, strict=True):
         history = list(run["readings"])
@@ -276,8 +279,12 @@ def check_seed(
             "departures": own["departures"],
         },
         "on_path_errors": {k: own[k] for k in ("translation_cm", "rotation_deg")},
-        "retrace": _tally(reproduce(s1, task, seeds, task_kwargs=kwargs)),
-        "teacher_retrace": _tally(reproduce(s0, task, seeds, task_kwargs=kwargs)),
+        "retrace": _tally(
+            reproduce(s1, task, seeds, task_kwargs=kwargs, apply=apply_in_suite_batch)
+        ),
+        "teacher_retrace": _tally(
+            reproduce(s0, task, seeds, task_kwargs=kwargs, apply=apply_in_suite_batch)
+        ),
     }
 
 

@@ -23,26 +23,35 @@ def test_every_ratio_is_a_finite_positive_number(result):
     ratios = result["ratios"]
     assert set(ratios) == {
         "env_step_over_physics",
+        "batch_over_physics",
         "sonar_over_physics",
         "laser_over_physics",
         "rbf_forward_batch_over_loop",
         "skill_step_over_physics",
         "learn_over_physics",
     }
-    assert set(ratios["env_step_over_physics"]) == {"corner_t"}
-    values = [*ratios["env_step_over_physics"].values()]
-    values += [v for k, v in ratios.items() if k != "env_step_over_physics"]
+    per_task = ("env_step_over_physics", "batch_over_physics")
+    for name in per_task:
+        assert set(ratios[name]) == {"corner_t"}
+    values = [v for name in per_task for v in ratios[name].values()]
+    values += [v for k, v in ratios.items() if k not in per_task]
     for value in values:
         assert isinstance(value, float) and math.isfinite(value) and value > 0
 
 
 def test_the_step_and_the_sonar_are_also_timed_as_before(result):
     before = result["before_ratios"]
-    assert set(before) == {"env_step_over_physics", "sonar_over_physics", "skill_step_over_physics"}
+    assert set(before) == {
+        "env_step_over_physics",
+        "batch_over_physics",
+        "sonar_over_physics",
+        "skill_step_over_physics",
+    }
     assert set(before["env_step_over_physics"]) == {"corner_t"}
     seconds = result["seconds_this_machine"]
     for value, figure in [
         (before["env_step_over_physics"]["corner_t"], seconds["env_step_over_physics"]["corner_t"]),
+        (before["batch_over_physics"]["corner_t"], seconds["batch_over_physics"]["corner_t"]),
         (before["sonar_over_physics"], seconds["sonar_over_physics"]),
     ]:
         assert isinstance(value, float) and math.isfinite(value) and value > 0
@@ -62,6 +71,7 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
         "env_step_over_physics",
         "sonar_over_physics",
         "laser_over_physics",
+        "replicate_over_physics",
     }
     assert result["targets_at_least"] == {"parallel_speedup": 1.8}
     for name in ("python", "mujoco", "numpy", "torch"):
@@ -95,6 +105,15 @@ def test_schema_names_repeats_versions_times_and_the_profile(result):
 
 def ratios_and_seconds(result):
     return {*result["ratios"], *result["seconds_this_machine"]}
+
+
+def test_the_batch_is_timed_over_the_physics_of_its_own_sub_steps(result):
+    batch = result["seconds_this_machine"]["batch_over_physics"]["corner_t"]
+    assert batch["starts"] == 20 and batch["skill_learned_in"] == "corner_t"
+    assert batch["sub_steps"] >= 20 * 125  # every start ran at least one 1 s period of 8 ms
+    assert any(
+        row.startswith("batch_over_physics") for row in bench.format_report(result).splitlines()
+    )
 
 
 def test_report_is_a_table_that_names_the_missing_figures(result):

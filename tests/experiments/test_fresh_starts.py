@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 
+from priamos.experiments.comparison.methods import run_skill, run_skills
 from priamos.experiments.replication.fresh_starts import apply_in_suite_batch
 from priamos.experiments.suite_skills import apply_in_suite, learn_from_files
 from priamos.learning.apply import OUTCOMES, apply_skill
@@ -86,3 +87,9 @@ def test_no_starts_and_a_wrong_sample_period(corner_skill):
             apply_in_suite_batch(corner_skill, "corner_t", [1])
     finally:
         corner_skill.info["sample_period"] = period
+
+
+def test_compares_skill_rows_are_the_same_stepped_together(corner_skill):
+    alone = [run_skill(corner_skill, _env(s), 60) for s in SEEDS[:6]]
+    together = run_skills(corner_skill, [_env(s) for s in SEEDS[:6]], 60)
+    assert json.dumps(alone) == json.dumps(together)

@@ -32,7 +32,7 @@ from priamos.sim import suite
 from priamos.sim.sonar import kernel as sonar_kernel
 from priamos.sim.stepping import kernel as substep_kernel
 
-SCHEMA = "priamos-bench/2"
+SCHEMA = "priamos-bench/3"  # 3: batch_over_physics, per task
 MIN_REPEATS = 5
 TARGETS = {  # at most
     "env_step_over_physics": 1.25,

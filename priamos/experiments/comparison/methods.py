@@ -8,7 +8,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,7 @@ from priamos.experiments.suite_skills import (
     with_sensor_bounds,
 )
 from priamos.learning.apply import apply_skill
+from priamos.learning.apply_batch import apply_skill_batch
 from priamos.learning.pipeline import LearnConfig, TrainingSet, training_set
 from priamos.learning.preprocess import action_norm
 from priamos.learning.skill import Skill, sensor_of
@@ -139,6 +140,24 @@ def run_skill(skill: Skill, env, max_steps: int) -> dict[str, Any]:
     return _outcome_row(env, record.outcome, record.steps, any(seen), side)
 
 
+def run_skills(skill: Skill, envs: Sequence[Any], max_steps: int) -> list[dict[str, Any]]:
+    """`run_skill` in each of `envs`, the runs stepped as one batch
+    (`priamos.learning.apply_batch`): the same rows, at less cost."""
+    seen: list[list[bool]] = [[] for _ in envs]
+
+    def watch(run: int, step: int, y: np.ndarray) -> bool:
+        seen[run].append(bool(suite.privileged(envs[run])["success"]))
+        return False
+
+    records = apply_skill_batch(skill, envs, max_steps=max_steps, stop=watch)
+    rows = []
+    for env, record, looked in zip(envs, records, seen, strict=True):
+        novel = int(record.novel(0.5).sum())
+        side = skill_side(skill, record.outcome, record.readings[-1], record.states, novel)
+        rows.append(_outcome_row(env, record.outcome, record.steps, any(looked), side))
+    return rows
+
+
 def run_policy(
     act: Callable[[np.ndarray], np.ndarray],
     skill: Skill,
@@ -182,6 +201,14 @@ def evaluate(
     ]
 
 
+def evaluate_skill(task: str, seed: int, config: CompareConfig, skill: Skill) -> list[dict]:
+    """`evaluate` with `run_skill`, the starts stepped as one batch (`run_skills`)."""
+    envs = [
+        _env(task, trial_seed(seed, START_OFFSET + j), skill, config) for j in range(config.starts)
+    ]
+    return run_skills(skill, envs, config.max_steps)
+
+
 def evaluate_policy(task: str, seed: int, config: CompareConfig, act: Callable, skill: Skill):
     """`run_policy` with `act` (stopped by the skill's t_S) from each evaluation start."""
     return evaluate(
@@ -222,7 +249,7 @@ def _mlp_config(config: CompareConfig, seed: int) -> MLPConfig:
 
 
 def method_rbf(skill, data, task, seed, config, n_demos) -> dict:
-    runs = evaluate(task, seed, config, lambda env: run_skill(skill, env, config.max_steps), skill)
+    runs = evaluate_skill(task, seed, config, skill)
     return {"runs": runs, "demonstrations": n_demos, "teacher_labels": 0, "user_evaluations": 0}
 
 
@@ -242,9 +269,7 @@ def method_rbf_refine(skill, data, task, seed, config, n_demos) -> dict:
         rcfg,
         task_kwargs=config.task_kwargs,
     )
-    runs = evaluate(
-        task, seed, config, lambda env: run_skill(refined, env, config.max_steps), refined
-    )
+    runs = evaluate_skill(task, seed, config, refined)
     return {
         "runs": runs,
         "demonstrations": n_demos,
