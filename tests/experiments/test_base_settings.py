@@ -93,4 +93,4 @@ def test_diagnose_takes_a_files_base_from_the_file_and_refuses_another(priamos_c
         "slip=0",
     )
     assert status in (1, 2) and "Traceback" not in err
-    assert "give no --wide-start, --docking-bay or --base with it" in err
+    assert "give no --wide-start, --docking-bay or --base.* setting with it" in err

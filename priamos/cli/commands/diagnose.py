@@ -87,11 +87,11 @@ def run(args: argparse.Namespace) -> int:
     if args.docking_bay is not None and args.task != "docking":
         raise ValueError("--docking-bay: only the docking task has a bay")
     if args.from_demos is not None and (
-        args.wide_start or args.docking_bay is not None or args.base
+        args.wide_start or args.docking_bay is not None or getattr(args, "tree_argv", [])
     ):
         raise ValueError(
             "--from-demos: the file says where its demonstrations started, and on which base; "
-            "give no --wide-start, --docking-bay or --base with it"
+            "give no --wide-start, --docking-bay or --base.* setting with it"
         )
     picture = args.picture
     if picture is None and args.out is not None:
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         args.docking_bay,
         args.from_demos,
         args.sensor,
-        # Fresh starts on the slipping base (--base slip=0: the exact one); from a file's
+        # Fresh starts on the slipping base (--base.slip 0: the exact one); from a file's
         # demonstrations, on the base the file names.
         None
         if args.from_demos is not None
