@@ -28,6 +28,8 @@ HAND_TABLES = {
     # errors, which no committed table holds.
     ("learner.md", "target | measured | holds? | the layer that holds it back"),
     # Not yet from data: each states its run and date on the page.
+    # The batched fresh starts' bench run of 2026-12-25 (machine shared); its JSON was not kept.
+    ("speed.md", "figure | over | target | before | now | hit?"),
     ("replication.md", "aim | measured (exact base) | held back by"),
     ("replication.md", "setting (10 seeds) | Table 1 | Table 2 | Table 3"),
     ("replication.md", "settings | retraced | what ended the rest"),
