@@ -128,7 +128,7 @@ def test_a_person_refines_a_skill_from_the_window(display, tmp_path, corner_skil
         display,
         *("refine", str(corner_skill), "--task", "corner_l", "--trials", "2", "--seed", "14"),
         # The scenario below was chosen on the exact base, on which the skill was learned too.
-        *("--base", "slip=0"),
+        *("--base.slip", "0"),
         *("--interactive", "--user-actions", "--pace", "0.2"),
         *("--out", str(out), "--report", str(report), "--rerun", str(rerun)),
     )
@@ -194,7 +194,7 @@ def test_sigterm_during_a_question_ends_with_one_line_and_writes_nothing(
     app = App(
         display,
         *("refine", str(corner_skill), "--task", "corner_l", "--trials", "2", "--seed", "8"),
-        *("--base", "slip=0"),  # the exact base, on which the skill was learned
+        *("--base.slip", "0"),  # the exact base, on which the skill was learned
         *("--interactive", "--user-actions", "--out", str(out), "--report", str(report)),
     )
     try:
