@@ -20,7 +20,7 @@ from collections.abc import Callable, Collection, Sequence
 
 from priamos.cli.settings_tree import Tree
 from priamos.data.sensors import DEFAULT_SENSOR, SENSORS
-from priamos.sim.slip import MECANUM, BaseConfig, base_config
+from priamos.sim.slip import BaseConfig
 
 SEED_MAX = 2**32 - 1  # an environment's random state takes seeds 0..2**32 - 1
 TASK_HELP = "suite task: corner_t (T-junction), corner_l (L-bend) or docking"
@@ -56,17 +56,6 @@ def seed_type(maximum: int = SEED_MAX):
         return value
 
     return parse
-
-
-def non_negative(text: str) -> float:
-    """An argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (value > 0 and value != float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
 
 
 def add_sensor_argument(parser: argparse.ArgumentParser, *, of_skill: bool = False) -> None:
@@ -272,179 +261,9 @@ def add_physics_step_argument(parser: argparse.ArgumentParser) -> argparse.Actio
     )
 
 
-def _history(text: str) -> int | None:
-    """--history: an integer >= 0, or 'auto' (None: from the demonstration data)."""
-    if text.strip().lower() == "auto":
-        return None
-    return at_least(0)(text)
-
-
-def add_history_arguments(parser: argparse.ArgumentParser, start_rules: Sequence[str]) -> None:
-    """`--history P|auto` (the perceptual history p, dest `history`) and `--start-states`
-    (which samples give a training state; `start_rules` the learner's names for them)."""
-    history = parser.add_argument(
-        "--history",
-        type=_history,
-        default=0,
-        metavar="P|auto",
-        help="p: perceptual history in samples (default 0, the first model's), or 'auto': from "
-        "the demonstrations, the smallest history that tells apart the states needing other "
-        "actions (the paper's Section 2; the report says what each history left)",
-    )
-    start = parser.add_argument(
-        "--start-states",
-        choices=start_rules,
-        default=start_rules[0],
-        help="which samples give a training state: 'full', those with d + p readings before "
-        "them (default, the first model's); 'padded', every one, the readings before the first "
-        "being the first, as when the skill runs (docs/design.md)",
-    )
-    # Noted when given, so that --learn p=... or start_states=... beside them is refused.
-    for action, name in ((history, "p"), (start, "start_states")):
-        _in_slot(action, f"learn.{name}", lambda earlier, now: f"{now}: given twice")
-
-
-# The learner settings that have a flag of their own besides `--learn NAME=VALUE`.
-_LEARN_FLAGS = {"p": "--history", "start_states": "--start-states"}
-
-
-def refuse_learner_setting_twice(args: argparse.Namespace, settings: dict[str, object]) -> None:
-    """Refuse a learner setting given both by its own flag and by `--learn`, naming both."""
-    taken = getattr(args, _GIVEN, None) or {}
-    for name, flag in _LEARN_FLAGS.items():
-        if name in settings and f"learn.{name}" in taken:
-            raise ValueError(
-                f"{flag} and --learn {name}={settings[name]}: one setting given twice, under "
-                "two names; give one of them"
-            )
-
-
-def _setting(text: str) -> tuple[str, bool | int | float]:
-    """`NAME=VALUE` as (name, value): true/false, an integer or a number."""
-    name, sep, raw = text.partition("=")
-    name, raw = name.strip(), raw.strip()
-    if not sep or not name or not raw:
-        raise argparse.ArgumentTypeError(
-            f"expected NAME=VALUE, e.g. critical_angle_deg=30; got {text!r}"
-        )
-    if raw.lower() in ("true", "false"):
-        return name, raw.lower() == "true"
-    for kind in (int, float):
-        try:
-            return name, kind(raw)
-        except ValueError:
-            continue
-    raise argparse.ArgumentTypeError(f"{name}: expected true, false or a number, got {raw!r}")
-
-
-def _learner_setting(text: str) -> tuple[str, object]:
-    """`NAME=VALUE` of a learner setting: true/false, none (for settings a None derives, e.g.
-    p=none: from the data), an integer, a number, or else a word (start_states=padded); a list
-    as its values between commas, bracketed or not (action_weights=[100,100,30])."""
-    name, sep, raw = text.partition("=")
-    name, raw = name.strip(), raw.strip()
-    if not sep or not name or not raw:
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, e.g. delta_R=0.02; got {text!r}")
-    bracketed = raw.startswith("[") and raw.endswith("]")
-    if bracketed or "," in raw:
-        items = [v.strip() for v in (raw[1:-1] if bracketed else raw).split(",")]
-        if any(not v for v in items) and items != [""]:
-            raise argparse.ArgumentTypeError(
-                f"{name}: expected a list of values between commas, e.g. 100,100,30; got {raw!r}"
-            )
-        return name, [_scalar(v) for v in items if v]
-    return name, _scalar(raw)
-
-
-def _scalar(raw: str) -> object:
-    """One value of a learner setting: true/false, none, an integer, a number, or a word."""
-    if raw.lower() in ("true", "false"):
-        return raw.lower() == "true"
-    if raw.lower() == "none":
-        return None
-    for kind in (int, float):
-        try:
-            return kind(raw)
-        except ValueError:
-            continue
-    return raw
-
-
-def add_learn_argument(parser: argparse.ArgumentParser) -> None:
-    """`--learn NAME=VALUE` (repeatable): a learner setting by its dotted name, as a sweep
-    names it under `learn.` (e.g. rbf.dist_tol=0.1, delta_R=0.02)."""
-    parser.add_argument(
-        "--learn",
-        type=_learner_setting,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a learner setting, repeatable, by the name a sweep gives it under learn. (e.g. "
-        "--learn start_states=padded --learn p=none, p from the data; --learn rbf.dist_tol=0.1; "
-        "a wrong name lists them)",
-    )
-
-
-def given_settings(pairs: Sequence[tuple[str, object]], option: str) -> dict[str, object]:
-    """NAME=VALUE pairs of a repeatable option, by name; a name given twice is refused."""
-    settings: dict[str, object] = {}
-    for name, value in pairs:
-        if name in settings:
-            raise ValueError(f"{option}: {name} given twice ({settings[name]} and {value})")
-        settings[name] = value
-    return settings
-
-
-def add_sonar_argument(parser: argparse.ArgumentParser, names: Sequence[str]) -> None:
-    """`--sonar NAME=VALUE` (repeatable): a setting of the sonar's beam model; `names` are the
-    settings there are (the command checks the values against the model)."""
-    parser.add_argument(
-        "--sonar",
-        type=_setting,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a setting of the sonar model, repeatable, e.g. --sonar critical_angle_deg=20 (the "
-        f"first model's); one of: {', '.join(names)} (priamos/models/README.md gives each "
-        "one's source and range)",
-    )
-
-
-def sonar_settings(args: argparse.Namespace) -> dict[str, bool | int | float]:
-    """The --sonar settings given, by name; a name given twice is refused."""
-    return given_settings(args.sonar, "--sonar")  # type: ignore[return-value]
-
-
-def add_base_argument(parser: argparse.ArgumentParser, names: Sequence[str]) -> None:
-    """`--base NAME=VALUE` (repeatable): a setting of the base's execution error (the
-    mecanum rollers' slip, `priamos.sim.slip.BaseConfig`); `names` are the settings there are."""
-    parser.add_argument(
-        "--base",
-        type=_setting,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a setting of the base's slip model, repeatable: --base slip=0 drives the exact "
-        "base of every run before the model, --base slip=2 doubles the model (default: slip=1, "
-        f"the published measurements' middle); one of: {', '.join(names)} "
-        "(priamos/models/README.md gives each one's source and range)",
-    )
-
-
-def base_settings(args: argparse.Namespace) -> dict[str, bool | int | float]:
-    """The --base settings given, by name; a name given twice is refused."""
-    return given_settings(args.base, "--base")  # type: ignore[return-value]
-
-
 def base_tree(prog: str) -> Tree:
     """The settings tree of a command whose only tree is the base's (`--base.slip`, ...)."""
     return Tree(BaseConfig, key="base", prog=prog)
-
-
-def chosen_base(args: argparse.Namespace) -> BaseConfig:
-    """The base a command drives: the mecanum model at the sources' middle, with the --base
-    settings given (`--base slip=0`: the exact base)."""
-    return base_config(base_settings(args) or MECANUM, "--base")
 
 
 # The namespace attribute that notes, per slot, the option string given there: {slot: given}.

@@ -26,7 +26,7 @@ import sys
 import textwrap
 import tokenize
 import typing
-from collections.abc import Collection, Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from jsonargparse import ActionConfigFile, ArgumentParser
@@ -137,16 +137,6 @@ class Tree:
         """Whether the command's own flags set the dotted setting `name` (or its group)."""
         return any(name == o or name.startswith(o + ".") for o in self.owned)
 
-    def given(self, tree_argv: Iterable[str]) -> set[str]:
-        """The dotted settings `tree_argv` names (without `--` and the key), for a refusal of
-        one setting given twice under two spellings."""
-        names = {w.partition("=")[0] for w in tree_argv if w.startswith("--")}
-        prefix = f"--{self.key}." if self.key else "--"
-        return {n.removeprefix(prefix) for n in names if n.startswith(prefix)} - {
-            "config",
-            "print_config",
-        }
-
     def parse(self, tree_argv: Sequence[str], default: Any) -> Any:
         """`default` (a `config_type`) with the settings `tree_argv` gives; a wrong name, type
         or value is refused naming the option and what it expects."""
@@ -158,15 +148,16 @@ class Tree:
             namespace = parser.parse_args(list(tree_argv))
         except argparse.ArgumentError as e:
             raise ValueError(_one_line(self, str(e))) from None
-        values = _leaves(namespace.as_dict())
-        changed = {
-            name.removeprefix(prefix): value
-            for name, value in values.items()
-            if name.removeprefix(prefix) in base
-            and not self.owns(name.removeprefix(prefix))
-            and value != base[name.removeprefix(prefix)]
-        }
-        changed = _as_fields(default, changed)
+        # The parser's defaults are `default`'s own, so what differs from them was given.
+        parsed = {n.removeprefix(prefix): v for n, v in _leaves(namespace.as_dict()).items()}
+        changed = _as_fields(
+            default,
+            {
+                name: value
+                for name, value in parsed.items()
+                if name in base and not self.owns(name) and value != base[name]
+            },
+        )
         # Each nested config alone first, so that its refusal is named from the top
         # (`--learn.start_states: ...`, where the learner names only `start_states`).
         for group in {n.partition(".")[0] for n in changed if "." in n}:
@@ -388,17 +379,6 @@ def add_tree_help(parser: argparse.ArgumentParser, tree: Tree) -> None:
     parser.add_argument(
         "-h", "--help", action=_TreeHelp, tree=tree, help="show this help message and exit"
     )
-
-
-def refuse_twice(tree: Tree, tree_argv: Sequence[str], given_elsewhere: Collection[str]) -> None:
-    """Refuse a setting given both by a deprecated spelling and by its dotted name."""
-    both = sorted(tree.given(tree_argv) & set(given_elsewhere))
-    if both:
-        prefix = f"--{tree.key}." if tree.key else "--"
-        raise ValueError(
-            f"{', '.join(prefix + n for n in both)}: given twice, under two spellings; give "
-            "each setting once, by its dotted name"
-        )
 
 
 def deprecated(old: str, new: str) -> None:

@@ -214,12 +214,7 @@ def apply_in_suite(
         kwargs = {**sensor_task_kwargs(skill, task_kwargs), "random": int(seed)}
         kwargs["end_at_goal"] = False
         with env_pool.lease(task, kwargs) as env:
-            period = skill.info.get("sample_period")
-            if period is not None and period != env.control_timestep():
-                raise ValueError(
-                    f"the skill was demonstrated with a {period} s sample period, but {task} runs "
-                    f"at {env.control_timestep()} s: its offsets would mean other motions"
-                )
+            check_sample_period(skill, task, env)
             seen_goal, path = [], []
             first = env.reset()
             start = suite.privileged(env)["pose"]
@@ -231,38 +226,60 @@ def apply_in_suite(
                 return False
 
             record = apply_skill(skill, env, max_steps=max_steps, stop=watch, timestep=first)
-            privileged = suite.privileged(env)
-            known = skill_side(
-                skill,
-                record.outcome,
-                record.readings[-1],
-                record.states,
-                int(record.novel(r_min).sum()),
-            )
-            miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
-            in_goal = bool(privileged["success"])
-            collision = bool(privileged["collision"])
             results.append(
-                {
-                    "seed": int(seed),
-                    "outcome": record.outcome,
-                    "steps": record.steps,
-                    "success": succeeded(record.outcome, in_goal, collision),
-                    "reached": in_goal or any(seen_goal),
-                    "collision": collision,
-                    "final_distance": float(miss),
-                    "start": [float(v) for v in start],
-                    "end": end_object(record.outcome, record.steps, known, end_facts(env)),
-                }
+                run_result(skill, env, record, seed, start, seen_goal, path, r_min, readings, paths)
             )
-            if readings:
-                results[-1]["readings"] = record.readings
-            if paths:  # the poses before each action, and the final one
-                results[-1]["path"] = [
-                    *path[: record.steps],
-                    [float(v) for v in privileged["pose"][:2]],
-                ]
     return results
+
+
+def check_sample_period(skill: Skill, task: str, env) -> None:
+    """Refuse a skill demonstrated at another sample period than `env`'s: its offsets would
+    mean other motions."""
+    period = skill.info.get("sample_period")
+    if period is not None and period != env.control_timestep():
+        raise ValueError(
+            f"the skill was demonstrated with a {period} s sample period, but {task} runs "
+            f"at {env.control_timestep()} s: its offsets would mean other motions"
+        )
+
+
+def run_result(
+    skill: Skill,
+    env,
+    record,
+    seed: int,
+    start: Sequence[float],
+    seen_goal: Sequence[bool],
+    path: Sequence[list[float]],
+    r_min: float,
+    readings: bool,
+    paths: bool,
+) -> dict:
+    """One run's result dict (`apply_in_suite`'s keys) from its record and its environment as
+    the run left it; `seen_goal` and `path` what its watch saw before each action."""
+    privileged = suite.privileged(env)
+    known = skill_side(
+        skill, record.outcome, record.readings[-1], record.states, int(record.novel(r_min).sum())
+    )
+    miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
+    in_goal = bool(privileged["success"])
+    collision = bool(privileged["collision"])
+    result = {
+        "seed": int(seed),
+        "outcome": record.outcome,
+        "steps": record.steps,
+        "success": succeeded(record.outcome, in_goal, collision),
+        "reached": in_goal or any(seen_goal),
+        "collision": collision,
+        "final_distance": float(miss),
+        "start": [float(v) for v in start],
+        "end": end_object(record.outcome, record.steps, known, end_facts(env)),
+    }
+    if readings:
+        result["readings"] = record.readings
+    if paths:  # the poses before each action, and the final one
+        result["path"] = [*path[: record.steps], [float(v) for v in privileged["pose"][:2]]]
+    return result
 
 
 def summarize_runs(task: str, results: Sequence[dict]) -> str:

@@ -145,10 +145,11 @@ def test_a_list_reaches_the_learner_through_learn(priamos_cli, tmp_path):
         "known-policy", *ONE, "--seeds", "1", "--learn", "action_weights=1"
     )
     assert status == 1 and "--learn.action_weights: expected a list of numbers, got '1'" in err
-    from priamos.cli.flags import _learner_setting
+    from priamos.cli.commands.known_policy import TREE
 
-    assert _learner_setting("action_weights=[100,100,30]") == ("action_weights", [100, 100, 30])
-    assert _learner_setting("action_weights=100,100,30") == ("action_weights", [100, 100, 30])
+    for given in ("action_weights=[100,100,30]", "action_weights=100,100,30"):
+        config = TREE.parse(TREE.split(["--learn", given])[1], TREE.config_type())
+        assert config.learn.action_weights == (100.0, 100.0, 30.0), given
     assert Disturbance(0.4, 30.0).active
 
 

@@ -16,13 +16,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from priamos.experiments.anatomy.ends import end_object
-from priamos.experiments.suite_skills import sensor_task_kwargs
+from priamos.experiments.suite_skills import check_sample_period, run_result, sensor_task_kwargs
 from priamos.learning.apply_batch import apply_skill_batch
 from priamos.learning.skill import Skill
-from priamos.learning.skill_anatomy import skill_side
 from priamos.sim import env_pool, suite
-from priamos.sim.run_end import end_facts, succeeded
 
 
 def apply_in_suite_batch(
@@ -45,12 +42,7 @@ def apply_in_suite_batch(
         ]
         if not envs:
             return []
-        period = skill.info.get("sample_period")
-        if period is not None and period != envs[0].control_timestep():
-            raise ValueError(
-                f"the skill was demonstrated with a {period} s sample period, but {task} runs "
-                f"at {envs[0].control_timestep()} s: its offsets would mean other motions"
-            )
+        check_sample_period(skill, task, envs[0])
         first = [env.reset() for env in envs]
         starts = [[float(v) for v in suite.privileged(env)["pose"]] for env in envs]
         seen_goal: list[list[bool]] = [[] for _ in envs]
@@ -64,37 +56,9 @@ def apply_in_suite_batch(
             return False
 
         records = apply_skill_batch(skill, envs, max_steps=max_steps, stop=watch, timesteps=first)
-        results = []
-        for k, (env, record) in enumerate(zip(envs, records, strict=True)):
-            privileged = suite.privileged(env)
-            known = skill_side(
-                skill,
-                record.outcome,
-                record.readings[-1],
-                record.states,
-                int(record.novel(r_min).sum()),
+        return [
+            run_result(skill, env, record, seed, start, goal, run_path, r_min, readings, paths)
+            for env, record, seed, start, goal, run_path in zip(
+                envs, records, seeds, starts, seen_goal, path, strict=True
             )
-            miss = np.linalg.norm(privileged["pose"][:2] - privileged["goal"][:2])
-            in_goal = bool(privileged["success"])
-            collision = bool(privileged["collision"])
-            results.append(
-                {
-                    "seed": int(seeds[k]),
-                    "outcome": record.outcome,
-                    "steps": record.steps,
-                    "success": succeeded(record.outcome, in_goal, collision),
-                    "reached": in_goal or any(seen_goal[k]),
-                    "collision": collision,
-                    "final_distance": float(miss),
-                    "start": starts[k],
-                    "end": end_object(record.outcome, record.steps, known, end_facts(env)),
-                }
-            )
-            if readings:
-                results[-1]["readings"] = record.readings
-            if paths:  # the poses before each action, and the final one
-                results[-1]["path"] = [
-                    *path[k][: record.steps],
-                    [float(v) for v in privileged["pose"][:2]],
-                ]
-        return results
+        ]
